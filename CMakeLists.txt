@@ -1,0 +1,107 @@
+cmake_minimum_required(VERSION 3.16)
+project(snake_rl CXX)
+
+# Everything here is timed or trained: Release unless the user asks otherwise.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+# The networks reach their FMA peak only with the CPU's vector units enabled. The build happens on the
+# machine that runs it (README, CI), so native code is the default; turn it off for portable binaries.
+option(SNAKE_RL_NATIVE "Optimize for the build machine's CPU (-march=native)" ON)
+option(SNAKE_RL_BUILD_BENCHMARKS "Build the benchmarks in bench/" ON)
+
+find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Debian's mujocoConfig.cmake names /usr/include/libqhull_r/ as an include path, which exists only with
+# libqhull-dev; we need just the header and the library, so we find those directly.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+add_library(snake_rl_mujoco INTERFACE)
+target_include_directories(snake_rl_mujoco INTERFACE ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(snake_rl_mujoco INTERFACE ${MUJOCO_LIBRARY})
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl
+  CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
+)
+
+set(SNAKE_RL_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+set(SNAKE_RL_OPT)
+if(SNAKE_RL_NATIVE)
+  list(APPEND SNAKE_RL_OPT -march=native)
+endif()
+
+# One library per layer (STYLE.md). Sources are globbed per layer folder so a new file in src/<layer>/
+# joins its layer without editing this file; CONFIGURE_DEPENDS re-globs on every build.
+function(snake_rl_layer name)
+  cmake_parse_arguments(ARG "" "" "PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  if(NOT sources)
+    message(FATAL_ERROR "layer '${name}' has no sources in src/${name}/")
+  endif()
+  add_library(snake_rl_${name} ${sources})
+  target_include_directories(snake_rl_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+  target_compile_options(snake_rl_${name} PRIVATE ${SNAKE_RL_WARNINGS} PUBLIC ${SNAKE_RL_OPT})
+  target_link_libraries(snake_rl_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(snake_rl_${name} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
+endfunction()
+
+# ---- core (ROS-free) ----
+snake_rl_layer(common PUBLIC_DEPS Eigen3::Eigen)
+snake_rl_layer(nn PUBLIC_DEPS snake_rl_common)
+snake_rl_layer(env PUBLIC_DEPS snake_rl_common PRIVATE_DEPS ${urdfdom_LIBRARIES})
+target_include_directories(snake_rl_env PRIVATE ${urdfdom_INCLUDE_DIRS})
+target_link_libraries(snake_rl_env PUBLIC snake_rl_mujoco)
+
+snake_rl_layer(rl PUBLIC_DEPS snake_rl_nn snake_rl_env)
+
+set(SNAKE_RL_CORE_LIBS snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl)
+
+# ---- executables (tools) ----
+function(snake_rl_tool name source)
+  add_executable(${name} ${source})
+  target_compile_options(${name} PRIVATE ${SNAKE_RL_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endfunction()
+
+if(EXISTS ${PROJECT_SOURCE_DIR}/src/tools/swimmer_demo.cpp)
+  snake_rl_tool(swimmer_demo src/tools/swimmer_demo.cpp snake_rl_env)
+endif()
+
+# ---- benchmarks (not tests) ----
+if(SNAKE_RL_BUILD_BENCHMARKS)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/bench/env_throughput.cpp)
+    snake_rl_tool(env_throughput bench/env_throughput.cpp snake_rl_env)
+  endif()
+endif()
+
+# ---- tests: one gtest executable per layer, fed by test/unit/<layer>/*.cpp ----
+if(CATKIN_ENABLE_TESTING)
+  foreach(layer common nn env swimmer rl)
+    file(GLOB test_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/${layer}/*.cpp)
+    if(test_sources)
+      catkin_add_gtest(snake_rl_test_${layer} ${test_sources} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      target_compile_options(snake_rl_test_${layer} PRIVATE ${SNAKE_RL_WARNINGS})
+      target_compile_definitions(snake_rl_test_${layer} PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+      target_link_libraries(snake_rl_test_${layer} ${SNAKE_RL_CORE_LIBS} gtest_main)
+    endif()
+  endforeach()
+endif()
+
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(TARGETS ${SNAKE_RL_CORE_LIBS}
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(DIRECTORY launch urdf config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

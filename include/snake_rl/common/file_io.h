@@ -1,0 +1,26 @@
+// Whole-file reads and atomic writes. A write goes to a temporary file in the same directory, is fsync'ed,
+// then renamed over the target, so a reader never sees a half-written checkpoint and a crash never loses
+// the previous one.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace snake_rl
+{
+/// Reads a whole file; throws IoError naming the path.
+std::string readFile(const std::string& path);
+
+/// Writes `bytes` to `path` atomically (temp file, fsync, rename, fsync of the directory); throws IoError.
+void writeFileAtomic(const std::string& path, const std::string& bytes);
+
+/// A self-checking container: magic (8 bytes), format version, kind string, payload size, CRC-32 of the
+/// payload, payload. Used for network files and checkpoints.
+std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind, const std::string& payload);
+
+/// Checks magic, version, kind, size and checksum and returns the payload; throws SerializationError
+/// naming `context` (usually the file path) and what did not match.
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version, const std::string& kind,
+                            const std::string& context);
+
+}  // namespace snake_rl

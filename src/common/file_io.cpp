@@ -1,0 +1,127 @@
+// Whole-file reads, atomic writes and the checked container format.
+#include "snake_rl/common/file_io.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/common/serialization.h"
+
+namespace snake_rl
+{
+namespace
+{
+std::string errnoText() { return std::strerror(errno); }
+
+std::string parentDir(const std::string& path)
+{
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos)
+    return ".";
+  if (slash == 0)
+    return "/";
+  return path.substr(0, slash);
+}
+}  // namespace
+
+std::string readFile(const std::string& path)
+{
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw IoError("cannot open '" + path + "' for reading: " + errnoText());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad())
+    throw IoError("error reading '" + path + "'");
+  return ss.str();
+}
+
+void writeFileAtomic(const std::string& path, const std::string& bytes)
+{
+  std::random_device rd;
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(rd());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0)
+    throw IoError("cannot create '" + tmp + "': " + errnoText());
+  size_t done = 0;
+  while (done < bytes.size())
+  {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0)
+    {
+      if (errno == EINTR)
+        continue;
+      const std::string err = errnoText();
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw IoError("cannot write '" + tmp + "': " + err);
+    }
+    done += static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0)
+  {
+    const std::string err = errnoText();
+    ::unlink(tmp.c_str());
+    throw IoError("cannot flush '" + tmp + "': " + err);
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0)
+  {
+    const std::string err = errnoText();
+    ::unlink(tmp.c_str());
+    throw IoError("cannot rename '" + tmp + "' to '" + path + "': " + err);
+  }
+  // Make the rename itself durable.
+  const int dfd = ::open(parentDir(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0)
+  {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind, const std::string& payload)
+{
+  if (magic.size() != 8)
+    throw InvalidArgument("container magic must be 8 bytes, got '" + magic + "'");
+  BinaryWriter w;
+  w.writeBytes(magic.data(), 8);
+  w.write<uint32_t>(version);
+  w.writeString(kind);
+  w.write<uint64_t>(payload.size());
+  w.write<uint32_t>(crc32(payload.data(), payload.size()));
+  w.writeBytes(payload.data(), payload.size());
+  return w.release();
+}
+
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version, const std::string& kind,
+                            const std::string& context)
+{
+  BinaryReader r(bytes, context);
+  if (bytes.size() < 8 || bytes.compare(0, 8, magic) != 0)
+    r.fail("not a " + kind + " file (bad magic)");
+  char m[8];
+  r.readBytes(m, 8);
+  const auto v = r.read<uint32_t>();
+  if (v != version)
+    r.fail("format version " + std::to_string(v) + ", this build reads version " + std::to_string(version));
+  const std::string k = r.readString();
+  if (k != kind)
+    r.fail("holds a '" + k + "', expected a '" + kind + "'");
+  const auto size = r.read<uint64_t>();
+  const auto crc = r.read<uint32_t>();
+  if (size != r.remaining())
+    r.fail("payload is " + std::to_string(r.remaining()) + " bytes, header says " + std::to_string(size) +
+           " (truncated or padded file)");
+  std::string payload = bytes.substr(r.position());
+  if (crc32(payload.data(), payload.size()) != crc)
+    r.fail("checksum mismatch (corrupt file)");
+  return payload;
+}
+
+}  // namespace snake_rl

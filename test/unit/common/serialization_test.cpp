@@ -1,0 +1,104 @@
+// Round trips and failure modes of the binary serialization and the checked container.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/common/file_io.h"
+#include "snake_rl/common/serialization.h"
+
+using namespace snake_rl;
+
+TEST(Crc32, MatchesKnownCheckValue)
+{
+  // The standard check value of CRC-32/ISO-HDLC for "123456789".
+  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926U);
+}
+
+TEST(BinarySerialization, RoundTripsValuesMatricesAndRngBitExactly)
+{
+  std::mt19937_64 rng(42);
+  rng.discard(17);
+  Eigen::MatrixXf m = Eigen::MatrixXf::Random(3, 5);
+  Eigen::VectorXd v = Eigen::VectorXd::Random(4);
+  BinaryWriter w;
+  w.writeTag("section");
+  w.write<double>(0.1);
+  w.writeMatrix(m);
+  w.writeMatrix(v);
+  w.writeVector(std::vector<int32_t>{1, -2, 3});
+  w.writeRng(rng);
+
+  BinaryReader r(w.buffer(), "test");
+  r.expectTag("section");
+  EXPECT_EQ(r.read<double>(), 0.1);
+  Eigen::MatrixXf m2(3, 5);
+  r.readMatrix(m2);
+  EXPECT_TRUE((m2.array() == m.array()).all());
+  Eigen::VectorXd v2;
+  r.readMatrix(v2, true);
+  EXPECT_TRUE((v2.array() == v.array()).all());
+  EXPECT_EQ(r.readVector<int32_t>(), (std::vector<int32_t>{1, -2, 3}));
+  std::mt19937_64 rng2;
+  r.readRng(rng2);
+  EXPECT_EQ(rng2(), rng());
+  EXPECT_TRUE(r.atEnd());
+}
+
+TEST(BinarySerialization, WrongTagShapeOrTruncationThrowsNamingContext)
+{
+  BinaryWriter w;
+  w.writeTag("alpha");
+  w.writeMatrix(Eigen::MatrixXf::Zero(2, 2));
+  {
+    BinaryReader r(w.buffer(), "ctx");
+    try
+    {
+      r.expectTag("beta");
+      FAIL() << "no throw";
+    }
+    catch (const SerializationError& e)
+    {
+      EXPECT_NE(std::string(e.what()).find("ctx"), std::string::npos);
+      EXPECT_NE(std::string(e.what()).find("beta"), std::string::npos);
+    }
+  }
+  {
+    BinaryReader r(w.buffer(), "ctx");
+    r.expectTag("alpha");
+    Eigen::MatrixXf wrong(3, 2);
+    EXPECT_THROW(r.readMatrix(wrong), SerializationError);
+  }
+  const std::string cut = w.buffer().substr(0, w.buffer().size() - 3);
+  BinaryReader r(cut, "ctx");
+  r.expectTag("alpha");
+  Eigen::MatrixXf m(2, 2);
+  EXPECT_THROW(r.readMatrix(m), SerializationError);
+}
+
+TEST(Container, RejectsBadMagicVersionKindTruncationAndCorruption)
+{
+  const std::string payload = "some payload bytes";
+  const std::string ok = wrapContainer("SNAKERL1", 3, "network", payload);
+  EXPECT_EQ(unwrapContainer(ok, "SNAKERL1", 3, "network", "f"), payload);
+  EXPECT_THROW(unwrapContainer(ok, "OTHERMAG", 3, "network", "f"), SerializationError);
+  EXPECT_THROW(unwrapContainer(ok, "SNAKERL1", 4, "network", "f"), SerializationError);
+  EXPECT_THROW(unwrapContainer(ok, "SNAKERL1", 3, "checkpoint", "f"), SerializationError);
+  EXPECT_THROW(unwrapContainer(ok.substr(0, ok.size() - 1), "SNAKERL1", 3, "network", "f"), SerializationError);
+  EXPECT_THROW(unwrapContainer(ok.substr(0, 5), "SNAKERL1", 3, "network", "f"), SerializationError);
+  std::string flipped = ok;
+  flipped.back() ^= 0x01;
+  EXPECT_THROW(unwrapContainer(flipped, "SNAKERL1", 3, "network", "f"), SerializationError);
+}
+
+TEST(FileIo, AtomicWriteReplacesContentAndMissingFileThrows)
+{
+  const std::string path = ::testing::TempDir() + "snake_rl_file_io_test.bin";
+  writeFileAtomic(path, "first");
+  writeFileAtomic(path, "second");
+  EXPECT_EQ(readFile(path), "second");
+  std::remove(path.c_str());
+  EXPECT_THROW(readFile(path), IoError);
+  EXPECT_THROW(writeFileAtomic("/nonexistent_dir_snake_rl/x.bin", "x"), IoError);
+}
