@@ -1,0 +1,62 @@
+# Shared by scripts/run_main.sh and scripts/run_tests.sh: installs the Debian packages the package needs
+# (only those missing), then configures and builds it with plain CMake in build/ (a catkin devel space).
+# Source it; it defines `snake_rl_setup`.
+
+SNAKE_RL_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SNAKE_RL_BUILD="${SNAKE_RL_BUILD:-$SNAKE_RL_ROOT/build}"
+
+# Everything comes from Debian 12's own ROS 1 and MuJoCo packages.
+SNAKE_RL_PACKAGES=(
+  build-essential cmake pkg-config
+  ros-core-dev catkin python3-rostest librostest-dev rosbash python3-roslaunch
+  libroscpp-dev libstd-msgs-dev libstd-srvs-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
+  libtf2-ros-dev ros-robot-state-publisher ros-message-generation ros-message-runtime
+  libmujoco-dev liburdfdom-dev liburdfdom-tools libeigen3-dev libyaml-cpp-dev
+  libgtest-dev libgmock-dev googletest
+  python3-matplotlib python3-numpy
+)
+
+snake_rl_log() { printf '\033[1m[snake_rl]\033[0m %s\n' "$*" >&2; }
+
+snake_rl_install_deps() {
+  local missing=()
+  local p
+  for p in "${SNAKE_RL_PACKAGES[@]}" "$@"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    snake_rl_log "all Debian packages present"
+    return 0
+  fi
+  local sudo=()
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { snake_rl_log "need root or sudo to install: ${missing[*]}"; return 1; }
+    sudo=(sudo)
+  fi
+  snake_rl_log "installing ${#missing[@]} Debian packages: ${missing[*]}"
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+snake_rl_build() {
+  # ROS's tools are Python 3 programs of Debian's interpreter; a pyenv or venv python3 lacks their modules.
+  export PATH="/usr/bin:/bin:$PATH"
+  snake_rl_log "configuring and building in $SNAKE_RL_BUILD"
+  cmake -S "$SNAKE_RL_ROOT" -B "$SNAKE_RL_BUILD" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release >"$SNAKE_RL_BUILD.cmake.log" 2>&1 \
+    || { cat "$SNAKE_RL_BUILD.cmake.log"; return 1; }
+  cmake --build "$SNAKE_RL_BUILD" -j"$(nproc)" "$@"
+}
+
+snake_rl_setup() {
+  snake_rl_install_deps || return 1
+  snake_rl_build "$@" || return 1
+  # catkin's setup files read unset variables: source them without `set -u`.
+  local had_u=0
+  case $- in *u*) had_u=1; set +u ;; esac
+  # shellcheck disable=SC1091
+  source "$SNAKE_RL_BUILD/devel/setup.bash"
+  [ "$had_u" -eq 1 ] && set -u
+  return 0
+}

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs every test (gtest unit suites and rostest suites).
+# Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
+# comes from catkin_test_results over the XML results.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+
+snake_rl_setup
+snake_rl_log "building tests"
+cmake --build "$SNAKE_RL_BUILD" --target tests -j"$(nproc)"
+
+# Old result files would make a failing suite look green.
+rm -rf "$SNAKE_RL_BUILD/test_results"
+snake_rl_log "running tests"
+cmake --build "$SNAKE_RL_BUILD" --target run_tests -j1 || true
+
+# catkin_test_results gives the verdict catkin users know (and catches missing result files);
+# test_summary.py prints the honest count (catkin double-counts gtest >= 1.10 files) as the closing line.
+catkin_out=$(catkin_test_results --all "$SNAKE_RL_BUILD/test_results" 2>&1) && catkin_status=0 || catkin_status=$?
+echo "$catkin_out" | grep -Ev '^(Skipping|Summary)' || true
+/usr/bin/python3 "$SNAKE_RL_ROOT/scripts/test_summary.py" "$SNAKE_RL_BUILD/test_results" && count_status=0 || count_status=$?
+if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ]; then
+  exit 1
+fi
