@@ -30,11 +30,12 @@ find_package(yaml-cpp REQUIRED)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl
+  LIBRARIES snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl snake_rl_train
   CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
 )
 
-set(SNAKE_RL_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports false maybe-uninitialized warnings inside its own AVX-512 intrinsics headers under Eigen.
+set(SNAKE_RL_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-maybe-uninitialized)
 set(SNAKE_RL_OPT)
 if(SNAKE_RL_NATIVE)
   list(APPEND SNAKE_RL_OPT -march=native)
@@ -64,8 +65,11 @@ target_include_directories(snake_rl_env PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_link_libraries(snake_rl_env PUBLIC snake_rl_mujoco)
 
 snake_rl_layer(rl PUBLIC_DEPS snake_rl_nn snake_rl_env)
+snake_rl_layer(train PUBLIC_DEPS snake_rl_rl yaml-cpp)
+# Where config/ and urdf/ are found at run time (overridable by $SNAKE_RL_DIR).
+target_compile_definitions(snake_rl_train PRIVATE SNAKE_RL_SHARE_DIR="${PROJECT_SOURCE_DIR}")
 
-set(SNAKE_RL_CORE_LIBS snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl)
+set(SNAKE_RL_CORE_LIBS snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl snake_rl_train)
 
 # ---- executables (tools) ----
 function(snake_rl_tool name source)
@@ -80,6 +84,11 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/src/tools/swimmer_demo.cpp)
   snake_rl_tool(swimmer_demo src/tools/swimmer_demo.cpp snake_rl_env)
 endif()
 
+if(EXISTS ${PROJECT_SOURCE_DIR}/src/train/agent_factory.cpp)
+  snake_rl_tool(train src/tools/train.cpp snake_rl_train)
+  snake_rl_tool(evaluate src/tools/evaluate.cpp snake_rl_train)
+endif()
+
 # ---- benchmarks (not tests) ----
 if(SNAKE_RL_BUILD_BENCHMARKS)
   if(EXISTS ${PROJECT_SOURCE_DIR}/bench/env_throughput.cpp)
@@ -89,13 +98,20 @@ endif()
 
 # ---- tests: one gtest executable per layer, fed by test/unit/<layer>/*.cpp ----
 if(CATKIN_ENABLE_TESTING)
-  foreach(layer common nn env swimmer rl)
+  # test folder -> the library it tests (which brings its own dependencies)
+  set(test_lib_common snake_rl_common)
+  set(test_lib_nn snake_rl_nn)
+  set(test_lib_env snake_rl_env)
+  set(test_lib_swimmer snake_rl_env)
+  set(test_lib_rl snake_rl_rl)
+  set(test_lib_train snake_rl_train)
+  foreach(layer common nn env swimmer rl train)
     file(GLOB test_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/${layer}/*.cpp)
     if(test_sources)
       catkin_add_gtest(snake_rl_test_${layer} ${test_sources} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
       target_compile_options(snake_rl_test_${layer} PRIVATE ${SNAKE_RL_WARNINGS})
       target_compile_definitions(snake_rl_test_${layer} PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-      target_link_libraries(snake_rl_test_${layer} ${SNAKE_RL_CORE_LIBS} gtest_main)
+      target_link_libraries(snake_rl_test_${layer} ${test_lib_${layer}} gtest_main)
     endif()
   endforeach()
 endif()

@@ -87,6 +87,8 @@ class BinaryReader
 public:
   BinaryReader(const std::string& buffer, std::string context) : data_(buffer.data()), size_(buffer.size()), context_(std::move(context)) {}
   BinaryReader(const char* data, size_t size, std::string context) : data_(data), size_(size), context_(std::move(context)) {}
+  // The reader only points at its bytes: a temporary would dangle.
+  BinaryReader(std::string&&, std::string) = delete;
 
   template <typename T>
   T read()
@@ -145,7 +147,9 @@ public:
       fail("negative matrix size");
     if (resize)
     {
-      need(static_cast<size_t>(rows) * static_cast<size_t>(cols) * sizeof(Scalar), "matrix");
+      // Checked without overflow: a corrupt size near 2^32 x 2^32 must not wrap around.
+      if (cols != 0 && static_cast<uint64_t>(rows) > (size_ - pos_) / sizeof(Scalar) / static_cast<uint64_t>(cols))
+        fail("matrix of " + std::to_string(rows) + "x" + std::to_string(cols) + " exceeds the data");
       m.resize(rows, cols);
     }
     else if (rows != m.rows() || cols != m.cols())

@@ -1,0 +1,103 @@
+// The MuJoCo swimmer as an Env: gym's Swimmer (3 links) or an N-link snake, built from a URDF. Also the
+// physics core of the ROS sim node, which needs the model, the data and the accessors below.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "snake_rl/common/random.h"
+#include "snake_rl/env/env.h"
+#include "snake_rl/env/mujoco_ptr.h"
+#include "snake_rl/env/robot_model.h"
+#include "snake_rl/env/swimmer_params.h"
+#include "snake_rl/env/swimmer_task.h"
+
+namespace snake_rl::env
+{
+/// Episodes: reset(seed) puts the model at its initial pose plus uniform(-scale, scale) noise on every qpos
+/// and qvel; step(action) sets ctrl = action (MuJoCo clamps it to ctrlrange), runs frame_skip physics steps
+/// and returns SwimmerTask's observation and reward. There is no terminal state; `truncated` comes at
+/// params.max_episode_steps (1000: gym's TimeLimit, so no TimeLimit wrapper is needed for the swimmer).
+///
+/// Divergence: if the physics blows up (MuJoCo's bad-qpos/qvel/qacc warnings, which also make MuJoCo reset
+/// the data, or a non-finite state), the step returns truncated = true, reward 0 and the observation of the
+/// model's initial pose (finite, so nothing downstream is poisoned); divergences() counts such episodes. The
+/// caller resets as after any truncation. Steps after truncation keep simulating (gym leaves them undefined);
+/// before the first reset the env sits at the initial pose at rest, RNG seeded with params.seed.
+class Swimmer : public Env
+{
+public:
+  /// Reads the URDF (ModelError on a bad file) and compiles the model; params are validated (InvalidArgument).
+  explicit Swimmer(const std::string& urdf_path, const SwimmerParams& params = SwimmerParams());
+  explicit Swimmer(const RobotModel& robot, const SwimmerParams& params = SwimmerParams());
+  ~Swimmer() override;
+
+  Swimmer(const Swimmer&) = delete;
+  Swimmer& operator=(const Swimmer&) = delete;
+
+  // ---- Env ----
+  std::string name() const override { return name_; }
+  const Space& observationSpace() const override { return observation_space_; }
+  const Space& actionSpace() const override { return action_space_; }
+  Eigen::VectorXd reset(std::optional<uint64_t> seed = std::nullopt) override;
+  /// Throws InvalidArgument naming the index for an action of the wrong size, NaN or Inf.
+  StepResult step(const Eigen::VectorXd& action) override;
+  /// qpos, qvel, act, qacc_warmstart, time, step counter, divergence count, RNG: continues bit-exactly.
+  void saveState(BinaryWriter& out) const override;
+  /// Throws SerializationError if the state belongs to a model of another size.
+  void loadState(BinaryReader& in) override;
+
+  // ---- for the ROS sim node and tools ----
+  const mjModel* model() const { return model_.get(); }
+  const mjData* data() const { return data_.get(); }
+  const RobotModel& robot() const { return robot_; }
+  const SwimmerParams& params() const { return params_; }
+  const SwimmerTask& task() const { return task_; }
+
+  int numJoints() const { return task_.numJoints(); }                          // actuated joints = nu
+  const std::vector<std::string>& jointNames() const { return joint_names_; }  // (nu) URDF order
+  const Eigen::VectorXd& jointLower() const { return joint_lower_; }           // (nu) rad
+  const Eigen::VectorXd& jointUpper() const { return joint_upper_; }           // (nu) rad
+  Eigen::VectorXd jointPositions() const;                                      // (nu) rad, qpos[3:]
+  Eigen::VectorXd jointVelocities() const;                                     // (nu) rad/s, qvel[3:]
+  /// (nu) N m, the torque the motors applied in the last physics step: gear * clamp(ctrl, ctrlrange).
+  Eigen::VectorXd appliedEffort() const;
+  /// Head frame pose in the world: x, y (m), yaw (rad) = qpos[0..2].
+  Eigen::Vector3d basePose() const;
+  /// Body id of the head link (its xpos/xquat are the head frame, for odom and tf).
+  int headBodyId() const { return head_body_id_; }
+
+  double simTime() const;                                         // s, mjData::time (0 at reset)
+  double controlPeriod() const { return task_.controlPeriod(); }  // s, timestep * frame_skip
+  int stepCount() const { return steps_; }                        // steps in the current episode
+  int divergences() const { return divergences_; }                // episodes cut by divergence, ever
+
+  /// Changes the fluid at run time (MuJoCo reads opt.viscosity and opt.density every step).
+  void setFluid(double viscosity, double density);
+
+private:
+  /// MuJoCo's bad qpos/qvel/qacc warnings in the data (mj_resetData zeroes them).
+  int badStateWarnings() const;
+
+  std::string name_;
+  RobotModel robot_;
+  SwimmerParams params_;
+  MjModelPtr model_;  // before task_: a bad robot fails with the builder's ModelError first
+  MjDataPtr data_;
+  SwimmerTask task_;
+  Space observation_space_;
+  Space action_space_;
+  std::vector<std::string> joint_names_;
+  Eigen::VectorXd joint_lower_;
+  Eigen::VectorXd joint_upper_;
+  int head_body_id_ = -1;
+  Rng rng_;
+  int steps_ = 0;
+  int divergences_ = 0;
+};
+
+}  // namespace snake_rl::env

@@ -1,0 +1,37 @@
+// Checkpoint files: one self-checking file per checkpoint (magic, format version, kind, size, CRC-32) that
+// holds the run's spec (algorithm, env, seed, effective config) and everything to continue it exactly
+// (trainer counters and in-flight episode, env state, agent state). Written atomically.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace snake_rl::train
+{
+class Trainer;
+
+constexpr uint32_t kCheckpointVersion = 1;
+
+/// What a run is: enough to rebuild its env, agent and trainer from nothing.
+struct RunSpec
+{
+  std::string algorithm;
+  std::string env;
+  uint64_t seed = 0;
+  std::string config_yaml;  // the effective config (every key, defaults filled in)
+  int observation_dim = 0;
+  int action_dim = 0;
+};
+
+/// Writes spec + trainer state to `path` (temp file, fsync, rename).
+void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer& trainer);
+
+/// Reads and verifies a checkpoint file and returns its spec; the payload stays in `payload_out` (if given)
+/// for loadCheckpointInto(). Throws SerializationError / IoError naming the path.
+RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out = nullptr);
+
+/// Loads the state of a verified payload into `trainer`, which must have been built from the same spec.
+/// Throws on mismatch; a trainer that threw may be half-loaded, so load into a fresh one and swap.
+void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer);
+
+}  // namespace snake_rl::train

@@ -1,0 +1,74 @@
+// A training session: everything a run needs, built from options the CLI or the ROS policy node collects.
+// It resolves the config (default file, --config, --set overrides, CLI flags), builds the envs, agent and
+// trainer, owns the run directory and its CSV logs, and saves and loads checkpoints. Loading builds a fresh
+// trainer and swaps it in only when the whole file loaded, so a bad file leaves the running one untouched.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "snake_rl/train/checkpoint.h"
+#include "snake_rl/train/run_config.h"
+#include "snake_rl/train/run_directory.h"
+#include "snake_rl/train/trainer.h"
+
+namespace snake_rl::train
+{
+struct SessionOptions
+{
+  std::string algorithm;                 // required unless resuming
+  std::string env;                       // required unless resuming
+  std::string config_path;               // empty: config/<algorithm>_<env>.yaml if it exists
+  std::string config_text;               // YAML overrides as text (the ROS start service), applied after the file
+  std::vector<std::string> overrides;    // "section.key=value", applied last
+  std::optional<uint64_t> total_steps;   // --steps
+  std::optional<uint64_t> total_episodes;  // --episodes
+  std::optional<uint64_t> checkpoint_every;
+  uint64_t seed = 0;
+  std::string out;                       // run directory
+  bool force = false;                    // allow a non-empty run directory
+  std::string resume;                    // checkpoint to continue from
+};
+
+class Session
+{
+public:
+  explicit Session(const SessionOptions& options);
+
+  Trainer& trainer() { return *trainer_; }
+  const Trainer& trainer() const { return *trainer_; }
+  RunDirectory& directory() { return *dir_; }
+  const RunSpec& spec() const { return spec_; }
+  const RunConfig& config() const { return config_; }
+
+  /// Saves OUT/checkpoints/<name>.ckpt and returns its path; `name` must be a plain file name.
+  std::string saveCheckpoint(const std::string& name) const;
+
+  /// Replaces the trainer's state by a checkpoint of the same algorithm and dimensions; on any error the
+  /// current trainer is untouched and the error is thrown.
+  void loadCheckpoint(const std::string& path);
+
+  /// Runs the final evaluation (logged to evaluations.csv) and writes checkpoints/final.ckpt.
+  EvalResult finish();
+
+  /// Effective config text as written to OUT/config.yaml.
+  const std::string& effectiveConfig() const { return spec_.config_yaml; }
+
+private:
+  std::unique_ptr<Trainer> buildTrainer() const;
+  void attachHooks();
+
+  RunConfig config_;
+  RunSpec spec_;
+  std::unique_ptr<RunDirectory> dir_;
+  std::unique_ptr<Trainer> trainer_;
+};
+
+/// Builds a trainer for a checkpoint's spec (optionally on another env of the same dimensions) and loads
+/// it; for evaluation without a run directory. `eval_seed` seeds the evaluation episodes.
+std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
+                                                  uint64_t eval_seed, RunSpec* spec_out = nullptr);
+
+}  // namespace snake_rl::train

@@ -1,0 +1,246 @@
+// The swimmer env: MuJoCo physics from the URDF-built model, SwimmerTask's observation and reward.
+#include "snake_rl/env/swimmer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+
+#include "snake_rl/common/serialization.h"
+#include "snake_rl/env/mjcf_builder.h"
+
+namespace snake_rl::env
+{
+namespace
+{
+constexpr const char* kStateTag = "snake_rl.env.Swimmer/1";
+
+// MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the working directory (the repo, a run
+// directory); ours prints to stderr only. Installed once, and only if the process has not set its own.
+void warningToStderr(const char* msg)
+{
+  std::fprintf(stderr, "MuJoCo warning: %s\n", msg);
+}
+
+void installWarningHandler()
+{
+  static std::once_flag once;
+  std::call_once(once,
+                 []
+                 {
+                   if (!mju_user_warning)
+                     mju_user_warning = warningToStderr;
+                 });
+}
+
+bool allFinite(const mjtNum* x, int n)
+{
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(x[i]))
+      return false;
+  return true;
+}
+}  // namespace
+
+Swimmer::Swimmer(const std::string& urdf_path, const SwimmerParams& params) : Swimmer(loadRobotModel(urdf_path), params)
+{
+}
+
+Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
+  : name_("Swimmer(" + robot.name + ")"),
+    robot_(robot),
+    params_(params),
+    model_(buildSwimmerModel(robot, params)),
+    task_(robot.numJoints(), params),
+    rng_(params.seed)
+{
+  installWarningHandler();
+  data_.reset(mj_makeData(model_.get()));
+  if (!data_)
+    throw ModelError(robot_.source + ": mj_makeData failed");
+  const mjModel* m = model_.get();
+  if (m->nq != task_.nq() || m->nv != task_.nv() || m->nu != task_.numJoints())
+    throw ModelError(robot_.source + ": compiled model has nq " + std::to_string(m->nq) + ", nv " +
+                     std::to_string(m->nv) + ", nu " + std::to_string(m->nu) + ", expected " +
+                     std::to_string(task_.nq()) + ", " + std::to_string(task_.nv()) + ", " +
+                     std::to_string(task_.numJoints()));
+  observation_space_ = task_.observationSpace();
+  action_space_ = task_.actionSpace();
+  joint_lower_.resize(robot_.numJoints());
+  joint_upper_.resize(robot_.numJoints());
+  for (int i = 0; i < robot_.numJoints(); ++i)
+  {
+    joint_names_.push_back(robot_.joints[i].name);
+    joint_lower_[i] = robot_.joints[i].lower;
+    joint_upper_[i] = robot_.joints[i].upper;
+  }
+  head_body_id_ = mj_name2id(m, mjOBJ_BODY, robot_.links.front().name.c_str());
+  // A valid state before the first reset: the initial pose at rest.
+  mj_forward(m, data_.get());
+}
+
+Swimmer::~Swimmer() = default;
+
+int Swimmer::badStateWarnings() const
+{
+  const mjData* d = data_.get();
+  return d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADQACC].number;
+}
+
+Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
+{
+  if (seed)
+    rng_.seed(*seed);
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  mj_resetData(m, d);
+  // gym's order: all qpos draws, then all qvel draws.
+  const double s = params_.reset_noise_scale;
+  for (int i = 0; i < m->nq; ++i)
+    d->qpos[i] = m->qpos0[i] + uniform(rng_, -s, s);
+  for (int i = 0; i < m->nv; ++i)
+    d->qvel[i] = uniform(rng_, -s, s);
+  mj_forward(m, d);
+  steps_ = 0;
+  Eigen::VectorXd obs(task_.observationSize());
+  task_.observe(d->qpos, d->qvel, obs.data());
+  return obs;
+}
+
+StepResult Swimmer::step(const Eigen::VectorXd& action)
+{
+  checkAction(action_space_, action, name_);
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  for (int i = 0; i < m->nu; ++i)
+    d->ctrl[i] = action[i];
+  const double x_before = d->qpos[0];
+  const int warnings_before = badStateWarnings();
+  for (int k = 0; k < params_.frame_skip; ++k)
+    mj_step(m, d);
+  ++steps_;
+
+  StepResult result;
+  result.observation.resize(task_.observationSize());
+  // MuJoCo resets the data itself on a bad qpos/qvel/qacc and only counts a warning, so the warnings are
+  // the primary signal; the finiteness check catches what slipped through within the last step.
+  if (badStateWarnings() != warnings_before || !allFinite(d->qpos, m->nq) || !allFinite(d->qvel, m->nv))
+  {
+    ++divergences_;
+    mj_resetData(m, d);
+    mj_forward(m, d);
+    task_.observe(d->qpos, d->qvel, result.observation.data());
+    result.reward = 0.0;
+    result.truncated = true;
+    return result;
+  }
+  task_.observe(d->qpos, d->qvel, result.observation.data());
+  result.reward = task_.reward(x_before, d->qpos[0], action);
+  result.terminated = task_.terminated();
+  result.truncated = task_.truncated(steps_);
+  return result;
+}
+
+void Swimmer::saveState(BinaryWriter& out) const
+{
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  out.writeTag(kStateTag);
+  out.write<int32_t>(m->nq);
+  out.write<int32_t>(m->nv);
+  out.write<int32_t>(m->na);
+  out.write<int32_t>(m->nu);
+  out.writeBytes(d->qpos, sizeof(mjtNum) * m->nq);
+  out.writeBytes(d->qvel, sizeof(mjtNum) * m->nv);
+  out.writeBytes(d->act, sizeof(mjtNum) * m->na);
+  // The constraint solver (joint limits) starts from the warm start: without it the steps after a load
+  // differ in the last bits while limits are active (the save/load test saves in such a state).
+  out.writeBytes(d->qacc_warmstart, sizeof(mjtNum) * m->nv);
+  out.writeBytes(d->ctrl, sizeof(mjtNum) * m->nu);
+  out.write<double>(d->time);
+  out.write<int32_t>(steps_);
+  out.write<int32_t>(divergences_);
+  out.writeRng(rng_);
+}
+
+void Swimmer::loadState(BinaryReader& in)
+{
+  const mjModel* m = model_.get();
+  in.expectTag(kStateTag);
+  const auto nq = in.read<int32_t>();
+  const auto nv = in.read<int32_t>();
+  const auto na = in.read<int32_t>();
+  const auto nu = in.read<int32_t>();
+  if (nq != m->nq || nv != m->nv || na != m->na || nu != m->nu)
+    in.fail(name_ + ": state of a model with nq " + std::to_string(nq) + ", nv " + std::to_string(nv) + ", na " +
+            std::to_string(na) + ", nu " + std::to_string(nu) + "; this model has " + std::to_string(m->nq) + ", " +
+            std::to_string(m->nv) + ", " + std::to_string(m->na) + ", " + std::to_string(m->nu));
+  // Read everything before touching the simulation, so a truncated buffer leaves the env as it was.
+  std::vector<mjtNum> qpos(nq), qvel(nv), act(na), warmstart(nv), ctrl(nu);
+  in.readBytes(qpos.data(), sizeof(mjtNum) * nq);
+  in.readBytes(qvel.data(), sizeof(mjtNum) * nv);
+  in.readBytes(act.data(), sizeof(mjtNum) * na);
+  in.readBytes(warmstart.data(), sizeof(mjtNum) * nv);
+  in.readBytes(ctrl.data(), sizeof(mjtNum) * nu);
+  const auto time = in.read<double>();
+  const auto steps = in.read<int32_t>();
+  const auto divergences = in.read<int32_t>();
+  Rng rng;
+  in.readRng(rng);
+
+  mjData* d = data_.get();
+  mj_resetData(m, d);
+  std::copy(qpos.begin(), qpos.end(), d->qpos);
+  std::copy(qvel.begin(), qvel.end(), d->qvel);
+  std::copy(act.begin(), act.end(), d->act);
+  std::copy(ctrl.begin(), ctrl.end(), d->ctrl);
+  d->time = time;
+  mj_forward(m, d);
+  // After mj_forward, in case it touches the warm start.
+  std::copy(warmstart.begin(), warmstart.end(), d->qacc_warmstart);
+  steps_ = steps;
+  divergences_ = divergences;
+  rng_ = rng;
+}
+
+Eigen::VectorXd Swimmer::jointPositions() const
+{
+  return Eigen::Map<const Eigen::VectorXd>(data_->qpos + 3, model_->nu);
+}
+
+Eigen::VectorXd Swimmer::jointVelocities() const
+{
+  return Eigen::Map<const Eigen::VectorXd>(data_->qvel + 3, model_->nu);
+}
+
+Eigen::VectorXd Swimmer::appliedEffort() const
+{
+  // actuator_force is in actuator space (the clamped ctrl for a motor); the joint torque is gear times that.
+  Eigen::VectorXd effort(model_->nu);
+  for (int i = 0; i < model_->nu; ++i)
+    effort[i] = data_->actuator_force[i] * model_->actuator_gear[6 * i];
+  return effort;
+}
+
+Eigen::Vector3d Swimmer::basePose() const
+{
+  return Eigen::Vector3d(data_->qpos[0], data_->qpos[1], data_->qpos[2]);
+}
+
+double Swimmer::simTime() const
+{
+  return data_->time;
+}
+
+void Swimmer::setFluid(double viscosity, double density)
+{
+  if (!std::isfinite(viscosity) || viscosity < 0 || !std::isfinite(density) || density < 0)
+    throw InvalidArgument(name_ + ": setFluid needs finite, non-negative viscosity and density, got " +
+                          std::to_string(viscosity) + " and " + std::to_string(density));
+  model_->opt.viscosity = viscosity;
+  model_->opt.density = density;
+  params_.viscosity = viscosity;
+  params_.density = density;
+}
+
+}  // namespace snake_rl::env

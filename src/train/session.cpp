@@ -1,0 +1,200 @@
+// Training sessions: config resolution, construction, checkpoints.
+#include "snake_rl/train/session.h"
+
+#include "snake_rl/common/file_io.h"
+#include "snake_rl/train/config.h"
+
+namespace snake_rl::train
+{
+namespace
+{
+// Evaluation episodes use seeds far from the training seed's stream.
+constexpr uint64_t kEvalSeedOffset = 1000003;
+
+/// Merges `overlay` into `base`, map by map (scalars and lists replace).
+void mergeYaml(YAML::Node base, const YAML::Node& overlay)
+{
+  if (!overlay || overlay.IsNull())
+    return;
+  for (const auto& kv : overlay)
+  {
+    const std::string key = kv.first.as<std::string>();
+    if (kv.second.IsMap() && base[key] && base[key].IsMap())
+      mergeYaml(base[key], kv.second);
+    else
+      base[key] = kv.second;
+  }
+}
+
+RunConfig resolveConfig(const SessionOptions& o, const RunSpec* resumed)
+{
+  YAML::Node root;
+  std::string source;
+  if (resumed)
+  {
+    root = parseYaml(resumed->config_yaml, "checkpoint config");
+    source = "checkpoint config";
+  }
+  else
+  {
+    if (o.algorithm.empty() || o.env.empty())
+      throw InvalidArgument("an algorithm and an env are required");
+    const std::string path = o.config_path.empty() ? defaultConfigPath(o.algorithm, o.env) : o.config_path;
+    root = path.empty() ? YAML::Node(YAML::NodeType::Map) : parseYaml(readFile(path), path);
+    source = path.empty() ? "built-in defaults" : path;
+    if (!root.IsMap() && !root.IsNull())
+      throw ConfigError(source + ": expected a map at the top level");
+    if (root.IsNull())
+      root = YAML::Node(YAML::NodeType::Map);
+  }
+  if (!o.config_text.empty())
+  {
+    const YAML::Node extra = parseYaml(o.config_text, "config overrides");
+    if (!extra.IsNull() && !extra.IsMap())
+      throw ConfigError("config overrides: expected a map");
+    mergeYaml(root, extra);
+  }
+  for (const auto& s : o.overrides)
+    applyOverride(root, s);
+  for (const auto* key : {"algorithm", "env"})
+  {
+    const std::string& cli = std::string(key) == "algorithm" ? o.algorithm : o.env;
+    if (cli.empty())
+      continue;
+    if (root[key] && root[key].IsScalar() && root[key].Scalar() != cli)
+      throw ConfigError(source + ": " + key + " is '" + root[key].Scalar() + "' but '" + cli + "' was asked for");
+    root[key] = cli;
+  }
+  RunConfig cfg = parseRunConfig(root, source);
+  if (cfg.algorithm.empty() || cfg.env.empty())
+    throw ConfigError(source + ": algorithm and env must be set");
+  if (o.total_steps)
+  {
+    cfg.trainer.total_steps = *o.total_steps;
+    if (!o.total_episodes)
+      cfg.trainer.total_episodes = 0;
+  }
+  if (o.total_episodes)
+  {
+    cfg.trainer.total_episodes = *o.total_episodes;
+    if (!o.total_steps)
+      cfg.trainer.total_steps = 0;
+  }
+  if (o.checkpoint_every)
+    cfg.trainer.checkpoint_every = *o.checkpoint_every;
+  return cfg;
+}
+}  // namespace
+
+Session::Session(const SessionOptions& options)
+{
+  std::string payload;
+  RunSpec resumed;
+  if (!options.resume.empty())
+  {
+    resumed = readCheckpointSpec(options.resume, &payload);
+    if (!options.algorithm.empty() && options.algorithm != resumed.algorithm)
+      throw InvalidArgument("checkpoint '" + options.resume + "' is a " + resumed.algorithm + " run, not " +
+                            options.algorithm);
+  }
+  config_ = resolveConfig(options, options.resume.empty() ? nullptr : &resumed);
+  spec_.algorithm = config_.algorithm;
+  spec_.env = config_.env;
+  spec_.seed = options.resume.empty() ? options.seed : resumed.seed;
+
+  // Build once to learn the dims and the agent's effective config, then write the run directory.
+  {
+    env::EnvPtr probe = makeEnv(config_, spec_.seed);
+    std::string agent_yaml;
+    makeAgent(config_, probe->observationSpace(), probe->actionSpace(), spec_.seed, &agent_yaml);
+    spec_.config_yaml = config_.toYaml(agent_yaml);
+    spec_.observation_dim = probe->observationSpace().dim();
+    spec_.action_dim = probe->actionSpace().isDiscrete() ? probe->actionSpace().n : probe->actionSpace().dim();
+  }
+  trainer_ = buildTrainer();
+  if (!options.resume.empty())
+  {
+    if (resumed.observation_dim != spec_.observation_dim || resumed.action_dim != spec_.action_dim)
+      throw SerializationError(options.resume + ": checkpoint dims do not match the env");
+    loadCheckpointInto(payload, options.resume, *trainer_);
+  }
+  if (options.out.empty())
+    throw InvalidArgument("an output directory (--out) is required");
+  dir_ = std::make_unique<RunDirectory>(options.out, options.force);
+  dir_->writeConfig(spec_.config_yaml);
+  attachHooks();
+}
+
+std::unique_ptr<Trainer> Session::buildTrainer() const
+{
+  env::EnvPtr env = makeEnv(config_, spec_.seed);
+  env::EnvPtr eval_env = makeEnv(config_, spec_.seed + kEvalSeedOffset);
+  rl::AgentPtr agent = makeAgent(config_, env->observationSpace(), env->actionSpace(), spec_.seed);
+  return std::make_unique<Trainer>(std::move(env), std::move(eval_env), std::move(agent), config_.trainer, spec_.seed,
+                                   spec_.seed + kEvalSeedOffset);
+}
+
+void Session::attachHooks()
+{
+  trainer_->on_episode = [this](const EpisodeRecord& rec) { dir_->logEpisode(rec); };
+  trainer_->on_evaluation = [this](const EvalResult& r) { dir_->logEvaluation(r); };
+  trainer_->on_checkpoint_due = [this](uint64_t step) { saveCheckpoint("step_" + std::to_string(step)); };
+}
+
+std::string Session::saveCheckpoint(const std::string& name) const
+{
+  const std::string path = dir_->checkpointPath(name);
+  train::saveCheckpoint(path, spec_, *trainer_);
+  return path;
+}
+
+void Session::loadCheckpoint(const std::string& path)
+{
+  std::string payload;
+  const RunSpec other = readCheckpointSpec(path, &payload);
+  if (other.algorithm != spec_.algorithm)
+    throw SerializationError(path + ": holds a " + other.algorithm + " agent, this run is " + spec_.algorithm);
+  if (other.observation_dim != spec_.observation_dim || other.action_dim != spec_.action_dim)
+    throw SerializationError(path + ": dimensions (obs " + std::to_string(other.observation_dim) + ", act " +
+                             std::to_string(other.action_dim) + ") do not match this run's (obs " +
+                             std::to_string(spec_.observation_dim) + ", act " + std::to_string(spec_.action_dim) + ")");
+  std::unique_ptr<Trainer> fresh = buildTrainer();
+  loadCheckpointInto(payload, path, *fresh);
+  fresh->mutableConfig() = trainer_->config();
+  trainer_ = std::move(fresh);
+  attachHooks();
+}
+
+EvalResult Session::finish()
+{
+  EvalResult result = trainer_->evaluate(std::max(1, trainer_->config().eval_episodes), true);
+  dir_->logEvaluation(result);
+  saveCheckpoint("final");
+  return result;
+}
+
+std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
+                                                  uint64_t eval_seed, RunSpec* spec_out)
+{
+  std::string payload;
+  const RunSpec spec = readCheckpointSpec(checkpoint, &payload);
+  RunConfig config = parseRunConfig(parseYaml(spec.config_yaml, checkpoint + " (config)"), checkpoint);
+  env::EnvPtr env = makeEnv(config, spec.seed);
+  RunConfig eval_config = config;
+  if (!env_override.empty())
+    eval_config.env = env_override;
+  env::EnvPtr eval_env = makeEnv(eval_config, eval_seed);
+  if (eval_env->observationSpace().dim() != env->observationSpace().dim() ||
+      eval_env->actionSpace().dim() != env->actionSpace().dim())
+    throw InvalidArgument("env '" + env_override + "' has other dimensions than the checkpoint's env '" + spec.env + "'");
+  rl::AgentPtr agent = makeAgent(config, env->observationSpace(), env->actionSpace(), spec.seed);
+  auto trainer = std::make_unique<Trainer>(std::move(env), std::move(eval_env), std::move(agent), config.trainer,
+                                           spec.seed, eval_seed);
+  loadCheckpointInto(payload, checkpoint, *trainer);
+  trainer->setEvalSeed(eval_seed);
+  if (spec_out)
+    *spec_out = spec;
+  return trainer;
+}
+
+}  // namespace snake_rl::train
