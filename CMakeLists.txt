@@ -16,7 +16,8 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(SNAKE_RL_NATIVE "Optimize for the build machine's CPU (-march=native)" ON)
 option(SNAKE_RL_BUILD_BENCHMARKS "Build the benchmarks in bench/" ON)
 
-find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros)
+find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
+  message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Debian's mujocoConfig.cmake names /usr/include/libqhull_r/ as an include path, which exists only with
 # libqhull-dev; we need just the header and the library, so we find those directly.
@@ -28,10 +29,12 @@ target_link_libraries(snake_rl_mujoco INTERFACE ${MUJOCO_LIBRARY})
 find_package(urdfdom REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
+include(cmake/ros_interface.cmake)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl snake_rl_train
-  CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
+  CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros message_runtime
 )
 
 # GCC 12 reports false maybe-uninitialized warnings inside its own AVX-512 intrinsics headers under Eigen.
@@ -115,6 +118,8 @@ if(CATKIN_ENABLE_TESTING)
     endif()
   endforeach()
 endif()
+
+include(cmake/ros_nodes.cmake)
 
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(TARGETS ${SNAKE_RL_CORE_LIBS}

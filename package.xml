@@ -24,6 +24,8 @@
   <depend>yaml-cpp</depend>
   <depend>mujoco</depend>
 
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
 
   <test_depend>rostest</test_depend>

@@ -1,0 +1,1 @@
+# ROS messages and services of snake_rl (msg/, srv/). Included before catkin_package(), as catkin requires.
