@@ -1,0 +1,60 @@
+// The uniform random policy.
+#include "snake_rl/rl/random_agent.h"
+
+#include "snake_rl/common/serialization.h"
+
+namespace snake_rl::rl
+{
+RandomAgent::RandomAgent(const env::Space& action_space, uint64_t seed)
+  : action_space_(action_space), rng_(seed), eval_rng_(seed ^ 0x9E3779B97F4A7C15ULL)
+{
+  if (!action_space_.isDiscrete() && !(action_space_.low.allFinite() && action_space_.high.allFinite()))
+    throw InvalidArgument("RandomAgent: a box action space needs finite bounds");
+}
+
+Eigen::VectorXd RandomAgent::draw(Rng& rng) const
+{
+  if (action_space_.isDiscrete())
+    return Eigen::VectorXd::Constant(1, static_cast<double>(uniformIndex(rng, action_space_.n)));
+  Eigen::VectorXd a(action_space_.dim());
+  for (Eigen::Index i = 0; i < a.size(); ++i)
+    a[i] = uniform(rng, action_space_.low[i], action_space_.high[i]);
+  return a;
+}
+
+Eigen::VectorXd RandomAgent::act(const Eigen::VectorXd& /*obs*/, bool explore)
+{
+  return draw(explore ? rng_ : eval_rng_);
+}
+
+void RandomAgent::observe(const Eigen::VectorXd&, const Eigen::VectorXd&, double, const Eigen::VectorXd&, bool, bool)
+{
+  ++steps_;
+}
+
+void RandomAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
+{
+  out.writeTag("random");
+  out.write<int32_t>(action_space_.dim());
+  out.write<uint64_t>(steps_);
+  out.writeRng(rng_);
+  out.writeRng(eval_rng_);
+}
+
+void RandomAgent::load(BinaryReader& in)
+{
+  in.expectTag("random");
+  const auto dim = in.read<int32_t>();
+  if (dim != action_space_.dim())
+    in.fail("random agent for " + std::to_string(dim) + " action dims, this one has " +
+            std::to_string(action_space_.dim()));
+  const auto steps = in.read<uint64_t>();
+  Rng rng, eval_rng;
+  in.readRng(rng);
+  in.readRng(eval_rng);
+  steps_ = steps;
+  rng_ = rng;
+  eval_rng_ = eval_rng;
+}
+
+}  // namespace snake_rl::rl

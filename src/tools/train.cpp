@@ -1,0 +1,149 @@
+// `train`: headless training without a ROS master.
+//
+//   train --algorithm {dqn,ddpg,ppo} --env {cartpole,pendulum,swimmer,<urdf>} [--config F] [--set k=v]...
+//         (--steps N | --episodes N) --seed S --out DIR [--checkpoint-every N] [--resume CKPT] [--force] [--quiet]
+//
+// Writes OUT/config.yaml, OUT/episodes.csv, OUT/evaluations.csv, OUT/checkpoints/{step_N,final}.ckpt and
+// prints `mean_return: X` and `std_return: Y` of the final deterministic evaluation.
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/train/session.h"
+
+namespace
+{
+volatile std::sig_atomic_t g_interrupted = 0;
+void onSignal(int) { g_interrupted = 1; }
+
+const char* const kUsage =
+    "usage: train --algorithm {dqn,ddpg,ppo} --env {cartpole,pendulum,swimmer,<path.urdf>}\n"
+    "             (--steps N | --episodes N) --seed S --out DIR\n"
+    "             [--config FILE] [--set section.key=value]... [--checkpoint-every N]\n"
+    "             [--resume CKPT] [--force] [--quiet]\n"
+    "Without --config the package's config/<algorithm>_<env>.yaml is used when it exists.\n";
+
+uint64_t parseCount(const std::string& flag, const std::string& text)
+{
+  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+    throw snake_rl::InvalidArgument(flag + " expects a non-negative integer, got '" + text + "'");
+  try
+  {
+    return std::stoull(text);
+  }
+  catch (const std::exception&)
+  {
+    throw snake_rl::InvalidArgument(flag + ": '" + text + "' is out of range");
+  }
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  snake_rl::train::SessionOptions o;
+  bool quiet = false;
+  bool have_seed = false;
+  try
+  {
+    for (int i = 1; i < argc; ++i)
+    {
+      const std::string a = argv[i];
+      auto value = [&]() -> std::string {
+        if (i + 1 >= argc)
+          throw snake_rl::InvalidArgument(a + " needs a value");
+        return argv[++i];
+      };
+      if (a == "--help" || a == "-h")
+      {
+        std::cout << kUsage;
+        return 0;
+      }
+      else if (a == "--algorithm")
+        o.algorithm = value();
+      else if (a == "--env")
+        o.env = value();
+      else if (a == "--config")
+        o.config_path = value();
+      else if (a == "--set")
+        o.overrides.push_back(value());
+      else if (a == "--steps")
+        o.total_steps = parseCount(a, value());
+      else if (a == "--episodes")
+        o.total_episodes = parseCount(a, value());
+      else if (a == "--seed")
+      {
+        o.seed = parseCount(a, value());
+        have_seed = true;
+      }
+      else if (a == "--out")
+        o.out = value();
+      else if (a == "--checkpoint-every")
+        o.checkpoint_every = parseCount(a, value());
+      else if (a == "--resume")
+        o.resume = value();
+      else if (a == "--force")
+        o.force = true;
+      else if (a == "--quiet")
+        quiet = true;
+      else
+        throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
+    }
+    if (o.resume.empty() && (o.algorithm.empty() || o.env.empty()))
+      throw snake_rl::InvalidArgument("--algorithm and --env are required");
+    if (o.out.empty())
+      throw snake_rl::InvalidArgument("--out is required");
+    if (o.resume.empty() && !have_seed)
+      throw snake_rl::InvalidArgument("--seed is required");
+    if (o.resume.empty() && !o.total_steps && !o.total_episodes)
+      throw snake_rl::InvalidArgument("one of --steps or --episodes is required");
+  }
+  catch (const snake_rl::Error& e)
+  {
+    std::cerr << "train: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+
+  try
+  {
+    snake_rl::train::Session session(o);
+    auto& trainer = session.trainer();
+    std::cerr << "train: " << session.spec().algorithm << " on " << session.spec().env << ", seed "
+              << session.spec().seed << ", run directory " << session.directory().path() << "\n";
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    snake_rl::train::ProgressLine progress(trainer.config().progress_interval, !quiet);
+    progress.update(trainer);
+    while (!trainer.done() && !g_interrupted)
+    {
+      trainer.step();
+      progress.update(trainer);
+    }
+    progress.finish(trainer);
+    if (g_interrupted)
+    {
+      const std::string path = session.saveCheckpoint("interrupted");
+      std::cerr << "train: interrupted at step " << trainer.state().step << "; resume with --resume " << path << "\n";
+      return 130;
+    }
+    const auto result = session.finish();
+    std::cout << "steps: " << trainer.state().step << "\n"
+              << "episodes: " << trainer.state().episode << "\n"
+              << "mean_return: " << result.mean_return << "\n"
+              << "std_return: " << result.std_return << "\n"
+              << "run_dir: " << session.directory().path() << "\n"
+              << "checkpoint: " << session.directory().checkpointPath("final") << "\n";
+    return 0;
+  }
+  catch (const snake_rl::Error& e)
+  {
+    std::cerr << "train: error: " << e.what() << "\n";
+    return 1;
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "train: unexpected error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,139 @@
+// The YAML binding: strict keys and types, overrides, the run config's sections.
+#include <gtest/gtest.h>
+
+#include "snake_rl/train/config.h"
+#include "snake_rl/train/run_config.h"
+
+using namespace snake_rl;
+using namespace snake_rl::train;
+
+namespace
+{
+struct ToyConfig
+{
+  double gamma = 0.99;
+  int batch_size = 32;
+  uint64_t steps = 10;
+  bool dueling = false;
+  std::string mode = "learned";
+  std::vector<int> hidden{64, 64};
+
+  template <class V>
+  void visit(V& v)
+  {
+    v("gamma", gamma, "discount");
+    v("batch_size", batch_size, "batch");
+    v("steps", steps, "steps");
+    v("dueling", dueling, "dueling head");
+    v("mode", mode, "std mode");
+    v("hidden", hidden, "hidden sizes");
+  }
+};
+
+std::string errorOf(const std::string& yaml)
+{
+  ToyConfig cfg;
+  try
+  {
+    readFields(YAML::Load(yaml), cfg, "agent");
+  }
+  catch (const ConfigError& e)
+  {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Config, ReadsEveryTypeAndKeepsDefaultsForAbsentKeys)
+{
+  ToyConfig cfg;
+  readFields(YAML::Load("{gamma: 0.5, dueling: true, mode: normal, hidden: [20, 20, 10]}"), cfg, "agent");
+  EXPECT_EQ(cfg.gamma, 0.5);
+  EXPECT_TRUE(cfg.dueling);
+  EXPECT_EQ(cfg.mode, "normal");
+  EXPECT_EQ(cfg.hidden, (std::vector<int>{20, 20, 10}));
+  EXPECT_EQ(cfg.batch_size, 32);
+}
+
+TEST(Config, UnknownKeyIsAnErrorNamingTheKey)
+{
+  const std::string e = errorOf("{gama: 0.5}");
+  EXPECT_NE(e.find("agent.gama"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+}
+
+TEST(Config, WrongTypesAreErrorsNamingTheKey)
+{
+  EXPECT_NE(errorOf("{gamma: abc}").find("agent.gamma: expected a number"), std::string::npos);
+  EXPECT_NE(errorOf("{batch_size: 1.5}").find("agent.batch_size: expected an integer"), std::string::npos);
+  EXPECT_NE(errorOf("{steps: -3}").find("agent.steps: expected a non-negative integer"), std::string::npos);
+  EXPECT_NE(errorOf("{dueling: maybe}").find("agent.dueling: expected a boolean"), std::string::npos);
+  EXPECT_NE(errorOf("{hidden: 64}").find("agent.hidden: expected a list"), std::string::npos);
+  EXPECT_NE(errorOf("{hidden: [64, x]}").find("agent.hidden[1]"), std::string::npos);
+  EXPECT_NE(errorOf("{gamma: [1, 2]}").find("agent.gamma"), std::string::npos);
+  EXPECT_NE(errorOf("[1, 2]").find("expected a map"), std::string::npos);
+}
+
+TEST(Config, WrittenFieldsReadBackToTheSameValues)
+{
+  ToyConfig a;
+  a.gamma = 0.1 + 0.2;  // not representable in short decimal: checks the precision of the writer
+  a.hidden = {7};
+  a.mode = "fixed";
+  YAML::Emitter out;
+  writeFields(out, a);
+  ToyConfig b;
+  readFields(YAML::Load(out.c_str()), b, "agent");
+  EXPECT_EQ(b.gamma, a.gamma);
+  EXPECT_EQ(b.hidden, a.hidden);
+  EXPECT_EQ(b.mode, a.mode);
+}
+
+TEST(Config, OverridesSetNestedKeysAndParseValuesAsYaml)
+{
+  YAML::Node root = YAML::Load("{algorithm: ppo, agent: {gamma: 0.9}}");
+  applyOverride(root, "agent.gamma=0.999");
+  applyOverride(root, "agent.hidden=[32, 32]");
+  applyOverride(root, "trainer.total_steps=5000");
+  EXPECT_EQ(root["agent"]["gamma"].as<double>(), 0.999);
+  EXPECT_EQ(root["agent"]["hidden"].size(), 2u);
+  EXPECT_EQ(root["trainer"]["total_steps"].as<int>(), 5000);
+  EXPECT_THROW(applyOverride(root, "agent.gamma"), ConfigError);
+  EXPECT_THROW(applyOverride(root, "=3"), ConfigError);
+  EXPECT_THROW(applyOverride(root, "algorithm.x=3"), ConfigError);  // algorithm is a scalar, not a section
+}
+
+TEST(RunConfig, RejectsUnknownSectionsAlgorithmsAndBadTrainerKeys)
+{
+  EXPECT_THROW(parseRunConfig(YAML::Load("{algorithm: ppo, env: swimmer, trainr: {}}"), "t"), ConfigError);
+  EXPECT_THROW(parseRunConfig(YAML::Load("{algorithm: a2c, env: swimmer}"), "t"), ConfigError);
+  try
+  {
+    parseRunConfig(YAML::Load("{algorithm: ppo, env: swimmer, trainer: {total_step: 5}}"), "t");
+    FAIL() << "no throw";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("trainer.total_step"), std::string::npos) << e.what();
+  }
+  const RunConfig cfg =
+      parseRunConfig(YAML::Load("{algorithm: ddpg, env: pendulum, trainer: {total_steps: 7}, env_options: "
+                                "{viscosity: 0.2}}"),
+                     "t");
+  EXPECT_EQ(cfg.trainer.total_steps, 7u);
+  EXPECT_EQ(cfg.env_options.swimmer.viscosity, 0.2);
+}
+
+TEST(RunConfig, YamlSyntaxErrorNamesTheSourceAndLine)
+{
+  try
+  {
+    parseYaml("a: 1\nb: [1, 2\n", "my.yaml");
+    FAIL() << "no throw";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("my.yaml"), std::string::npos) << e.what();
+  }
+}

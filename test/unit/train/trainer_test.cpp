@@ -1,0 +1,250 @@
+// The trainer state machine, run directories, checkpoint files and sessions, driven by the random agent
+// (the learning agents have their own resume tests in session_resume_test.cpp).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "snake_rl/common/file_io.h"
+#include "snake_rl/env/cart_pole.h"
+#include "snake_rl/env/pendulum.h"
+#include "snake_rl/rl/random_agent.h"
+#include "snake_rl/train/checkpoint.h"
+#include "snake_rl/train/session.h"
+#include "snake_rl/train/trainer.h"
+
+using namespace snake_rl;
+using namespace snake_rl::train;
+namespace fs = std::filesystem;
+
+namespace
+{
+std::string tempDir(const std::string& name)
+{
+  const fs::path p = fs::path(::testing::TempDir()) / ("snake_rl_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p.string();
+}
+
+std::vector<std::string> csvRowsWithoutWall(const std::string& path)
+{
+  std::ifstream in(path);
+  std::vector<std::string> rows;
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line))
+    rows.push_back(line.substr(0, line.rfind(',')));  // drop wall_s, the last column
+  return rows;
+}
+
+// A deterministic policy: constant action 1 (push right on CartPole, torque 1 on Pendulum).
+class PushRight : public rl::RandomAgent
+{
+public:
+  PushRight() : rl::RandomAgent(env::Space::discrete(2), 0) {}
+  Eigen::VectorXd act(const Eigen::VectorXd&, bool) override { return Eigen::VectorXd::Ones(1); }
+};
+
+SessionOptions randomCartPole(const std::string& out, uint64_t steps)
+{
+  SessionOptions o;
+  o.algorithm = "random";
+  o.env = "cartpole";
+  o.total_steps = steps;
+  o.seed = 7;
+  o.out = out;
+  o.overrides = {"trainer.eval_every=500", "trainer.eval_episodes=3"};
+  return o;
+}
+}  // namespace
+
+TEST(Trainer, CountsStepsAndEpisodesAndStopsAtTheBudget)
+{
+  TrainerConfig cfg;
+  cfg.total_steps = 1000;
+  cfg.eval_every = 0;
+  const env::Space actions = env::Space::discrete(2);
+  Trainer t(env::makeCartPoleV0(), env::makeCartPoleV0(), std::make_unique<rl::RandomAgent>(actions, 1), cfg, 3, 99);
+  uint64_t episodes = 0;
+  uint64_t steps_in_episodes = 0;
+  t.on_episode = [&](const EpisodeRecord& r) {
+    ++episodes;
+    steps_in_episodes += r.length;
+    EXPECT_EQ(r.episode, episodes);
+    EXPECT_TRUE(r.terminated || r.truncated);
+  };
+  t.run();
+  EXPECT_EQ(t.state().step, 1000u);
+  EXPECT_EQ(t.state().episode, episodes);
+  EXPECT_GT(episodes, 10u);  // a random CartPole policy lasts ~20 steps
+  EXPECT_EQ(steps_in_episodes + (t.state().need_reset ? 0 : t.state().episode_length), 1000u);
+  EXPECT_FALSE(t.step());
+}
+
+TEST(Trainer, EvaluationUsesFixedSeedsAndLeavesTrainingUntouched)
+{
+  TrainerConfig cfg;
+  cfg.total_steps = 300;
+  cfg.eval_every = 0;
+  const env::Space actions = env::Space::discrete(2);
+  Trainer a(env::makeCartPoleV0(), env::makeCartPoleV0(), std::make_unique<rl::RandomAgent>(actions, 1), cfg, 3, 99);
+  Trainer b(env::makeCartPoleV0(), env::makeCartPoleV0(), std::make_unique<rl::RandomAgent>(actions, 1), cfg, 3, 99);
+  for (int i = 0; i < 100; ++i)
+  {
+    a.step();
+    b.step();
+  }
+  const EvalResult e1 = a.evaluate(5);
+  EXPECT_EQ(e1.returns.size(), 5u);
+  a.run();
+  b.run();
+  EXPECT_EQ(a.state().episode, b.state().episode) << "evaluating must not disturb the training streams";
+  EXPECT_EQ(a.state().episode_return, b.state().episode_return);
+  EXPECT_THROW(a.evaluate(0), InvalidArgument);
+}
+
+TEST(Trainer, EvaluationEpisodeKStartsFromSeedEvalSeedPlusK)
+{
+  TrainerConfig cfg;
+  cfg.total_steps = 100;
+  // Pendulum: the return of a constant torque depends continuously on the initial state, so equal returns
+  // mean equal start seeds.
+  Trainer a(env::makePendulumV0(), env::makePendulumV0(), std::make_unique<PushRight>(), cfg, 3, 99);
+  Trainer b(env::makePendulumV0(), env::makePendulumV0(), std::make_unique<PushRight>(), cfg, 3, 98);
+  const EvalResult e1 = a.evaluate(6);
+  a.run();
+  const EvalResult e2 = a.evaluate(6);
+  EXPECT_EQ(e1.returns, e2.returns);
+  // Seeds 98..104 overlap 99..104 shifted by one episode.
+  const EvalResult e3 = b.evaluate(7);
+  EXPECT_EQ(std::vector<double>(e3.returns.begin() + 1, e3.returns.end()), e1.returns);
+  EXPECT_NE(e3.returns[0], e1.returns[0]);
+}
+
+TEST(RunDirectory, RefusesANonEmptyDirectoryUnlessForcedAndRejectsEscapingNames)
+{
+  const std::string out = tempDir("rundir");
+  {
+    RunDirectory d(out, false);
+    EXPECT_TRUE(fs::exists(out + "/checkpoints"));
+    EXPECT_EQ(d.checkpointPath("best"), out + "/checkpoints/best.ckpt");
+    EXPECT_THROW(d.checkpointPath("../x"), InvalidArgument);
+    EXPECT_THROW(d.checkpointPath("/etc/passwd"), InvalidArgument);
+    EXPECT_THROW(d.checkpointPath(".."), InvalidArgument);
+    EXPECT_THROW(d.checkpointPath(""), InvalidArgument);
+  }
+  EXPECT_THROW(RunDirectory(out, false), IoError);
+  EXPECT_NO_THROW(RunDirectory(out, true));
+  fs::remove_all(out);
+}
+
+TEST(Session, WritesConfigCsvsAndCheckpointsAndResumesToTheSameEpisodes)
+{
+  const std::string out_a = tempDir("session_a");
+  const std::string out_b = tempDir("session_b");
+  {
+    SessionOptions o = randomCartPole(out_a, 2000);
+    o.checkpoint_every = 1000;
+    Session s(o);
+    s.trainer().run();
+    s.finish();
+  }
+  EXPECT_TRUE(fs::exists(out_a + "/config.yaml"));
+  EXPECT_TRUE(fs::exists(out_a + "/checkpoints/step_1000.ckpt"));
+  EXPECT_TRUE(fs::exists(out_a + "/checkpoints/final.ckpt"));
+  const auto rows_a = csvRowsWithoutWall(out_a + "/episodes.csv");
+  ASSERT_GT(rows_a.size(), 20u);
+  const auto evals = csvRowsWithoutWall(out_a + "/evaluations.csv");
+  EXPECT_EQ(evals.size(), 5u);  // steps 500, 1000, 1500, 2000 and the final one
+
+  {
+    SessionOptions o;
+    o.resume = out_a + "/checkpoints/step_1000.ckpt";
+    o.total_steps = 2000;
+    o.out = out_b;
+    Session s(o);
+    EXPECT_EQ(s.trainer().state().step, 1000u);
+    s.trainer().run();
+  }
+  const auto rows_b = csvRowsWithoutWall(out_b + "/episodes.csv");
+  // Run A's rows that ended after step 1000 must equal run B's rows exactly.
+  std::vector<std::string> tail_a;
+  for (const auto& r : rows_a)
+  {
+    std::stringstream ss(r);
+    std::string episode, step;
+    std::getline(ss, episode, ',');
+    std::getline(ss, step, ',');
+    if (std::stoull(step) > 1000)
+      tail_a.push_back(r);
+  }
+  ASSERT_FALSE(rows_b.empty());
+  EXPECT_EQ(rows_b, tail_a);
+  fs::remove_all(out_a);
+  fs::remove_all(out_b);
+}
+
+TEST(Checkpoint, CorruptTruncatedAndForeignFilesAreRejectedAndTheRunningTrainerKeepsItsState)
+{
+  const std::string out = tempDir("ckpt");
+  Session s(randomCartPole(out, 600));
+  for (int i = 0; i < 300; ++i)
+    s.trainer().step();
+  const std::string good = s.saveCheckpoint("good");
+  const std::string bytes = readFile(good);
+
+  auto writeVariant = [&](const std::string& name, const std::string& content) {
+    const std::string p = out + "/" + name;
+    std::ofstream(p, std::ios::binary) << content;
+    return p;
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x40;
+  std::string wrong_version = bytes;
+  wrong_version[8] = 99;
+  const std::vector<std::string> bad = {
+      writeVariant("truncated.ckpt", bytes.substr(0, bytes.size() - 17)),
+      writeVariant("flipped.ckpt", flipped),
+      writeVariant("version.ckpt", wrong_version),
+      writeVariant("empty.ckpt", ""),
+      writeVariant("text.ckpt", "algorithm: ppo\n"),
+      out + "/missing.ckpt",
+  };
+  const uint64_t step_before = s.trainer().state().step;
+  for (const auto& path : bad)
+  {
+    try
+    {
+      s.loadCheckpoint(path);
+      ADD_FAILURE() << path << " was accepted";
+    }
+    catch (const Error& e)
+    {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << "message should name the file: " << e.what();
+    }
+    EXPECT_EQ(s.trainer().state().step, step_before);
+  }
+  s.trainer().step();
+  s.loadCheckpoint(good);
+  EXPECT_EQ(s.trainer().state().step, 300u);
+  fs::remove_all(out);
+}
+
+TEST(Session, RefusesAnExistingOutputAndBadOptions)
+{
+  const std::string out = tempDir("session_refuse");
+  fs::create_directories(out);
+  std::ofstream(out + "/keep.txt") << "precious";
+  EXPECT_THROW(Session(randomCartPole(out, 10)), IoError);
+  EXPECT_EQ(readFile(out + "/keep.txt"), "precious");
+  SessionOptions o = randomCartPole(out + "_x", 10);
+  o.env = "marsrover";
+  EXPECT_THROW(Session s(o), InvalidArgument);
+  o = randomCartPole(out + "_y", 10);
+  o.overrides.push_back("trainer.nope=1");
+  EXPECT_THROW(Session s(o), ConfigError);
+  fs::remove_all(out);
+  fs::remove_all(out + "_x");
+  fs::remove_all(out + "_y");
+}
