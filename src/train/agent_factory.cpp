@@ -3,11 +3,32 @@
 #include <yaml-cpp/yaml.h>
 
 #include "snake_rl/rl/random_agent.h"
+#include "snake_rl/rl/wave_agent.h"
 #include "snake_rl/train/config.h"
 #include "snake_rl/train/run_config.h"
 
 namespace snake_rl::train
 {
+namespace
+{
+/// Reads the agent section into `Cfg` (unknown keys and wrong types are errors naming `agent.<key>`), validates
+/// it, and writes back the effective section with every key.
+template <typename Cfg>
+Cfg readAgentConfig(const RunConfig& config, std::string* effective_yaml)
+{
+  Cfg cfg;
+  readFields(config.agent, cfg, "agent");
+  cfg.validate();
+  if (effective_yaml)
+  {
+    YAML::Emitter out;
+    writeFields(out, cfg);
+    *effective_yaml = out.c_str();
+  }
+  return cfg;
+}
+}  // namespace
+
 rl::AgentPtr makeAgent(const RunConfig& config, const env::Space& observation_space, const env::Space& action_space,
                        uint64_t seed, std::string* effective_yaml)
 {
@@ -18,6 +39,11 @@ rl::AgentPtr makeAgent(const RunConfig& config, const env::Space& observation_sp
     if (effective_yaml)
       *effective_yaml = "{}";
     return std::make_unique<rl::RandomAgent>(action_space, seed);
+  }
+  if (config.algorithm == "wave")
+  {
+    rl::WaveConfig cfg = readAgentConfig<rl::WaveConfig>(config, effective_yaml);
+    return std::make_unique<rl::WaveAgent>(cfg, action_space, seed);
   }
   throw ConfigError("algorithm: unknown '" + config.algorithm + "'");
 }

@@ -35,7 +35,7 @@ bool isUrdfPath(const std::string& env) { return env.size() > 5 && env.substr(en
 
 const std::vector<std::string>& algorithmNames()
 {
-  static const std::vector<std::string> kNames{"dqn", "ddpg", "ppo", "random"};
+  static const std::vector<std::string> kNames{"dqn", "ddpg", "ppo", "random", "wave"};
   return kNames;
 }
 

@@ -119,6 +119,7 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
   for (int k = 0; k < episodes; ++k)
   {
     Eigen::VectorXd obs = eval_env_->reset(eval_seed_ + static_cast<uint64_t>(k));
+    agent_->evaluationEpisodeStart();
     double ret = 0.0;
     uint64_t len = 0;
     for (;;)

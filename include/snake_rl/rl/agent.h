@@ -52,6 +52,9 @@ public:
   /// re-perturb the parameter-noise actor).
   virtual void episodeStart() {}
 
+  /// Called by the trainer before each evaluation episode (an open-loop gait restarts its clock).
+  virtual void evaluationEpisodeStart() {}
+
   /// Latest losses and schedules; empty until the first update.
   virtual Metrics metrics() const = 0;
 
