@@ -1,0 +1,426 @@
+// DQN: config checks, epsilon-greedy acting, the TD update (plain / double targets, uniform / prioritized replay)
+// and bit-exact checkpoints.
+#include "snake_rl/rl/dqn_agent.h"
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/common/serialization.h"
+#include "snake_rl/nn/loss.h"
+#include "snake_rl/nn/parameters.h"
+
+namespace snake_rl::rl
+{
+namespace
+{
+constexpr char kTag[] = "dqn";
+constexpr uint32_t kVersion = 1;
+
+[[noreturn]] void bad(const std::string& key, const std::string& what)
+{
+  throw ConfigError("agent." + key + ": " + what);
+}
+
+void requirePositive(const std::string& key, double x)
+{
+  if (!(x > 0.0) || !std::isfinite(x))
+    bad(key, "must be positive, got " + std::to_string(x));
+}
+
+void requireUnit(const std::string& key, double x)
+{
+  if (!(x >= 0.0 && x <= 1.0))
+    bad(key, "must lie in [0, 1], got " + std::to_string(x));
+}
+
+nn::Activation activationOf(const std::string& name)
+{
+  try
+  {
+    return nn::parseActivation(name);
+  }
+  catch (const InvalidArgument&)
+  {
+    bad("activation", "unknown '" + name + "' (known: relu, tanh, identity)");
+  }
+}
+
+nn::InitConfig initOf(const DqnConfig& c)
+{
+  nn::InitConfig init;
+  if (c.init == "orthogonal")
+  {
+    // SB3-style orthogonal trunk: gain sqrt(2) for relu, 1 for the Q outputs; zero biases.
+    init.weights = nn::WeightInit::Orthogonal;
+    init.bias = nn::BiasInit::Zero;
+    init.hidden_gain = c.activation == "relu" ? std::sqrt(2.0) : 1.0;
+    init.output_gain = 1.0;
+  }
+  else if (c.init != "fan_in_uniform")
+    bad("init", "unknown '" + c.init + "' (known: fan_in_uniform, orthogonal)");
+  return init;
+}
+
+nn::MlpConfig networkOf(const DqnConfig& c, int obs_dim, int num_actions)
+{
+  nn::MlpConfig m;
+  m.sizes.push_back(obs_dim);
+  for (int h : c.hidden_sizes)
+    m.sizes.push_back(h);
+  m.sizes.push_back(num_actions);
+  m.hidden = activationOf(c.activation);
+  m.output = nn::Activation::Identity;
+  m.head = c.dueling ? nn::Head::Dueling : nn::Head::Plain;
+  return m;
+}
+
+const DqnConfig& validated(const DqnConfig& c)
+{
+  c.validate();
+  return c;
+}
+
+int checkedObsDim(const env::Space& observation_space)
+{
+  if (observation_space.isDiscrete() || observation_space.dim() <= 0)
+    throw InvalidArgument("DqnAgent: the observation space must be a non-empty Box");
+  return observation_space.dim();
+}
+
+int checkedActions(const env::Space& action_space)
+{
+  if (!action_space.isDiscrete())
+    throw InvalidArgument("DqnAgent: the action space must be Discrete, got a Box of " +
+                          std::to_string(action_space.dim()) +
+                          " dims; wrap a continuous env in env::DiscretizeAction (env_options.discretize_bins)");
+  if (action_space.n < 1)
+    throw InvalidArgument("DqnAgent: the action space has no actions");
+  return action_space.n;
+}
+
+// One independent stream per consumer (init, replay sampling, exploration), all derived from the agent seed,
+// so changing how often one of them draws does not shift the others.
+uint64_t streamSeed(uint64_t seed, uint64_t stream)
+{
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32U), static_cast<uint32_t>(stream)};
+  Rng rng(seq);
+  return rng();
+}
+}  // namespace
+
+// ---- config ----
+
+void DqnConfig::validate() const
+{
+  for (size_t i = 0; i < hidden_sizes.size(); ++i)
+    if (hidden_sizes[i] <= 0)
+      bad("hidden_sizes[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(hidden_sizes[i]));
+  activationOf(activation);
+  initOf(*this);
+  requirePositive("learning_rate", learning_rate);
+  requirePositive("adam_epsilon", adam_epsilon);
+  if (loss != "huber" && loss != "mse")
+    bad("loss", "unknown '" + loss + "' (known: huber, mse)");
+  requirePositive("huber_delta", huber_delta);
+  if (!(max_grad_norm >= 0.0) || !std::isfinite(max_grad_norm))
+    bad("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
+  requireUnit("gamma", gamma);
+  if (buffer_size == 0)
+    bad("buffer_size", "must be positive");
+  if (batch_size <= 0)
+    bad("batch_size", "must be positive, got " + std::to_string(batch_size));
+  if (train_frequency <= 0)
+    bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
+  if (gradient_steps <= 0)
+    bad("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
+  if (target_update_interval == 0)
+    bad("target_update_interval", "must be positive");
+  if (!(tau > 0.0 && tau <= 1.0))
+    bad("tau", "must lie in (0, 1], got " + std::to_string(tau));
+  requireUnit("epsilon_start", epsilon_start);
+  requireUnit("epsilon_end", epsilon_end);
+  if (prioritized)
+  {
+    if (!(prioritized_alpha >= 0.0) || !std::isfinite(prioritized_alpha))
+      bad("prioritized_alpha", "must be >= 0, got " + std::to_string(prioritized_alpha));
+    requireUnit("prioritized_beta0", prioritized_beta0);
+    if (prioritized_beta_steps == 0)
+      bad("prioritized_beta_steps", "must be positive");
+    requirePositive("prioritized_epsilon", prioritized_epsilon);
+  }
+}
+
+// ---- construction ----
+
+DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space, const env::Space& action_space,
+                   uint64_t seed)
+  : config_(validated(config)),
+    obs_dim_(checkedObsDim(observation_space)),
+    num_actions_(checkedActions(action_space)),
+    online_(networkOf(config_, obs_dim_, num_actions_)),
+    target_(online_),
+    adam_(online_.numParams(), nn::AdamConfig{config_.learning_rate, 0.9, 0.999, config_.adam_epsilon}),
+    rng_(streamSeed(seed, 2)),
+    last_loss_(std::numeric_limits<double>::quiet_NaN()),
+    last_q_mean_(std::numeric_limits<double>::quiet_NaN())
+{
+  Rng init_rng(streamSeed(seed, 0));
+  online_.initialize(initOf(config_), init_rng);
+  target_.copyFrom(online_);
+
+  const uint64_t replay_seed = streamSeed(seed, 1);
+  if (config_.prioritized)
+  {
+    PrioritizedReplayConfig p;
+    p.alpha = config_.prioritized_alpha;
+    p.beta0 = config_.prioritized_beta0;
+    p.beta_steps = config_.prioritized_beta_steps;
+    p.epsilon = config_.prioritized_epsilon;
+    auto buffer = std::make_unique<PrioritizedReplayBuffer>(config_.buffer_size, obs_dim_, 1, replay_seed, p);
+    prioritized_ = buffer.get();
+    replay_ = std::move(buffer);
+  }
+  else
+  {
+    replay_ = std::make_unique<ReplayBuffer>(config_.buffer_size, obs_dim_, 1, replay_seed);
+  }
+
+  obs_f_.setZero(obs_dim_, 1);
+  next_obs_f_.setZero(obs_dim_);
+  action_f_.setZero(1);
+}
+
+// ---- acting ----
+
+double DqnAgent::epsilonAt(uint64_t step) const
+{
+  if (config_.epsilon_decay_steps == 0 || step >= config_.epsilon_decay_steps)
+    return config_.epsilon_end;
+  const double fraction = static_cast<double>(step) / static_cast<double>(config_.epsilon_decay_steps);
+  return config_.epsilon_start + fraction * (config_.epsilon_end - config_.epsilon_start);
+}
+
+Eigen::VectorXd DqnAgent::qValues(const Eigen::VectorXd& obs)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("DqnAgent: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  obs_f_.col(0) = obs.cast<float>();
+  return online_.forward(obs_f_).col(0).cast<double>();
+}
+
+int DqnAgent::greedyAction(const Eigen::VectorXd& obs)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("DqnAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  obs_f_.col(0) = obs.cast<float>();
+  const auto q = online_.forward(obs_f_);
+  Eigen::Index best = 0;
+  q.col(0).maxCoeff(&best);  // first maximum: ties go to the lowest index
+  return static_cast<int>(best);
+}
+
+Eigen::VectorXd DqnAgent::act(const Eigen::VectorXd& obs, bool explore)
+{
+  int action = 0;
+  if (explore)
+  {
+    // Always one uniform draw, plus one index draw when exploring: a fixed pattern per step, so a run with the
+    // same seed draws the same numbers whatever the network says.
+    if (uniform01(rng_) < epsilon())
+      action = static_cast<int>(uniformIndex(rng_, static_cast<uint64_t>(num_actions_)));
+    else
+      action = greedyAction(obs);
+  }
+  else
+  {
+    action = greedyAction(obs);
+  }
+  return Eigen::VectorXd::Constant(1, static_cast<double>(action));
+}
+
+// ---- learning ----
+
+void DqnAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
+                       const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
+{
+  if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_)
+    throw ShapeError("DqnAgent::observe: observations have " + std::to_string(obs.size()) + " and " +
+                     std::to_string(next_obs.size()) + " entries, expected " + std::to_string(obs_dim_));
+  if (action.size() != 1 || !(action(0) >= 0.0 && action(0) < num_actions_) || action(0) != std::floor(action(0)))
+    throw InvalidArgument("DqnAgent::observe: action must be one index in [0, " + std::to_string(num_actions_) + ")");
+  obs_f_.col(0) = obs.cast<float>();
+  next_obs_f_ = next_obs.cast<float>();
+  action_f_(0) = static_cast<float>(action(0));
+  replay_->add(obs_f_.col(0), action_f_, static_cast<float>(reward), next_obs_f_, terminated, truncated);
+  ++steps_;
+
+  if (steps_ >= config_.learning_starts && steps_ % static_cast<uint64_t>(config_.train_frequency) == 0)
+    for (int k = 0; k < config_.gradient_steps; ++k)
+      update();
+  if (steps_ >= config_.learning_starts && steps_ % config_.target_update_interval == 0)
+  {
+    if (config_.tau >= 1.0)
+      target_.copyFrom(online_);
+    else
+      target_.softUpdateFrom(online_, static_cast<float>(config_.tau));
+  }
+}
+
+void DqnAgent::computeTargets(const Batch& batch, Eigen::VectorXf& targets)
+{
+  const Eigen::Index b = static_cast<Eigen::Index>(batch.size());
+  if (batch.next_obs.rows() != obs_dim_ || batch.next_obs.cols() != b || batch.rewards.size() != b ||
+      batch.terminated.size() != b)
+    throw ShapeError("DqnAgent::computeTargets: batch of " + std::to_string(b) + " with next_obs " +
+                     std::to_string(batch.next_obs.rows()) + "x" + std::to_string(batch.next_obs.cols()) +
+                     ", expected " + std::to_string(obs_dim_) + " rows");
+  targets.resize(b);
+  q_next_ = target_.forward(batch.next_obs);  // (n x B); copied: the view dies with the next forward
+  const float gamma = static_cast<float>(config_.gamma);
+  if (config_.double_dqn)
+  {
+    // The online network picks the action, the target network values it (van Hasselt et al. 2016).
+    const auto q_online = online_.forward(batch.next_obs);
+    for (Eigen::Index j = 0; j < b; ++j)
+    {
+      Eigen::Index best = 0;
+      q_online.col(j).maxCoeff(&best);
+      targets(j) = batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(best, j);
+    }
+  }
+  else
+  {
+    for (Eigen::Index j = 0; j < b; ++j)
+      targets(j) = batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_.col(j).maxCoeff();
+  }
+}
+
+void DqnAgent::update()
+{
+  const auto b = static_cast<Eigen::Index>(config_.batch_size);
+  if (prioritized_ != nullptr)
+    prioritized_->setBeta(prioritized_->betaAt(steps_));
+  replay_->sample(static_cast<size_t>(config_.batch_size), batch_);
+  computeTargets(batch_, targets_);
+
+  // Q(s, a) of the actions taken; only those entries get a gradient.
+  const auto q = online_.forward(batch_.obs);
+  q_taken_.resize(1, b);
+  target_row_.resize(1, b);
+  grad_q_.setZero(num_actions_, b);
+  for (Eigen::Index j = 0; j < b; ++j)
+  {
+    q_taken_(0, j) = q(static_cast<Eigen::Index>(batch_.actions(0, j)), j);
+    target_row_(0, j) = targets_(j);
+  }
+  const float loss = config_.loss == "huber"
+                         ? nn::huberLoss<float>(q_taken_, target_row_, static_cast<float>(config_.huber_delta),
+                                                batch_.weights, loss_grad_)
+                         : nn::mseLoss<float>(q_taken_, target_row_, batch_.weights, loss_grad_);
+  for (Eigen::Index j = 0; j < b; ++j)
+    grad_q_(static_cast<Eigen::Index>(batch_.actions(0, j)), j) = loss_grad_(0, j);
+
+  online_.zeroGrad();
+  online_.backward(grad_q_, nn::Grads::Params);
+  if (config_.max_grad_norm > 0.0)
+    nn::clipGradNorm(online_.grads(), static_cast<float>(config_.max_grad_norm));
+  adam_.step(online_);
+  ++updates_;
+
+  td_errors_ = q_taken_.row(0).transpose() - targets_;
+  if (prioritized_ != nullptr)
+    prioritized_->updatePriorities(batch_.indices, td_errors_);
+  last_loss_ = loss;
+  last_q_mean_ = static_cast<double>(q_taken_.mean());
+}
+
+Metrics DqnAgent::metrics() const
+{
+  Metrics m;
+  if (updates_ == 0)
+    return m;
+  m["losses/q_loss"] = last_loss_;
+  m["losses/q_values"] = last_q_mean_;
+  m["charts/epsilon"] = epsilon();
+  m["charts/updates"] = static_cast<double>(updates_);
+  if (prioritized_ != nullptr)
+    m["charts/beta"] = prioritized_->beta();
+  return m;
+}
+
+// ---- checkpoints ----
+
+void DqnAgent::save(BinaryWriter& out, const SaveOptions& options) const
+{
+  out.writeTag(kTag);
+  out.write<uint32_t>(kVersion);
+  out.write<int32_t>(obs_dim_);
+  out.write<int32_t>(num_actions_);
+  out.write<uint8_t>(config_.prioritized);
+  out.writeTag("networks");
+  online_.save(out);
+  target_.save(out);
+  out.writeTag("optimizer");
+  adam_.save(out);
+  out.writeTag("state");
+  out.writeRng(rng_);
+  out.write<uint64_t>(steps_);
+  out.write<uint64_t>(updates_);
+  out.write<double>(last_loss_);
+  out.write<double>(last_q_mean_);
+  out.writeTag("replay");
+  replay_->save(out, options.include_replay);
+}
+
+void DqnAgent::load(BinaryReader& in)
+{
+  in.expectTag(kTag);
+  const auto version = in.read<uint32_t>();
+  if (version != kVersion)
+    in.fail("dqn checkpoint version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
+  const auto obs_dim = in.read<int32_t>();
+  const auto num_actions = in.read<int32_t>();
+  const bool prioritized = in.read<uint8_t>() != 0;
+  if (obs_dim != obs_dim_ || num_actions != num_actions_)
+    in.fail("dqn checkpoint is for " + std::to_string(obs_dim) + " observations and " + std::to_string(num_actions) +
+            " actions, this agent has " + std::to_string(obs_dim_) + " and " + std::to_string(num_actions_));
+  if (prioritized != config_.prioritized)
+    in.fail(std::string("dqn checkpoint has ") + (prioritized ? "prioritized" : "uniform") + " replay, this agent " +
+            (config_.prioritized ? "prioritized" : "uniform"));
+
+  // Everything goes into copies first; the replay buffer (itself all-or-nothing) comes last, so a failure at
+  // any point leaves this agent as it was.
+  in.expectTag("networks");
+  nn::Mlp<float> online = online_;
+  nn::Mlp<float> target = target_;
+  online.load(in);
+  target.load(in);
+  in.expectTag("optimizer");
+  nn::Adam<float> adam = adam_;
+  adam.load(in);
+  in.expectTag("state");
+  Rng rng;
+  in.readRng(rng);
+  const auto steps = in.read<uint64_t>();
+  const auto updates = in.read<uint64_t>();
+  const auto last_loss = in.read<double>();
+  const auto last_q_mean = in.read<double>();
+  in.expectTag("replay");
+  replay_->load(in);
+
+  online_ = std::move(online);
+  target_ = std::move(target);
+  adam_ = std::move(adam);
+  rng_ = rng;
+  steps_ = steps;
+  updates_ = updates;
+  last_loss_ = last_loss;
+  last_q_mean_ = last_q_mean;
+}
+
+}  // namespace snake_rl::rl

@@ -1,0 +1,132 @@
+// The per-step hot path does not allocate: once warmed up, observe() (store, sample, targets, loss, backward,
+// clip, Adam, priorities, target copies) makes no heap allocation, and greedy act() only the returned vector.
+// Counted by interposing malloc/calloc/realloc in this executable (glibc only), as the nn layer's test does.
+#include <gtest/gtest.h>
+
+#include <cstddef>
+#include <vector>
+
+#include "dqn_test_util.h"
+#include "snake_rl/env/cart_pole.h"
+#include "snake_rl/rl/dqn_agent.h"
+
+#if defined(__GLIBC__)
+extern "C" void* __libc_malloc(size_t size);
+extern "C" void* __libc_calloc(size_t count, size_t size);
+extern "C" void* __libc_realloc(void* ptr, size_t size);
+
+namespace
+{
+bool g_counting = false;
+long g_allocations = 0;
+}  // namespace
+
+extern "C" void* malloc(size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_malloc(size);
+}
+
+extern "C" void* calloc(size_t count, size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_calloc(count, size);
+}
+
+extern "C" void* realloc(void* ptr, size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_realloc(ptr, size);
+}
+
+using namespace snake_rl;
+using namespace snake_rl::rl;
+
+namespace
+{
+// Pre-recorded CartPole transitions, so the measured loop itself allocates nothing.
+struct Transitions
+{
+  std::vector<Eigen::VectorXd> obs, actions, next_obs;
+  std::vector<double> rewards;
+  std::vector<bool> terminated, truncated;
+};
+
+Transitions record(int n, uint64_t seed)
+{
+  Transitions t;
+  auto env = env::makeCartPoleV0(seed);
+  Rng rng(seed);
+  Eigen::VectorXd obs = env->reset(seed);
+  for (int i = 0; i < n; ++i)
+  {
+    const Eigen::VectorXd a = Eigen::VectorXd::Constant(1, static_cast<double>(uniformIndex(rng, 2)));
+    env::StepResult r = env->step(a);
+    t.obs.push_back(obs);
+    t.actions.push_back(a);
+    t.next_obs.push_back(r.observation);
+    t.rewards.push_back(r.reward);
+    t.terminated.push_back(r.terminated);
+    t.truncated.push_back(r.truncated);
+    obs = (r.terminated || r.truncated) ? env->reset() : r.observation;
+  }
+  return t;
+}
+
+long allocationsOfObserve(bool prioritized, bool double_dqn, bool dueling, const char* loss)
+{
+  DqnConfig c = test::smallTrainingConfig();
+  c.prioritized = prioritized;
+  c.double_dqn = double_dqn;
+  c.dueling = dueling;
+  c.loss = loss;
+  c.target_update_interval = 7;  // several copies inside the measured window
+  c.gradient_steps = 2;
+  DqnAgent agent(c, test::boxSpace(4), env::Space::discrete(2), 1);
+  const Transitions t = record(400, 1);
+  for (int i = 0; i < 200; ++i)  // warm-up: first updates size every buffer
+    agent.observe(t.obs[i], t.actions[i], t.rewards[i], t.next_obs[i], t.terminated[i], t.truncated[i]);
+  const uint64_t updates_before = agent.updates();
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 200; i < 400; ++i)
+    agent.observe(t.obs[i], t.actions[i], t.rewards[i], t.next_obs[i], t.terminated[i], t.truncated[i]);
+  g_counting = false;
+  EXPECT_EQ(agent.updates() - updates_before, 400u);  // the measured window did train
+  return g_allocations;
+}
+}  // namespace
+
+TEST(DqnNoAllocation, ObserveWithUpdatesAllocatesNothing)
+{
+  // The counter sees allocations at all (else every zero below would be vacuous).
+  g_allocations = 0;
+  g_counting = true;
+  auto* probe = new std::vector<int>(16);
+  g_counting = false;
+  delete probe;
+  ASSERT_GT(g_allocations, 0);
+
+  EXPECT_EQ(allocationsOfObserve(true, true, true, "mse"), 0);
+  EXPECT_EQ(allocationsOfObserve(false, false, false, "huber"), 0);
+  EXPECT_EQ(allocationsOfObserve(true, false, true, "huber"), 0);
+}
+
+TEST(DqnNoAllocation, GreedyActAllocatesOnlyTheReturnedAction)
+{
+  DqnAgent agent(test::smallTrainingConfig(), test::boxSpace(4), env::Space::discrete(2), 1);
+  const Eigen::VectorXd s = Eigen::Vector4d(0.01, -0.02, 0.03, 0.0);
+  agent.act(s, false);
+  g_allocations = 0;
+  g_counting = true;
+  double sum = 0.0;
+  for (int i = 0; i < 100; ++i)
+    sum += agent.act(s, false)(0) + agent.act(s, true)(0);
+  g_counting = false;
+  EXPECT_LE(g_allocations, 200);
+  EXPECT_GE(sum, 0.0);
+}
+#endif
