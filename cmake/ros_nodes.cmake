@@ -1,1 +1,52 @@
 # The ROS layer (snake_rl_ros), the nodes and the rostest suites. Included after catkin_package().
+find_package(roslib REQUIRED)  # ros::package::getPath, for the default ~model
+find_package(rosgraph_msgs REQUIRED)  # /clock
+
+# ---- snake_rl_ros: conversions, SwimmerSimCore (ROS-free) and SwimmerSim ----
+file(GLOB snake_rl_ros_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/ros/*.cpp)
+add_library(snake_rl_ros ${snake_rl_ros_sources})
+target_include_directories(snake_rl_ros PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+target_include_directories(snake_rl_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${roslib_INCLUDE_DIRS}
+  ${rosgraph_msgs_INCLUDE_DIRS})
+target_compile_options(snake_rl_ros PRIVATE ${SNAKE_RL_WARNINGS})
+target_link_libraries(snake_rl_ros PUBLIC snake_rl_env ${catkin_LIBRARIES} ${roslib_LIBRARIES})
+add_dependencies(snake_rl_ros ${PROJECT_NAME}_generate_messages_cpp)
+set_target_properties(snake_rl_ros PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS snake_rl_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
+# ---- nodes ----
+add_executable(swimmer_sim src/nodes/swimmer_sim_node.cpp)
+target_compile_options(swimmer_sim PRIVATE ${SNAKE_RL_WARNINGS})
+target_link_libraries(swimmer_sim PRIVATE snake_rl_ros)
+set_target_properties(swimmer_sim PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS swimmer_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY msg srv DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# ---- tests ----
+if(CATKIN_ENABLE_TESTING)
+  # No master: the ROS-free core of the sim node and the message conversions.
+  catkin_add_gtest(snake_rl_test_ros_core test/ros/swimmer_sim_core_test.cpp test/ros/conversions_test.cpp
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  if(TARGET snake_rl_test_ros_core)
+    target_compile_options(snake_rl_test_ros_core PRIVATE ${SNAKE_RL_WARNINGS})
+    target_compile_definitions(snake_rl_test_ros_core PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    target_link_libraries(snake_rl_test_ros_core snake_rl_ros gtest_main)
+  endif()
+
+  # With a master: each .test starts swimmer_sim and a gtest node that talks to it.
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(snake_rl_test_sim_lockstep test/ros/sim_lockstep.test test/ros/sim_lockstep_test.cpp)
+  add_rostest_gtest(snake_rl_test_sim_realtime test/ros/sim_realtime.test test/ros/sim_realtime_test.cpp)
+  foreach(t snake_rl_test_sim_lockstep snake_rl_test_sim_realtime)
+    target_compile_options(${t} PRIVATE ${SNAKE_RL_WARNINGS})
+    target_compile_definitions(${t} PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      SWIMMER_SIM_BIN="$<TARGET_FILE:swimmer_sim>")
+    target_link_libraries(${t} snake_rl_ros ${GTEST_LIBRARIES})
+    add_dependencies(${t} swimmer_sim)
+  endforeach()
+endif()

@@ -1,0 +1,30 @@
+<?xml version="1.0"?>
+<!-- The swimmer simulator in its namespace: swimmer_sim, robot_state_publisher from the same URDF, and RViz
+     on request. Topics, services and params: docs/ROS_API.md.
+     roslaunch snake_rl sim.launch mode:=realtime rviz:=true -->
+<launch>
+  <arg name="mode" default="lockstep" doc="lockstep (each joint_commands message advances one control period) | realtime"/>
+  <arg name="model" default="$(find snake_rl)/urdf/swimmer3.urdf" doc="URDF of the snake"/>
+  <arg name="rviz" default="false" doc="start RViz with rviz/swimmer.rviz"/>
+  <arg name="ns" default="swimmer" doc="robot namespace of the topics"/>
+  <arg name="use_sim_time" default="false"
+       doc="true: set /use_sim_time so every node (RViz, robot_state_publisher) follows the sim's /clock"/>
+
+  <!-- Only ever set, never cleared: a parent launch file may have set it already. -->
+  <param if="$(arg use_sim_time)" name="/use_sim_time" value="true"/>
+
+  <group ns="$(arg ns)">
+    <param name="robot_description" textfile="$(arg model)"/>
+
+    <!-- respawn: a learner waits (waiting_for_sim) and resumes when the sim is back (DESIGN.md section 7). -->
+    <node name="swimmer_sim" pkg="snake_rl" type="swimmer_sim" respawn="true" respawn_delay="1" output="screen">
+      <param name="model" value="$(arg model)"/>
+      <param name="mode" value="$(arg mode)"/>
+    </node>
+
+    <!-- The link frames below the head, from joint_states; the head itself comes from swimmer_sim's tf. -->
+    <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher"/>
+
+    <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find snake_rl)/rviz/swimmer.rviz"/>
+  </group>
+</launch>

@@ -1,0 +1,297 @@
+// SwimmerSimCore without a master: config checks, the monotonic clock, command checks, automatic and explicit
+// resets, pause and mode, the held command of realtime mode, and equality with the in-process Swimmer env.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/env/swimmer.h"
+#include "snake_rl/ros/swimmer_sim_core.h"
+
+using snake_rl::ConfigError;
+using snake_rl::InvalidArgument;
+using snake_rl::ModelError;
+using namespace snake_rl::ros;
+
+namespace
+{
+constexpr uint64_t kPeriodNs = 40000000;  // the default control period, 0.04 s
+
+SimConfig config(int max_episode_steps = 1000, SimMode mode = SimMode::Lockstep)
+{
+  SimConfig c;
+  c.model = std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/swimmer3.urdf";
+  c.swimmer.max_episode_steps = max_episode_steps;
+  c.swimmer.seed = 11;
+  c.mode = mode;
+  return c;
+}
+
+/// The message of the ConfigError that validate(c) throws, "" if none.
+std::string configError(const SimConfig& c)
+{
+  try
+  {
+    validate(c);
+  }
+  catch (const ConfigError& e)
+  {
+    return e.what();
+  }
+  return "";
+}
+
+std::vector<double> qpos(const SwimmerSimCore& sim)
+{
+  const mjData* d = sim.swimmer().data();
+  return std::vector<double>(d->qpos, d->qpos + sim.swimmer().model()->nq);
+}
+
+std::vector<double> action(int k)
+{
+  return {std::sin(0.3 * k), std::cos(0.2 * k)};
+}
+}  // namespace
+
+TEST(SimConfig, BadParamsAreNamed)
+{
+  EXPECT_EQ(configError(config()), "");
+  SimConfig c = config();
+  c.realtime_factor = 0;
+  EXPECT_NE(configError(c).find("~realtime_factor"), std::string::npos);
+  c = config();
+  c.command_timeout = -1;
+  EXPECT_NE(configError(c).find("~command_timeout"), std::string::npos);
+  c = config();
+  c.swimmer.timestep = 0;
+  EXPECT_NE(configError(c).find("~timestep"), std::string::npos);
+  c = config();
+  c.swimmer.frame_skip = 0;
+  EXPECT_NE(configError(c).find("~frame_skip"), std::string::npos);
+  c = config();
+  c.swimmer.viscosity = std::nan("");
+  EXPECT_NE(configError(c).find("~viscosity"), std::string::npos);
+  c = config();
+  c.swimmer.density = -1;
+  EXPECT_NE(configError(c).find("~density"), std::string::npos);
+  c = config();
+  c.swimmer.reset_noise_scale = -0.1;
+  EXPECT_NE(configError(c).find("~reset_noise_scale"), std::string::npos);
+  c = config();
+  c.swimmer.max_episode_steps = -1;
+  EXPECT_NE(configError(c).find("~max_episode_steps"), std::string::npos);
+  EXPECT_THROW(parseSimMode("warp"), ConfigError);
+  EXPECT_EQ(parseSimMode("realtime"), SimMode::Realtime);
+}
+
+TEST(SwimmerSimCore, MissingUrdfIsAModelError)
+{
+  SimConfig c = config();
+  c.model = "/nonexistent/robot.urdf";
+  EXPECT_THROW(SwimmerSimCore sim(c), ModelError);
+}
+
+TEST(SwimmerSimCore, ClockStartsAtOnePeriodAndAdvancesOnePeriodPerStep)
+{
+  SwimmerSimCore sim(config());
+  EXPECT_EQ(sim.stampNs(), kPeriodNs);
+  for (int k = 0; k < 100; ++k)
+  {
+    const uint64_t before = sim.stampNs();
+    ASSERT_TRUE(sim.step(action(k), 1, true).accepted);
+    EXPECT_EQ(sim.stampNs(), before + kPeriodNs);
+  }
+  EXPECT_EQ(sim.counters().steps, 100u);
+}
+
+TEST(SwimmerSimCore, MatchesTheInProcessSwimmerExactly)
+{
+  const SimConfig c = config();
+  SwimmerSimCore sim(c);
+  snake_rl::env::Swimmer reference(c.model, c.swimmer);
+  sim.reset(5);
+  Eigen::VectorXd obs = reference.reset(5);
+  EXPECT_EQ(sim.state().observation, obs);
+  for (int k = 0; k < 200; ++k)
+  {
+    const StepOutcome outcome = sim.step(action(k), 1, false);
+    const snake_rl::env::StepResult expected = reference.step(Eigen::Vector2d(action(k)[0], action(k)[1]));
+    ASSERT_TRUE(outcome.accepted);
+    EXPECT_EQ(outcome.reward, expected.reward);
+    ASSERT_EQ(sim.state().observation, expected.observation) << "step " << k;
+  }
+}
+
+TEST(SwimmerSimCore, BadCommandsAreRejectedCountedAndChangeNothing)
+{
+  SwimmerSimCore sim(config());
+  sim.step(action(0), 1, true);
+  const std::vector<double> before = qpos(sim);
+  const uint64_t stamp = sim.stampNs();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<std::vector<double>> bad = {{},       {0.1},     {0.1, 0.2, 0.3}, {std::nan(""), 0},
+                                                {0, inf}, {-inf, 0}, {1e200, 0}};
+  for (const auto& command : bad)
+  {
+    const StepOutcome outcome = sim.step(command, 1, true);
+    EXPECT_FALSE(outcome.accepted);
+    EXPECT_NE(outcome.message.find("rejected"), std::string::npos) << outcome.message;
+  }
+  EXPECT_EQ(sim.counters().rejected, bad.size());
+  EXPECT_EQ(sim.counters().steps, 1u);
+  EXPECT_EQ(qpos(sim), before);
+  EXPECT_EQ(sim.stampNs(), stamp);
+  EXPECT_NE(sim.checkCommand({0.1}).error.find("2"), std::string::npos);  // says what was expected
+}
+
+TEST(SwimmerSimCore, OutOfRangeEffortsAreClampedAndCounted)
+{
+  SwimmerSimCore a(config());
+  SwimmerSimCore b(config());
+  const StepOutcome clamped = a.step({3.0, -2.0}, 1, true);
+  const StepOutcome limit = b.step({1.0, -1.0}, 1, true);
+  EXPECT_TRUE(clamped.accepted);
+  EXPECT_NE(clamped.message.find("clamped"), std::string::npos);
+  EXPECT_EQ(a.counters().clamped, 1u);
+  EXPECT_EQ(b.counters().clamped, 0u);
+  EXPECT_EQ(qpos(a), qpos(b));
+  EXPECT_EQ(a.state().joint_effort, Eigen::Vector2d(150.0, -150.0));
+  // The reward charges the command as sent, as gym's Swimmer does.
+  EXPECT_NEAR(limit.reward - clamped.reward, 1e-4 * (9 + 4 - 2), 1e-12);
+}
+
+TEST(SwimmerSimCore, AutoResetStartsTheNextEpisodeAtTheSameStamp)
+{
+  SwimmerSimCore sim(config(5));
+  for (int k = 0; k < 4; ++k)
+    EXPECT_FALSE(sim.step(action(k), 1, true).reset);
+  const Eigen::VectorXd last_obs = sim.state().observation;
+  const StepOutcome end = sim.step(action(4), 1, true);
+  EXPECT_TRUE(end.truncated);
+  EXPECT_FALSE(end.terminated);
+  EXPECT_TRUE(end.reset);
+  ASSERT_EQ(end.final_observation.size(), 8);
+  EXPECT_NE(end.final_observation, last_obs);
+  EXPECT_EQ(sim.episode(), 1u);
+  EXPECT_EQ(sim.state().episode_step, 0);
+  EXPECT_NE(sim.state().observation, end.final_observation);
+  EXPECT_EQ(sim.stampNs(), 6 * kPeriodNs);
+}
+
+TEST(SwimmerSimCore, WithoutAutoResetTheEpisodeStaysTruncated)
+{
+  SwimmerSimCore sim(config(5));
+  const StepOutcome outcome = sim.step(action(0), 10, false);
+  EXPECT_EQ(outcome.steps_taken, 5);
+  EXPECT_TRUE(outcome.truncated);
+  EXPECT_FALSE(outcome.reset);
+  EXPECT_EQ(sim.episode(), 0u);
+  EXPECT_EQ(sim.state().observation, outcome.final_observation);
+  EXPECT_TRUE(sim.step(action(0), 1, false).truncated);
+}
+
+TEST(SwimmerSimCore, MultiStepEqualsRepeatedSingleSteps)
+{
+  SwimmerSimCore a(config());
+  SwimmerSimCore b(config());
+  const StepOutcome many = a.step({0.4, -0.7}, 3, false);
+  double reward = 0;
+  for (int k = 0; k < 3; ++k)
+    reward += b.step({0.4, -0.7}, 1, false).reward;
+  EXPECT_EQ(many.steps_taken, 3);
+  EXPECT_EQ(qpos(a), qpos(b));
+  EXPECT_DOUBLE_EQ(many.reward, reward);
+  EXPECT_EQ(a.stampNs(), b.stampNs());
+}
+
+TEST(SwimmerSimCore, SameSeedSameEpisodeAndExplicitResetAdvancesTheClock)
+{
+  SwimmerSimCore sim(config());
+  sim.reset(3);
+  const Eigen::VectorXd first = sim.state().observation;
+  const uint64_t stamp = sim.stampNs();
+  sim.step(action(0), 1, true);
+  sim.reset(3);
+  EXPECT_EQ(sim.state().observation, first);
+  EXPECT_EQ(sim.stampNs(), stamp + 2 * kPeriodNs);
+  sim.reset(std::nullopt);
+  EXPECT_NE(sim.state().observation, first);
+  EXPECT_EQ(sim.episode(), 3u);
+}
+
+TEST(SwimmerSimCore, PauseAndRealtimeModeRefuseSteps)
+{
+  SwimmerSimCore sim(config());
+  sim.setPaused(true);
+  const StepOutcome paused = sim.step(action(0), 1, true);
+  EXPECT_FALSE(paused.accepted);
+  EXPECT_NE(paused.message.find("paused"), std::string::npos);
+  EXPECT_EQ(sim.counters().ignored, 1u);
+  EXPECT_EQ(sim.counters().steps, 0u);
+  sim.setPaused(false);
+  EXPECT_TRUE(sim.step(action(0), 1, true).accepted);
+
+  SwimmerSimCore realtime(config(1000, SimMode::Realtime));
+  EXPECT_FALSE(realtime.step(action(0), 1, true).accepted);
+  EXPECT_EQ(realtime.counters().ignored, 1u);
+}
+
+TEST(SwimmerSimCore, HeldCommandAppliesUntilTheTimeout)
+{
+  SwimmerSimCore sim(config(1000, SimMode::Realtime));  // command_timeout 0.5 s
+  bool timed_out = false;
+  sim.stepHeld(0.0, &timed_out);
+  EXPECT_TRUE(timed_out);  // nothing held yet
+  EXPECT_EQ(sim.state().joint_effort, Eigen::Vector2d::Zero());
+  EXPECT_TRUE(sim.holdCommand({0.5, -0.2}, 10.0).valid);
+  EXPECT_FALSE(sim.holdCommand({std::nan(""), 0}, 10.1).valid);  // rejected: the held one stays
+  EXPECT_EQ(sim.counters().rejected, 1u);
+  EXPECT_TRUE(sim.stepHeld(10.4, &timed_out).accepted);
+  EXPECT_FALSE(timed_out);
+  EXPECT_TRUE(sim.state().joint_effort.isApprox(Eigen::Vector2d(75.0, -30.0)));
+  sim.stepHeld(10.6, &timed_out);
+  EXPECT_TRUE(timed_out);
+  EXPECT_EQ(sim.state().joint_effort, Eigen::Vector2d::Zero());
+  sim.setPaused(true);
+  EXPECT_FALSE(sim.stepHeld(10.7).accepted);
+}
+
+TEST(SwimmerSimCore, SetFluidRejectsBadValuesAndKeepsTheOldOnes)
+{
+  SwimmerSimCore sim(config());
+  EXPECT_THROW(sim.setFluid(-1, 1000), InvalidArgument);
+  EXPECT_THROW(sim.setFluid(0.1, std::nan("")), InvalidArgument);
+  EXPECT_EQ(sim.swimmer().model()->opt.viscosity, 0.1);
+  sim.setFluid(0.2, 1000);
+  EXPECT_EQ(sim.swimmer().model()->opt.viscosity, 0.2);
+  EXPECT_EQ(sim.config().swimmer.density, 1000);
+}
+
+TEST(SwimmerSimCore, HeadFrameCarriesThePrefix)
+{
+  SimConfig c = config();
+  c.frame_prefix = "swimmer_0/";
+  EXPECT_EQ(SwimmerSimCore(c).headFrame(), "swimmer_0/head");
+}
+
+TEST(SwimmerSimCore, DivergenceTruncatesResetsAndIsCounted)
+{
+  SwimmerSimCore sim(config());
+  // A fluid this thick makes the explicit integrator blow up within a few steps.
+  sim.setFluid(1e12, 1e12);
+  StepOutcome outcome;
+  int k = 0;
+  for (; k < 50 && !outcome.diverged; ++k)
+    outcome = sim.step({1.0, -1.0}, 1, true);
+  ASSERT_TRUE(outcome.diverged) << "no divergence in 50 steps";
+  EXPECT_TRUE(outcome.truncated);
+  EXPECT_TRUE(outcome.reset);
+  EXPECT_EQ(outcome.reward, 0.0);
+  EXPECT_EQ(sim.counters().divergences, 1u);
+  EXPECT_EQ(sim.episode(), 1u);
+  EXPECT_TRUE(sim.state().observation.allFinite());
+  EXPECT_EQ(sim.stampNs(), (k + 1) * kPeriodNs);
+}
