@@ -10,7 +10,7 @@ SNAKE_RL_PACKAGES=(
   build-essential cmake pkg-config
   ros-core-dev catkin python3-rostest librostest-dev rosbash python3-roslaunch
   libroscpp-dev libstd-msgs-dev libstd-srvs-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
-  libtf2-ros-dev libroslib-dev librosgraph-msgs-dev ros-robot-state-publisher ros-message-generation ros-message-runtime
+  libtf2-ros-dev libroslib-dev libros-rosgraph-msgs-dev ros-robot-state-publisher ros-message-generation ros-message-runtime
   libmujoco-dev liburdfdom-dev liburdfdom-tools libeigen3-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev googletest
   python3-matplotlib python3-numpy

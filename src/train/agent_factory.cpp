@@ -2,6 +2,9 @@
 // section (every key, defaults filled in) for OUT/config.yaml.
 #include <yaml-cpp/yaml.h>
 
+#include "snake_rl/rl/ddpg_agent.h"
+#include "snake_rl/rl/dqn_agent.h"
+#include "snake_rl/rl/ppo_agent.h"
 #include "snake_rl/rl/random_agent.h"
 #include "snake_rl/rl/wave_agent.h"
 #include "snake_rl/train/config.h"
@@ -32,6 +35,21 @@ Cfg readAgentConfig(const RunConfig& config, std::string* effective_yaml)
 rl::AgentPtr makeAgent(const RunConfig& config, const env::Space& observation_space, const env::Space& action_space,
                        uint64_t seed, std::string* effective_yaml)
 {
+  if (config.algorithm == "dqn")
+  {
+    const auto cfg = readAgentConfig<rl::DqnConfig>(config, effective_yaml);
+    return std::make_unique<rl::DqnAgent>(cfg, observation_space, action_space, seed);
+  }
+  if (config.algorithm == "ddpg")
+  {
+    const auto cfg = readAgentConfig<rl::DdpgConfig>(config, effective_yaml);
+    return std::make_unique<rl::DdpgAgent>(cfg, observation_space, action_space, seed);
+  }
+  if (config.algorithm == "ppo")
+  {
+    const auto cfg = readAgentConfig<rl::PpoConfig>(config, effective_yaml);
+    return std::make_unique<rl::PpoAgent>(cfg, observation_space, action_space, seed);
+  }
   if (config.algorithm == "random")
   {
     if (config.agent && !config.agent.IsNull() && config.agent.size() > 0)
