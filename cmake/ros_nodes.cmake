@@ -4,6 +4,8 @@ find_package(rosgraph_msgs REQUIRED)  # /clock
 
 # ---- snake_rl_ros: conversions, SwimmerSimCore (ROS-free) and SwimmerSim ----
 file(GLOB snake_rl_ros_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/ros/*.cpp)
+# The policy node's sources need the trainer; they form snake_rl_policy (below) so the sim stays light.
+list(FILTER snake_rl_ros_sources EXCLUDE REGEX "/policy_[a-z_]*\\.cpp$")
 add_library(snake_rl_ros ${snake_rl_ros_sources})
 target_include_directories(snake_rl_ros PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
@@ -49,4 +51,37 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(${t} snake_rl_ros ${GTEST_LIBRARIES})
     add_dependencies(${t} swimmer_sim)
   endforeach()
+endif()
+
+# ---- snake_rl_policy: PolicyController (ROS-free) and PolicyNode, the node snake_policy ----
+add_library(snake_rl_policy ${PROJECT_SOURCE_DIR}/src/ros/policy_controller.cpp ${PROJECT_SOURCE_DIR}/src/ros/policy_node.cpp)
+target_compile_options(snake_rl_policy PRIVATE ${SNAKE_RL_WARNINGS})
+target_link_libraries(snake_rl_policy PUBLIC snake_rl_ros snake_rl_train)
+set_target_properties(snake_rl_policy PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS snake_rl_policy
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
+add_executable(snake_policy src/nodes/policy_node.cpp)
+target_compile_options(snake_policy PRIVATE ${SNAKE_RL_WARNINGS})
+target_link_libraries(snake_policy PRIVATE snake_rl_policy)
+set_target_properties(snake_policy PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS snake_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # No master: the policy node's state machine with short in-process runs.
+  catkin_add_gtest(snake_rl_test_policy_controller test/ros/policy_controller_test.cpp
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  if(TARGET snake_rl_test_policy_controller)
+    target_compile_options(snake_rl_test_policy_controller PRIVATE ${SNAKE_RL_WARNINGS})
+    target_link_libraries(snake_rl_test_policy_controller snake_rl_policy gtest_main)
+  endif()
+
+  # With a master: snake_policy's services through ROS.
+  add_rostest_gtest(snake_rl_test_policy_services test/ros/policy_services.test test/ros/policy_services_test.cpp)
+  target_compile_options(snake_rl_test_policy_services PRIVATE ${SNAKE_RL_WARNINGS})
+  target_link_libraries(snake_rl_test_policy_services snake_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(snake_rl_test_policy_services snake_policy)
 endif()

@@ -1,0 +1,228 @@
+// DDPG (Lillicrap et al. 2016, "Continuous control with deep reinforcement learning"): a deterministic tanh
+// actor, a critic whose action enters at its second layer, target networks tracked by soft updates, uniform
+// replay, and action-space (OU, Gaussian) or adaptive parameter-space exploration (Plappert et al. 2018).
+// The thesis's continuous-control agent on Pendulum and the swimmer.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "snake_rl/common/random.h"
+#include "snake_rl/common/running_mean_std.h"
+#include "snake_rl/env/env.h"
+#include "snake_rl/nn/adam.h"
+#include "snake_rl/nn/mlp.h"
+#include "snake_rl/rl/adaptive_param_noise.h"
+#include "snake_rl/rl/agent.h"
+#include "snake_rl/rl/noise.h"
+#include "snake_rl/rl/replay_buffer.h"
+
+namespace snake_rl
+{
+namespace rl
+{
+/// Every DDPG hyperparameter. The defaults are our tuned Pendulum setting (config/ddpg_pendulum.yaml);
+/// config/thesis/ddpg_*.yaml set the thesis's table (200-200 layers, batch 32, lr 1e-4 / 1e-3, tau 0.001).
+struct DdpgConfig
+{
+  // ---- networks ----
+  std::vector<int> actor_hidden{128, 128};   // hidden layer widths of the actor (tanh output, scaled to the bounds)
+  std::vector<int> critic_hidden{128, 128};  // hidden widths of the critic; the action joins the second layer's input
+  std::string activation = "relu";           // hidden activation of both networks: relu | tanh
+  double final_layer_init = 3e-3;            // the last layers start in U(-x, x) (the paper: 3e-3), so early
+                                             // actions are near 0 and early Q near 0
+  // ---- optimization ----
+  double actor_lr = 1e-4;            // Adam step size of the actor
+  double critic_lr = 1e-3;           // Adam step size of the critic
+  double gamma = 0.99;               // discount factor
+  double tau = 0.005;                // soft target update rate after each gradient step
+  double critic_weight_decay = 0.0;  // L2 penalty on the critic's weights (the paper: 1e-2), 0 for none
+  double max_grad_norm = 0.0;        // global gradient-norm clip of each network, 0 for none
+  double reward_scale = 1.0;         // rewards are multiplied by this in the critic target
+  // ---- replay and schedule ----
+  uint64_t buffer_size = 1000000;   // replay capacity (transitions), allocated up front
+  uint64_t learning_starts = 1000;  // no gradient step before this many observed transitions
+  int batch_size = 128;             // minibatch size of every gradient step
+  int train_frequency = 1;          // observed transitions between training rounds
+  int gradient_steps = 1;           // gradient steps per training round
+  uint64_t random_steps = 1000;     // the first steps act uniformly at random in the action box
+  // ---- observations ----
+  bool normalize_observations = false;  // running mean/std normalization, updated from training transitions
+  double observation_clip = 5.0;        // normalized observations are clipped to +-this
+  // ---- exploration ----
+  std::string noise = "ou";                 // ou | gaussian | param | none, in the actor's [-1, 1] units
+  double ou_theta = 0.15;                   // OU mean-reversion rate (the paper)
+  double ou_sigma = 0.2;                    // OU diffusion scale (the paper)
+  double ou_dt = 1e-2;                      // OU time step (baselines' OrnsteinUhlenbeckActionNoise)
+  double gaussian_sigma = 0.1;              // stddev of the Gaussian action noise
+  double param_noise_initial_stddev = 0.1;  // parameter stddev before any adaptation
+  double param_noise_target = 0.2;          // desired action-space distance of the perturbed actor
+  double param_noise_adoption = 1.01;       // multiplicative adaptation step (> 1)
+  int param_noise_adapt_every = 50;         // steps between adaptations (baselines: 50)
+  int param_noise_reperturb_every = 0;      // also re-perturb every this many steps (0: only at episode start)
+
+  template <class V>
+  void visit(V& v)
+  {
+    v("actor_hidden", actor_hidden, "actor hidden layer widths");
+    v("critic_hidden", critic_hidden, "critic hidden layer widths (the action enters at the second layer)");
+    v("activation", activation, "hidden activation: relu | tanh");
+    v("final_layer_init", final_layer_init, "last layers start in U(-x, x)");
+    v("actor_lr", actor_lr, "actor Adam learning rate");
+    v("critic_lr", critic_lr, "critic Adam learning rate");
+    v("gamma", gamma, "discount factor");
+    v("tau", tau, "soft target update rate");
+    v("critic_weight_decay", critic_weight_decay, "L2 weight decay of the critic (0: none)");
+    v("max_grad_norm", max_grad_norm, "gradient-norm clip per network (0: none)");
+    v("reward_scale", reward_scale, "reward multiplier in the critic target");
+    v("buffer_size", buffer_size, "replay capacity");
+    v("learning_starts", learning_starts, "transitions before the first gradient step");
+    v("batch_size", batch_size, "minibatch size");
+    v("train_frequency", train_frequency, "steps between training rounds");
+    v("gradient_steps", gradient_steps, "gradient steps per training round");
+    v("random_steps", random_steps, "initial steps with uniformly random actions");
+    v("normalize_observations", normalize_observations, "running mean/std observation normalization");
+    v("observation_clip", observation_clip, "clip of normalized observations");
+    v("noise", noise, "exploration: ou | gaussian | param | none");
+    v("ou_theta", ou_theta, "OU mean reversion");
+    v("ou_sigma", ou_sigma, "OU scale");
+    v("ou_dt", ou_dt, "OU time step");
+    v("gaussian_sigma", gaussian_sigma, "Gaussian noise stddev");
+    v("param_noise_initial_stddev", param_noise_initial_stddev, "initial parameter-noise stddev");
+    v("param_noise_target", param_noise_target, "target action-space distance");
+    v("param_noise_adoption", param_noise_adoption, "adaptation factor (> 1)");
+    v("param_noise_adapt_every", param_noise_adapt_every, "steps between adaptations");
+    v("param_noise_reperturb_every", param_noise_reperturb_every, "steps between re-perturbations (0: per episode)");
+  }
+
+  /// Throws ConfigError naming the first bad key ("agent.tau: must be in (0, 1], got 0").
+  void validate() const;
+};
+
+/// One DDPG learner. Actions are produced in [-1, 1] by the actor (plus noise, clipped) and mapped affinely
+/// to the action box; the replay stores them in [-1, 1], so the critic sees the same scale for every env.
+class DdpgAgent : public Agent
+{
+public:
+  static constexpr const char* kAlgorithm = "ddpg";
+
+  /// Validates `config` (ConfigError). Throws InvalidArgument unless both spaces are boxes and the action box
+  /// has finite bounds with low < high.
+  DdpgAgent(const DdpgConfig& config, const env::Space& observation_space, const env::Space& action_space,
+            uint64_t seed);
+  ~DdpgAgent() override;
+
+  std::string algorithm() const override { return kAlgorithm; }
+  /// explore: uniform random for the first random_steps observed steps, then the actor (the perturbed one
+  /// with parameter noise) plus action noise, clipped. Otherwise the actor's action: no draws, no statistics.
+  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
+  /// Stores the transition, updates the normalizer and parameter noise when due, and trains when due.
+  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
+               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
+  /// Resets OU noise; re-perturbs the parameter-noise actor.
+  void episodeStart() override;
+  Metrics metrics() const override;
+  uint64_t stepsObserved() const override { return steps_observed_; }
+  void save(BinaryWriter& out, const SaveOptions& options) const override;
+  /// All-or-nothing: on a SerializationError the agent is left as it was.
+  void load(BinaryReader& in) override;
+
+  // ---- inspection (tests, tools) ----
+  const DdpgConfig& config() const { return config_; }
+  const nn::Mlp<float>& actor() const { return actor_; }
+  const nn::Mlp<float>& critic() const { return critic_; }
+  const nn::Mlp<float>& actorTarget() const { return actor_target_; }
+  const nn::Mlp<float>& criticTarget() const { return critic_target_; }
+  const nn::Mlp<float>& perturbedActor() const { return perturbed_actor_; }
+  const ReplayBuffer& replay() const { return replay_; }
+  /// The OU or Gaussian process; null for param and none.
+  const ActionNoise* actionNoise() const { return action_noise_.get(); }
+  /// Current parameter-noise stddev (0 unless noise is param).
+  double paramNoiseStddev() const;
+  /// Gradient steps taken so far.
+  uint64_t updates() const { return updates_; }
+
+  // ---- the update's pieces, exposed so tests can check each against hand-made data ----
+  /// One gradient step on `batch` (raw observations, actions in [-1, 1]): critic, actor, then both targets.
+  /// Batch::weights are not used (uniform replay).
+  void update(const Batch& batch);
+  /// Critic targets y_j = reward_scale r_j + gamma (1 - terminated_j) Q'(s'_j, mu'(s'_j)) (1 x B).
+  void criticTargets(const Batch& batch, Eigen::MatrixXf& targets);
+  /// The actor loss -mean_j Q(s_j, mu(s_j)) on raw observations (obs_dim x B), and (if `grad` is given) its
+  /// gradient with respect to the actor's flat parameters, exactly as update() computes it. Parameters and
+  /// the actor's accumulated gradients are left unchanged.
+  double actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad = nullptr);
+  /// The actor's parameters, writable (finite-difference checks).
+  nn::VectorMap<float> actorParams() { return actor_.params(); }
+  /// One parameter-noise adaptation on a replay batch (what observe() does every param_noise_adapt_every
+  /// steps): perturbs a scratch copy of the actor with the current stddev, measures the action-space distance
+  /// to the actor and adapts. Returns the distance. Throws InvalidArgument unless noise is param and the
+  /// replay holds at least one transition.
+  double adaptParamNoise();
+
+private:
+  void buildNetworks(Rng& init_rng);
+  void perturbActor();
+  // Writes the normalized observations of `raw` (obs_dim x B) into `out` (identity when normalization is off).
+  void normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eigen::MatrixXf& out) const;
+  void refreshNormalizer();
+  double actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n);
+  std::unique_ptr<ActionNoise> makeActionNoise(uint64_t seed) const;
+
+  DdpgConfig config_;
+  int obs_dim_;
+  int act_dim_;
+  Eigen::VectorXd action_low_;     // (act_dim)
+  Eigen::VectorXd action_center_;  // (act_dim) (high + low) / 2
+  Eigen::VectorXd action_scale_;   // (act_dim) (high - low) / 2
+  nn::Activation activation_;
+  bool use_param_noise_ = false;  // noise == "param", decided once
+
+  nn::Mlp<float> actor_;   // obs -> [-1, 1]^act_dim
+  nn::Mlp<float> critic_;  // (obs; action at layer 1) -> Q
+  nn::Mlp<float> actor_target_;
+  nn::Mlp<float> critic_target_;
+  nn::Mlp<float> perturbed_actor_;  // parameter noise: acts while exploring
+  nn::Mlp<float> adaptive_actor_;   // parameter noise: scratch copy for measuring the distance (not state)
+  nn::Adam<float> actor_adam_;
+  nn::Adam<float> critic_adam_;
+
+  ReplayBuffer replay_;
+  std::unique_ptr<ActionNoise> action_noise_;  // ou / gaussian
+  AdaptiveParamNoise param_noise_;             // used when noise == param
+  RunningMeanStd obs_rms_;
+  Rng rng_;  // random actions of the warm-up phase
+
+  uint64_t steps_observed_ = 0;
+  uint64_t updates_ = 0;
+  uint64_t adaptations_ = 0;
+  // latest metrics
+  double q_loss_ = 0.0;
+  double actor_loss_ = 0.0;
+  double q_values_ = 0.0;
+  double param_noise_distance_ = 0.0;
+
+  // ---- workspaces, sized once and reused (no allocation per step after warm-up) ----
+  Eigen::VectorXf norm_mean_;     // (obs_dim) float copy of the normalizer's mean
+  Eigen::VectorXf norm_inv_std_;  // (obs_dim) 1 / sqrt(var + 1e-8)
+  Batch batch_;
+  Eigen::MatrixXf obs_n_;        // (obs_dim x B)
+  Eigen::MatrixXf next_obs_n_;   // (obs_dim x B)
+  Eigen::MatrixXf targets_;      // (1 x B)
+  Eigen::MatrixXf q_grad_;       // (1 x B)
+  Eigen::MatrixXf dq_da_;        // (act_dim x B)
+  Eigen::MatrixXf actions_a_;    // (act_dim x B) param-noise distance: the actor's actions
+  Eigen::MatrixXf obs1_;         // (obs_dim x 1) acting
+  Eigen::MatrixXf obs1_n_;       // (obs_dim x 1)
+  Eigen::VectorXf obs_f_;        // (obs_dim) observe(): float copies
+  Eigen::VectorXf next_obs_f_;   // (obs_dim)
+  Eigen::VectorXf action_f_;     // (act_dim) in [-1, 1]
+  Eigen::VectorXf saved_grads_;  // actorLoss(): the actor's gradients, restored afterwards
+};
+
+}  // namespace rl
+}  // namespace snake_rl

@@ -1,0 +1,296 @@
+// PPO (Schulman et al. 2017) for Box action spaces: a Gaussian actor with a state-independent log std and a
+// separate critic, each with its own Adam; clipped surrogate, GAE(gamma, lambda), minibatch epochs, and the
+// switches that make it work on MuJoCo tasks (observation and reward normalization, advantage normalization,
+// gradient-norm clipping, orthogonal init, learning-rate annealing, value clipping, KL early stop). The
+// policy std has four modes: learned, fixed, and two per-trajectory sampled ones (uniform, normal) of the
+// thesis, where only the mean is trained and every stored action keeps the std it was drawn with.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "snake_rl/common/random.h"
+#include "snake_rl/env/env.h"
+#include "snake_rl/nn/adam.h"
+#include "snake_rl/nn/mlp.h"
+#include "snake_rl/rl/agent.h"
+#include "snake_rl/rl/rollout_buffer.h"
+
+namespace snake_rl::rl
+{
+/// Every hyperparameter of PPO, mirrored key for key by the `agent:` section of config/ppo_*.yaml. Defaults
+/// are our swimmer settings (config/ppo_swimmer.yaml); the thesis's are in config/thesis/ppo_*.yaml.
+struct PpoConfig
+{
+  // networks
+  std::vector<int> actor_hidden_sizes = {64, 64};   // hidden widths of the policy-mean network
+  std::vector<int> critic_hidden_sizes = {64, 64};  // hidden widths of the value network
+  std::string activation = "tanh";                  // hidden activation of both: tanh | relu | identity
+  std::string init = "orthogonal";  // orthogonal (gains sqrt(2) hidden, 0.01 actor out, 1 critic out, zero biases,
+                                    // as the PPO implementations) | fan_in_uniform (PyTorch's Linear default)
+  double log_std_init = 0.0;        // initial log std of the learned mode (std 1)
+
+  // rollouts
+  int n_steps = 2048;        // transitions per rollout; with rollout_episodes > 0 the buffer capacity
+  int rollout_episodes = 0;  // > 0: update after this many finished episodes (the thesis's "5 trajectories"),
+                             // or when n_steps transitions are stored, whichever comes first
+
+  // optimization
+  double lr_actor = 3e-4;           // Adam step size of the actor
+  double lr_critic = 3e-4;          // Adam step size of the critic
+  bool anneal_lr = false;           // both step sizes fall linearly to 0 over anneal_steps transitions
+  uint64_t anneal_steps = 1000000;  // the planned training length for annealing (the run's total_steps)
+  double adam_epsilon = 1e-5;       // Adam's epsilon (SB3's and CleanRL's PPO use 1e-5)
+  int n_epochs = 10;                // passes over each rollout
+  int minibatch_size = 64;          // samples per gradient step (the last minibatch of an epoch holds the rest)
+  double gamma = 0.9999;            // discount factor: the swimmer needs the long horizon
+  double gae_lambda = 0.99;         // GAE lambda: 0 one-step TD, 1 Monte Carlo (0.95 stalls the swimmer at 150)
+  double clip_range = 0.2;          // the surrogate clips the probability ratio to [1 - clip, 1 + clip]
+  double clip_range_vf = 0.0;       // > 0: value clipping around the rollout's values (baselines' max form); 0 off
+  double ent_coef = 0.0;            // entropy bonus weight in the policy loss
+  double max_grad_norm = 0.5;       // global gradient-norm clip, per network and step; 0 off
+  double target_kl = 0.0;           // > 0: stop the update's epochs once approx KL > 1.5 target_kl (SB3); 0 off
+  bool normalize_advantage = true;  // advantages to zero mean, unit std per minibatch
+
+  // normalization (SB3's VecNormalize inside the agent; statistics from training transitions only)
+  bool normalize_observations = true;  // running mean/std of observations, frozen in deterministic act()
+  double obs_clip = 10.0;              // normalized observations are clipped to +-obs_clip
+  bool normalize_reward = true;        // rewards divided by a running std of the discounted return
+  double reward_clip = 10.0;           // scaled rewards are clipped to +-reward_clip
+
+  // policy std
+  std::string std_mode = "learned";  // learned | fixed | uniform | normal (the last two: one std for every action
+                                     // dimension, drawn per trajectory at episodeStart(); only the mean trains)
+  double fixed_std = 1.0;            // fixed: the std of every action dimension
+  double uniform_std_low = 0.5;      // uniform: std ~ U[low, high) at every episode start
+  double uniform_std_high = 1.5;
+  double normal_std_mean = 1.0;  // normal: std ~ N(mean, stddev) at every episode start,
+  double normal_std_stddev = 0.5;
+  double normal_std_min = 0.05;  // clipped below at this positive minimum
+
+  template <class V>
+  void visit(V& v)
+  {
+    v("actor_hidden_sizes", actor_hidden_sizes, "hidden layer widths of the actor (policy mean)");
+    v("critic_hidden_sizes", critic_hidden_sizes, "hidden layer widths of the critic (value)");
+    v("activation", activation, "hidden activation: tanh | relu | identity");
+    v("init", init, "weight init: orthogonal | fan_in_uniform");
+    v("log_std_init", log_std_init, "initial log std (learned mode)");
+    v("n_steps", n_steps, "transitions per rollout (buffer capacity with rollout_episodes)");
+    v("rollout_episodes", rollout_episodes, "> 0: update after this many finished episodes");
+    v("lr_actor", lr_actor, "actor Adam step size");
+    v("lr_critic", lr_critic, "critic Adam step size");
+    v("anneal_lr", anneal_lr, "anneal both step sizes linearly to 0 over anneal_steps");
+    v("anneal_steps", anneal_steps, "planned training transitions for annealing");
+    v("adam_epsilon", adam_epsilon, "Adam epsilon");
+    v("n_epochs", n_epochs, "passes over each rollout");
+    v("minibatch_size", minibatch_size, "samples per gradient step");
+    v("gamma", gamma, "discount factor");
+    v("gae_lambda", gae_lambda, "GAE lambda");
+    v("clip_range", clip_range, "surrogate ratio clip");
+    v("clip_range_vf", clip_range_vf, "value clip around the rollout values (0: off)");
+    v("ent_coef", ent_coef, "entropy bonus weight");
+    v("max_grad_norm", max_grad_norm, "gradient-norm clip per network (0: off)");
+    v("target_kl", target_kl, "early stop once approx KL > 1.5 target_kl (0: off)");
+    v("normalize_advantage", normalize_advantage, "normalize advantages per minibatch");
+    v("normalize_observations", normalize_observations, "running observation normalization");
+    v("obs_clip", obs_clip, "clip of normalized observations");
+    v("normalize_reward", normalize_reward, "scale rewards by the running std of the discounted return");
+    v("reward_clip", reward_clip, "clip of scaled rewards");
+    v("std_mode", std_mode, "policy std: learned | fixed | uniform | normal");
+    v("fixed_std", fixed_std, "fixed mode: the std");
+    v("uniform_std_low", uniform_std_low, "uniform mode: lowest std");
+    v("uniform_std_high", uniform_std_high, "uniform mode: highest std");
+    v("normal_std_mean", normal_std_mean, "normal mode: mean of the sampled std");
+    v("normal_std_stddev", normal_std_stddev, "normal mode: stddev of the sampled std");
+    v("normal_std_min", normal_std_min, "normal mode: lower clip of the sampled std");
+  }
+
+  /// Throws ConfigError naming the first bad key ("agent.clip_range: must be positive, got 0").
+  void validate() const;
+};
+
+/// Statistics of the clipped surrogate on a batch.
+struct SurrogateStats
+{
+  double loss = 0.0;           // -mean(min(r A, clip(r, 1 - eps, 1 + eps) A))
+  double approx_kl = 0.0;      // mean((r - 1) - log r), SB3's estimator of KL(old || new)
+  double clip_fraction = 0.0;  // fraction of samples with |r - 1| > eps
+};
+
+/// The clipped surrogate of PPO with r = exp(new_log_probs - old_log_probs), and dL/dnew_log_probs (1 x M):
+/// -A r / M where the min takes the unclipped term, 0 where the clip is active (A > 0 and r > 1 + eps, or
+/// A < 0 and r < 1 - eps). Throws ShapeError on mismatched sizes.
+SurrogateStats clippedSurrogate(const Eigen::Ref<const Eigen::RowVectorXf>& new_log_probs,
+                                const Eigen::Ref<const Eigen::VectorXf>& old_log_probs,
+                                const Eigen::Ref<const Eigen::VectorXf>& advantages, float clip_range,
+                                Eigen::RowVectorXf& grad_new_log_probs);
+
+/// The same loss for a diagonal Gaussian with per-sample mean and log std (act_dim x M each), with its
+/// gradients w.r.t. both (act_dim x M): the helper the tests use to see which samples the clip silences.
+SurrogateStats clippedSurrogateGaussian(const Eigen::MatrixXf& mean, const Eigen::MatrixXf& log_std,
+                                        const Eigen::MatrixXf& actions, const Eigen::VectorXf& old_log_probs,
+                                        const Eigen::VectorXf& advantages, float clip_range, Eigen::MatrixXf& grad_mean,
+                                        Eigen::MatrixXf& grad_log_std);
+
+class PpoAgent : public Agent
+{
+public:
+  enum class StdMode
+  {
+    Learned,
+    Fixed,
+    Uniform,
+    Normal,
+  };
+
+  /// What policyLoss() computed on a batch.
+  struct PolicyLossStats
+  {
+    SurrogateStats surrogate;  // the clipped surrogate alone ("losses/policy_loss")
+    double entropy = 0.0;      // mean entropy of the batch's action distributions
+    double total = 0.0;        // the differentiated loss: surrogate - ent_coef entropy (learned mode)
+  };
+
+  /// Throws ConfigError for a bad config, InvalidArgument for a Discrete action space or a non-Box
+  /// observation space.
+  PpoAgent(const PpoConfig& config, const env::Space& observation_space, const env::Space& action_space, uint64_t seed);
+
+  std::string algorithm() const override { return "ppo"; }
+
+  /// explore: a sample mean + std eps (eps from the agent's Rng), clipped to the action bounds for the env,
+  /// while the unclipped sample, its log-prob and V(obs) are kept for observe(). Without explore: the mean,
+  /// clipped; no random draw, no statistics touched.
+  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
+  /// Stores the transition of the last act(obs, true) (InvalidArgument if there is none or `obs` differs),
+  /// updates the normalizers, bootstraps a truncation with V(next_obs), and runs the update when the rollout
+  /// is complete.
+  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
+               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
+  /// Sampled std modes draw the std of the new trajectory here.
+  void episodeStart() override;
+  /// The required losses and charts of the last update (see agent.h), plus "charts/updates".
+  Metrics metrics() const override;
+  uint64_t stepsObserved() const override { return steps_; }
+
+  void save(BinaryWriter& out, const SaveOptions& options) const override;
+  void load(BinaryReader& in) override;
+
+  // ---- inspection and test hooks ----
+
+  /// Runs the PPO update on what the buffer holds (observe() calls it when the rollout is complete).
+  void update();
+  /// The policy loss of a batch under the current actor, with advantages normalized if configured; with
+  /// `backward` the actor's gradients are zeroed and set to d total / d params. Sampled std modes read each
+  /// sample's std through batch.indices (buffer positions).
+  PolicyLossStats policyLoss(const RolloutBatch& batch, bool backward);
+  /// The value loss mean((V - returns)^2) (with clip_range_vf: baselines' clipped form) of a batch; with
+  /// `backward` the critic's gradients are zeroed and set to its gradient.
+  double valueLoss(const RolloutBatch& batch, bool backward);
+  /// V(obs) of the critic, obs normalized with the current (frozen) statistics.
+  double value(const Eigen::VectorXd& obs);
+  /// The policy mean for obs (unclipped), normalized as value().
+  Eigen::VectorXd policyMean(const Eigen::VectorXd& obs);
+  /// The std used for exploration now (act_dim): exp(log std) or the current trajectory's.
+  Eigen::VectorXd currentStd() const;
+
+  const PpoConfig& config() const { return config_; }
+  StdMode stdMode() const { return std_mode_; }
+  uint64_t updates() const { return updates_; }
+  nn::Mlp<float>& actor() { return actor_; }
+  const nn::Mlp<float>& actor() const { return actor_; }
+  nn::Mlp<float>& critic() { return critic_; }
+  const nn::Mlp<float>& critic() const { return critic_; }
+  const nn::Adam<float>& actorOptimizer() const { return actor_adam_; }
+  const nn::Adam<float>& criticOptimizer() const { return critic_adam_; }
+  const RolloutBuffer& rolloutBuffer() const { return buffer_; }
+  /// Per-sample log std of the stored actions (act_dim x buffer size), used by the sampled modes.
+  Eigen::Ref<const Eigen::MatrixXf> sampleLogStd() const;
+  /// The truncation value stored with the last truncated transition, and the last-step bootstrap of the
+  /// last update (0 when the rollout ended an episode).
+  float lastTruncationValue() const { return last_truncation_value_; }
+  float lastBootstrapValue() const { return last_bootstrap_value_; }
+  /// Finished episodes in the current rollout.
+  int rolloutEpisodes() const { return rollout_episodes_done_; }
+  /// Observation statistics (normalize_observations): mean, var and count.
+  const Eigen::VectorXd& obsMean() const { return obs_mean_; }
+  const Eigen::VectorXd& obsVar() const { return obs_var_; }
+  double obsCount() const { return obs_count_; }
+
+private:
+  /// obs (raw) -> normalized float column, with the current statistics.
+  void normalizeInto(const Eigen::VectorXd& obs, Eigen::MatrixXf& out) const;
+  void updateObsStats(const Eigen::VectorXd& obs);
+  float scaleReward(double reward, bool done);
+  void sampleTrajectoryStd();
+  double stdSummary() const;
+  double criticValue(const Eigen::MatrixXf& obs_col);
+  void applyLearningRate();
+
+  PpoConfig config_;
+  StdMode std_mode_;
+  int obs_dim_;
+  int act_dim_;
+  Eigen::VectorXd act_low_;   // (act_dim)
+  Eigen::VectorXd act_high_;  // (act_dim)
+
+  nn::Mlp<float> actor_;  // Gaussian head: mean, then act_dim log-std parameters
+  nn::Mlp<float> critic_;
+  nn::Adam<float> actor_adam_;
+  nn::Adam<float> critic_adam_;
+  RolloutBuffer buffer_;
+  Eigen::MatrixXf sample_log_std_;  // (act_dim x n_steps) log std each stored action was drawn with
+  Rng rng_;                         // action and per-trajectory std draws
+
+  // Normalizers: SB3's RunningMeanStd arithmetic, kept here in place so the per-step path does not allocate.
+  Eigen::VectorXd obs_mean_;  // (obs_dim)
+  Eigen::VectorXd obs_var_;   // (obs_dim)
+  double obs_count_ = 1e-4;
+  double ret_ = 0.0;  // running discounted return of the reward scaler
+  double ret_mean_ = 0.0;
+  double ret_var_ = 1.0;
+  double ret_count_ = 1e-4;
+
+  float traj_log_std_ = 0.0f;  // sampled modes: log std of the current trajectory
+
+  // The transition in flight between act(explore) and observe().
+  bool pending_ = false;
+  Eigen::VectorXd pending_obs_;      // (obs_dim) raw
+  Eigen::MatrixXf pending_norm_;     // (obs_dim x 1) what the networks saw
+  Eigen::MatrixXf pending_sample_;   // (act_dim x 1) unclipped sample
+  Eigen::VectorXf pending_log_std_;  // (act_dim)
+  float pending_value_ = 0.0f;
+  float pending_log_prob_ = 0.0f;
+
+  Eigen::VectorXd last_next_obs_;  // (obs_dim) raw next_obs of the last stored transition
+  bool last_done_ = true;          // it ended an episode: no bootstrap at the update
+
+  uint64_t steps_ = 0;
+  uint64_t updates_ = 0;
+  int rollout_episodes_done_ = 0;
+  float last_truncation_value_ = 0.0f;
+  float last_bootstrap_value_ = 0.0f;
+  Metrics metrics_;
+
+  // Reused workspaces.
+  Eigen::MatrixXf obs_col_;       // (obs_dim x 1)
+  Eigen::MatrixXf eval_col_;      // (obs_dim x 1) deterministic act(), kept apart from the pending transition
+  Eigen::RowVectorXf log_prob1_;  // (1)
+  // (1) each: reward, value, log-prob, terminated, truncated, truncation value for RolloutBuffer::add
+  std::array<Eigen::VectorXf, 6> step_vectors_;
+  RolloutBatch batch_;
+  std::vector<size_t> perm_;
+  std::vector<size_t> mb_indices_;
+  Eigen::VectorXf adv_;         // (M) advantages as the loss uses them
+  Eigen::MatrixXf mb_log_std_;  // (act_dim x M)
+  Eigen::RowVectorXf new_log_probs_;
+  Eigen::RowVectorXf grad_log_probs_;
+  Eigen::MatrixXf grad_mean_;   // (act_dim x M)
+  Eigen::MatrixXf grad_value_;  // (1 x M)
+};
+
+}  // namespace snake_rl::rl

@@ -1,0 +1,150 @@
+// The policy node's training lifecycle as a ROS-free state machine (idle, training, paused, evaluating, done,
+// error; waiting_for_sim and deploying are reserved for the ROS env and deploy mode). The node's services only
+// convert messages and call these methods; its timer calls stepFor() so training advances in short slices and
+// a single-threaded spinner stays responsive. Every call that does not fit the state is refused with the reason
+// and changes nothing. Unit-tested without a master (test/ros/policy_controller_test.cpp).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "snake_rl/train/session.h"
+
+namespace snake_rl::ros
+{
+enum class PolicyState
+{
+  Idle,           // no run
+  WaitingForSim,  // the ROS env lost its sim (reserved)
+  Training,       // stepFor() advances the run
+  Paused,         // the run exists, stepFor() does nothing
+  Evaluating,     // inside evaluate()
+  Done,           // the budget is spent; the final evaluation and checkpoint are written
+  Deploying,      // a loaded policy drives the robot (reserved)
+  Error           // training threw; start, stop or load_checkpoint get out of it
+};
+
+/// "idle", "training", ... as in TrainingStatus.state.
+std::string toString(PolicyState state);
+
+/// What every lifecycle call answers (the services' `success` and `message`).
+struct ControlResult
+{
+  bool success = false;
+  std::string message;
+};
+
+/// What the node is configured with (its params), read once.
+struct ControllerOptions
+{
+  std::string run_dir_root;       // runs go to run_dir_root/<run_id>
+  std::string env = "inprocess";  // inprocess (the core swimmer in this process) | ros (not yet)
+  std::string task = "swimmer";   // the core env the inprocess path builds (an env name or a URDF path)
+  std::string algorithm = "ppo";  // used when a start request leaves it empty
+  std::string config_path;        // YAML file; empty: config/<algorithm>_<task>.yaml if it exists
+  uint64_t total_steps = 0;       // used when a start request gives 0; 0 too: the config's
+  int64_t seed = 0;               // used when a start request gives a negative seed
+};
+
+/// One start request (StartTraining.srv without ROS types). Empty / zero / negative fields take the defaults.
+struct StartRequest
+{
+  std::string algorithm;
+  std::string config_text;  // YAML overrides, applied after the config file
+  uint64_t total_steps = 0;
+  int64_t seed = -1;
+  std::string resume_checkpoint;  // continue this checkpoint's run in a new run directory
+};
+
+/// The status snapshot (TrainingStatus.msg without ROS types).
+struct PolicyStatus
+{
+  std::string run_id;
+  std::string run_dir;
+  std::string state;
+  std::string algorithm;
+  uint64_t step = 0;
+  uint64_t total_steps = 0;
+  uint64_t episode = 0;
+  double last_return = 0.0;
+  double mean_return_100 = 0.0;
+  double steps_per_second = 0.0;
+  double elapsed = 0.0;
+  std::vector<std::string> loss_names;
+  std::vector<double> loss_values;
+};
+
+/// What the end of a run produced (logged by the node).
+struct RunSummary
+{
+  std::string run_id;
+  std::string run_dir;
+  std::string checkpoint;  // checkpoints/final.ckpt
+  train::EvalResult evaluation;
+};
+
+class PolicyController
+{
+public:
+  explicit PolicyController(ControllerOptions options);
+  ~PolicyController();
+
+  /// idle, done or error -> training, in a new run directory.
+  ControlResult start(const StartRequest& request);
+  /// training -> paused.
+  ControlResult pause();
+  /// paused -> training.
+  ControlResult resume();
+  /// training, paused, done or error -> idle; a run that was not done saves checkpoints/stopped.ckpt first.
+  ControlResult stop();
+  /// training, paused or done: writes run_dir/checkpoints/<name>.ckpt (`name` a plain file name).
+  ControlResult saveCheckpoint(const std::string& name, std::string* path = nullptr);
+  /// training, paused, done or error: replaces the run's trainer by an existing checkpoint file's state (same
+  /// algorithm and dims); a bad file leaves everything as it was. A done run whose loaded state has budget
+  /// left becomes paused, an errored one paused.
+  ControlResult loadCheckpoint(const std::string& path);
+  /// training, paused or done: `episodes` (0: the config's eval_episodes) on the separate evaluation env;
+  /// training is paused meanwhile and resumes after.
+  ControlResult evaluate(int episodes, bool deterministic, train::EvalResult* result = nullptr);
+  /// training only: up to `max_steps` env steps or `max_seconds` of wall time, whichever comes first. When the
+  /// budget is spent it runs the final evaluation, writes checkpoints/final.ckpt and goes to done.
+  ControlResult stepFor(uint64_t max_steps, double max_seconds);
+
+  PolicyStatus status() const;
+  PolicyState state() const { return state_; }
+  const std::string& runDir() const { return run_dir_; }
+  const std::string& runId() const { return run_id_; }
+  /// The last finished run's summary (valid in done).
+  const RunSummary& summary() const { return summary_; }
+
+  /// One call per finished training episode, and one when a run reaches done.
+  std::function<void(const train::EpisodeRecord&)> on_episode;
+  std::function<void(const RunSummary&)> on_done;
+
+private:
+  using Clock = std::chrono::steady_clock;
+
+  ControlResult refuse(const std::string& what) const;
+  bool hasRun() const { return session_ != nullptr; }
+  void hookEpisodes();
+  std::string makeRunId(const std::string& algorithm, uint64_t seed) const;
+
+  ControllerOptions options_;
+  PolicyState state_ = PolicyState::Idle;
+  std::unique_ptr<train::Session> session_;
+  std::string run_id_;
+  std::string run_dir_;
+  std::string algorithm_;
+  std::string error_;
+  RunSummary summary_;
+  double last_return_ = 0.0;
+  Clock::time_point run_start_;
+  double training_seconds_ = 0.0;  // wall time spent inside stepFor (for steps/s)
+  uint64_t trained_steps_ = 0;     // steps taken inside stepFor
+};
+
+}  // namespace snake_rl::ros

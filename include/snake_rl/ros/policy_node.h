@@ -1,0 +1,101 @@
+// The ROS face of the learner (node snake_policy): reads the params once, owns the services, the ~status and
+// ~episode publishers and the training timer; every handler converts messages and delegates to
+// PolicyController. Params, services and topics are documented in docs/ROS_API.md.
+#pragma once
+
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_srvs/Trigger.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+// Every message header before any snake_rl::ros declaration: generated code says ros:: and means ::ros.
+#include "snake_rl/EpisodeStats.h"
+#include "snake_rl/Evaluate.h"
+#include "snake_rl/GetInfo.h"
+#include "snake_rl/GetStatus.h"
+#include "snake_rl/LoadCheckpoint.h"
+#include "snake_rl/SaveCheckpoint.h"
+#include "snake_rl/StartTraining.h"
+#include "snake_rl/TrainingStatus.h"
+#include "snake_rl/env/swimmer_task.h"
+#include "snake_rl/ros/policy_controller.h"
+
+namespace snake_rl::ros
+{
+/// The node's params beyond the controller's options.
+struct PolicyNodeConfig
+{
+  ControllerOptions controller;
+  std::string mode = "train";  // train | deploy (deploy: not yet)
+  std::string checkpoint;      // train: resume from it at autostart; deploy: the policy to run
+  std::string config_text;     // ~config_overrides: YAML overrides for the autostart run
+  bool autostart = false;
+  bool exit_when_done = false;     // shut the node down once the run is done (with required="true": the launch)
+  double slice = 0.05;             // s of training per timer callback: the longest a service call waits
+  std::string sim_ns = "swimmer";  // deploy: the robot namespace of swimmer_sim's topics
+};
+
+class PolicyNode
+{
+public:
+  /// `pnh`: the node's private namespace (params, services, topics). Throws ConfigError for a bad param.
+  explicit PolicyNode(::ros::NodeHandle pnh);
+
+  static PolicyNodeConfig readConfig(const ::ros::NodeHandle& pnh);
+  static TrainingStatus toMessage(const PolicyStatus& status);
+
+  const PolicyController& controller() const { return controller_; }
+
+private:
+  bool startService(snake_rl::StartTraining::Request& req, snake_rl::StartTraining::Response& res);
+  bool pauseService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool resumeService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool stopService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, snake_rl::SaveCheckpoint::Response& res);
+  bool loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, snake_rl::LoadCheckpoint::Response& res);
+  bool evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Evaluate::Response& res);
+  bool getStatusService(snake_rl::GetStatus::Request& req, snake_rl::GetStatus::Response& res);
+
+  void trainTimerCallback(const ::ros::SteadyTimerEvent& event);
+  void statusTimerCallback(const ::ros::SteadyTimerEvent& event);
+  void onDone(const RunSummary& summary);
+  /// deploy: loads ~checkpoint, asks the sim for its joints, subscribes to joint_states + odom.
+  void setupDeploy();
+  void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
+  void odomCallback(const nav_msgs::Odometry::ConstPtr& msg);
+  /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
+  void actIfPaired();
+  PolicyStatus currentStatus() const;
+  /// Logs a lifecycle call's outcome (info on success, warn on refusal).
+  void logResult(const std::string& what, const ControlResult& result) const;
+
+  ::ros::NodeHandle pnh_;
+  PolicyNodeConfig config_;
+  PolicyController controller_;
+  ::ros::Publisher status_pub_;
+  ::ros::Publisher episode_pub_;
+  std::vector<::ros::ServiceServer> services_;
+  ::ros::SteadyTimer train_timer_;
+  ::ros::SteadyTimer status_timer_;
+
+  // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
+  std::unique_ptr<train::Trainer> deploy_trainer_;
+  train::RunSpec deploy_spec_;
+  std::unique_ptr<env::SwimmerTask> task_;
+  std::vector<std::string> joint_names_;
+  ::ros::Subscriber joint_state_sub_;
+  ::ros::Subscriber odom_sub_;
+  ::ros::Publisher command_pub_;
+  sensor_msgs::JointState::ConstPtr last_joint_state_;
+  nav_msgs::Odometry::ConstPtr last_odom_;
+  ::ros::Time last_acted_;
+  double yaw_ = 0.0;
+  uint64_t commands_sent_ = 0;
+  std::chrono::steady_clock::time_point deploy_start_;
+};
+
+}  // namespace snake_rl::ros

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<!-- Deployment: the swimmer sim in realtime mode and snake_policy in deploy mode, which loads a checkpoint and
+     drives the sim from joint_states + odom to joint_commands (the learned gait, in real time; RViz shows it).
+     roslaunch snake_rl deploy.launch checkpoint:=$HOME/.ros/snake_rl/runs/RUN_ID/checkpoints/final.ckpt rviz:=true
+     Params, services and topics: docs/ROS_API.md. -->
+<launch>
+  <arg name="checkpoint" doc="checkpoint file (a continuous-action run: ppo, ddpg, random, wave)"/>
+  <arg name="rviz" default="false" doc="start RViz"/>
+  <arg name="ns" default="swimmer" doc="robot namespace of the sim"/>
+
+  <include file="$(find snake_rl)/launch/sim.launch">
+    <arg name="mode" value="realtime"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="ns" value="$(arg ns)"/>
+  </include>
+
+  <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="true">
+    <param name="mode" value="deploy"/>
+    <param name="checkpoint" value="$(arg checkpoint)"/>
+    <param name="sim_ns" value="$(arg ns)"/>
+  </node>
+</launch>

@@ -1,0 +1,33 @@
+<?xml version="1.0"?>
+<!-- Training: the swimmer sim (sim.launch: swimmer_sim, robot_state_publisher, RViz on request) and the
+     learner snake_policy. With autostart the run starts at launch; with exit_when_done the learner logs the
+     final evaluation, the run dir and the checkpoint, and exits, which ends the whole launch (required).
+     roslaunch snake_rl train.launch total_steps:=1000000 exit_when_done:=true
+     Params, services and topics: docs/ROS_API.md. -->
+<launch>
+  <arg name="algorithm" default="ppo" doc="ppo | ddpg | dqn | random | wave"/>
+  <arg name="config" default="" doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml"/>
+  <arg name="total_steps" default="0" doc="training env steps; 0: the config's trainer.total_steps"/>
+  <arg name="seed" default="0" doc="run seed"/>
+  <arg name="env" default="inprocess" doc="inprocess (the swimmer in the learner's process; ros is not yet)"/>
+  <arg name="autostart" default="true" doc="start training at launch (else call ~start)"/>
+  <arg name="exit_when_done" default="false" doc="end the launch once the run is done"/>
+  <arg name="run_dir" default="" doc="runs go to RUN_DIR/RUN_ID; empty: $ROS_HOME/snake_rl/runs (~/.ros/snake_rl/runs)"/>
+  <arg name="rviz" default="false" doc="start RViz"/>
+
+  <include file="$(find snake_rl)/launch/sim.launch">
+    <arg name="rviz" value="$(arg rviz)"/>
+  </include>
+
+  <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">
+    <param name="algorithm" value="$(arg algorithm)"/>
+    <param name="config" value="$(arg config)"/>
+    <param name="total_steps" value="$(arg total_steps)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="env" value="$(arg env)"/>
+    <param name="run_dir" value="$(arg run_dir)"/>
+    <param name="autostart" value="$(arg autostart)"/>
+    <param name="exit_when_done" value="$(arg exit_when_done)"/>
+    <param name="mode" value="train"/>
+  </node>
+</launch>

@@ -1,0 +1,54 @@
+// The few dense-layer kernels everything in src/nn runs on, over raw column-major views with a leading
+// dimension, so a layer can write straight into the top rows of the next layer's input buffer (the DDPG
+// critic's side input sits in the rows below) and backward can work in place. Private to the nn layer.
+#pragma once
+
+#include "snake_rl/nn/activation.h"
+#include "snake_rl/nn/types.h"
+
+namespace snake_rl
+{
+namespace nn
+{
+namespace detail
+{
+/// A column-major (rows x cols) matrix at `data` whose columns start `ld` elements apart (ld >= rows).
+template <typename Scalar>
+struct ConstView
+{
+  const Scalar* data;
+  Index rows;
+  Index cols;
+  Index ld;
+};
+
+template <typename Scalar>
+struct View
+{
+  Scalar* data;
+  Index rows;
+  Index cols;
+  Index ld;
+
+  operator ConstView<Scalar>() const { return {data, rows, cols, ld}; }  // NOLINT(google-explicit-constructor)
+};
+
+/// y = act(w x + b).   w (out x in), b (out), x (in x batch), y (out x batch); y must not overlap x or w.
+template <typename Scalar>
+void denseForward(ConstView<Scalar> w, const Scalar* b, ConstView<Scalar> x, View<Scalar> y, Activation act);
+
+/// delta = grad_out * act'(y).   All (out x batch); delta may alias grad_out.
+template <typename Scalar>
+void outputDelta(Activation act, ConstView<Scalar> y, ConstView<Scalar> grad_out, View<Scalar> delta);
+
+/// dw += delta x^T, db += delta 1.   delta (out x batch), x (in x batch), dw (out x in), db (out).
+template <typename Scalar>
+void denseParamGrads(ConstView<Scalar> delta, ConstView<Scalar> x, View<Scalar> dw, Scalar* db);
+
+/// dx = w^T delta.   w (out x in), delta (out x batch), dx (in x batch); dx must not overlap delta or w.
+template <typename Scalar>
+void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> dx);
+
+}  // namespace detail
+}  // namespace nn
+}  // namespace snake_rl

@@ -1,0 +1,623 @@
+// DDPG: construction and initialization, acting with exploration, the replay-driven update (critic, actor,
+// soft targets), parameter-noise adaptation, and bit-exact (de)serialization.
+#include "snake_rl/rl/ddpg_agent.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include "checks.h"
+#include "snake_rl/common/error.h"
+#include "snake_rl/common/serialization.h"
+#include "snake_rl/nn/loss.h"
+#include "snake_rl/nn/parameters.h"
+
+namespace snake_rl
+{
+namespace rl
+{
+namespace
+{
+constexpr char kTag[] = "snake_rl::rl::DdpgAgent";
+constexpr uint32_t kVersion = 1;
+constexpr double kNormEpsilon = 1e-8;  // added to the running variance before the square root
+
+std::string num(double x)
+{
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+[[noreturn]] void bad(const std::string& key, const std::string& what)
+{
+  throw ConfigError("agent." + key + ": " + what);
+}
+
+void checkWidths(const std::vector<int>& widths, const char* key, bool allow_empty)
+{
+  if (!allow_empty && widths.empty())
+    bad(key, "needs at least one hidden layer (the action enters the critic at its second layer)");
+  for (size_t i = 0; i < widths.size(); ++i)
+    if (widths[i] <= 0)
+      bad(std::string(key) + "[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(widths[i]));
+}
+
+void checkPositive(double x, const char* key)
+{
+  if (!(x > 0.0) || !std::isfinite(x))
+    bad(key, "must be finite and > 0, got " + num(x));
+}
+
+void checkNonNegative(double x, const char* key)
+{
+  if (!(x >= 0.0) || !std::isfinite(x))
+    bad(key, "must be finite and >= 0, got " + num(x));
+}
+
+// Independent streams for the agent's components from one seed (splitmix64 of seed and a stream index), so
+// adding a draw to one component never shifts another's.
+uint64_t streamSeed(uint64_t seed, uint64_t stream)
+{
+  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream + 1);
+  z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31U);
+}
+
+enum Stream : uint64_t
+{
+  kInitStream = 0,
+  kReplayStream = 1,
+  kActionNoiseStream = 2,
+  kParamNoiseStream = 3,
+  kActStream = 4,
+};
+
+nn::MlpConfig actorConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
+{
+  nn::MlpConfig m;
+  m.sizes.push_back(obs_dim);
+  for (int w : c.actor_hidden)
+    m.sizes.push_back(w);
+  m.sizes.push_back(act_dim);
+  m.hidden = hidden;
+  m.output = nn::Activation::Tanh;
+  return m;
+}
+
+nn::MlpConfig criticConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
+{
+  nn::MlpConfig m;
+  m.sizes.push_back(obs_dim);
+  for (int w : c.critic_hidden)
+    m.sizes.push_back(w);
+  m.sizes.push_back(1);
+  m.hidden = hidden;
+  m.output = nn::Activation::Identity;
+  // The paper: "actions were not included until the 2nd hidden layer of Q".
+  m.side_input_dim = act_dim;
+  m.side_input_layer = 1;
+  return m;
+}
+
+const DdpgConfig& validated(const DdpgConfig& c)
+{
+  c.validate();
+  return c;
+}
+
+int boxDim(const env::Space& space, const char* which)
+{
+  if (space.isDiscrete())
+    throw InvalidArgument(std::string("DdpgAgent: the ") + which + " space is Discrete(" + std::to_string(space.n) +
+                          "); DDPG needs a Box");
+  if (space.dim() <= 0)
+    throw InvalidArgument(std::string("DdpgAgent: the ") + which + " space has no dimensions");
+  return space.dim();
+}
+
+// The paper's final-layer init: weights and biases in U(-x, x), so the initial policy and Q are near zero.
+void initFinalLayer(nn::Dense<float>& layer, double x, Rng& rng)
+{
+  auto w = layer.weight();
+  for (Eigen::Index j = 0; j < w.cols(); ++j)
+    for (Eigen::Index i = 0; i < w.rows(); ++i)
+      w(i, j) = static_cast<float>(uniform(rng, -x, x));
+  auto b = layer.bias();
+  for (Eigen::Index i = 0; i < b.size(); ++i)
+    b(i) = static_cast<float>(uniform(rng, -x, x));
+}
+}  // namespace
+
+// ---- config ----
+
+void DdpgConfig::validate() const
+{
+  checkWidths(actor_hidden, "actor_hidden", true);
+  checkWidths(critic_hidden, "critic_hidden", false);
+  if (activation != "relu" && activation != "tanh")
+    bad("activation", "must be relu or tanh, got '" + activation + "'");
+  checkPositive(final_layer_init, "final_layer_init");
+  checkPositive(actor_lr, "actor_lr");
+  checkPositive(critic_lr, "critic_lr");
+  if (!(gamma >= 0.0 && gamma <= 1.0))
+    bad("gamma", "must be in [0, 1], got " + num(gamma));
+  if (!(tau > 0.0 && tau <= 1.0))
+    bad("tau", "must be in (0, 1], got " + num(tau));
+  checkNonNegative(critic_weight_decay, "critic_weight_decay");
+  checkNonNegative(max_grad_norm, "max_grad_norm");
+  checkPositive(reward_scale, "reward_scale");
+  if (buffer_size == 0)
+    bad("buffer_size", "must be positive");
+  if (batch_size <= 0)
+    bad("batch_size", "must be positive, got " + std::to_string(batch_size));
+  if (static_cast<uint64_t>(batch_size) > buffer_size)
+    bad("batch_size", std::to_string(batch_size) + " exceeds buffer_size " + std::to_string(buffer_size));
+  if (train_frequency <= 0)
+    bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
+  if (gradient_steps <= 0)
+    bad("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
+  checkPositive(observation_clip, "observation_clip");
+  if (noise != "ou" && noise != "gaussian" && noise != "param" && noise != "none")
+    bad("noise", "must be ou, gaussian, param or none, got '" + noise + "'");
+  checkNonNegative(ou_theta, "ou_theta");
+  checkNonNegative(ou_sigma, "ou_sigma");
+  checkPositive(ou_dt, "ou_dt");
+  if (!(ou_theta * ou_dt < 2.0))
+    bad("ou_theta", "ou_theta * ou_dt must be < 2 for a stable process, got " + num(ou_theta * ou_dt));
+  checkNonNegative(gaussian_sigma, "gaussian_sigma");
+  checkPositive(param_noise_initial_stddev, "param_noise_initial_stddev");
+  checkPositive(param_noise_target, "param_noise_target");
+  if (!(param_noise_adoption > 1.0) || !std::isfinite(param_noise_adoption))
+    bad("param_noise_adoption", "must be finite and > 1, got " + num(param_noise_adoption));
+  if (param_noise_adapt_every <= 0)
+    bad("param_noise_adapt_every", "must be positive, got " + std::to_string(param_noise_adapt_every));
+  if (param_noise_reperturb_every < 0)
+    bad("param_noise_reperturb_every", "must be >= 0, got " + std::to_string(param_noise_reperturb_every));
+}
+
+// ---- construction ----
+
+DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_space, const env::Space& action_space,
+                     uint64_t seed)
+  : config_(validated(config)),
+    obs_dim_(boxDim(observation_space, "observation")),
+    act_dim_(boxDim(action_space, "action")),
+    activation_(nn::parseActivation(config_.activation)),
+    use_param_noise_(config_.noise == "param"),
+    actor_(actorConfig(config_, obs_dim_, act_dim_, activation_)),
+    critic_(criticConfig(config_, obs_dim_, act_dim_, activation_)),
+    actor_target_(actor_.config()),
+    critic_target_(critic_.config()),
+    perturbed_actor_(actor_.config()),
+    adaptive_actor_(actor_.config()),
+    actor_adam_(actor_.numParams(), nn::AdamConfig{config_.actor_lr}),
+    critic_adam_(critic_.numParams(), nn::AdamConfig{config_.critic_lr}),
+    replay_(static_cast<size_t>(config_.buffer_size), obs_dim_, act_dim_, streamSeed(seed, kReplayStream)),
+    action_noise_(makeActionNoise(streamSeed(seed, kActionNoiseStream))),
+    param_noise_(streamSeed(seed, kParamNoiseStream),
+                 AdaptiveParamNoiseConfig{config_.param_noise_initial_stddev, config_.param_noise_target,
+                                          config_.param_noise_adoption}),
+    obs_rms_(obs_dim_),
+    rng_(streamSeed(seed, kActStream))
+{
+  const Eigen::VectorXd& low = action_space.low;
+  const Eigen::VectorXd& high = action_space.high;
+  for (int i = 0; i < act_dim_; ++i)
+    if (!std::isfinite(low(i)) || !std::isfinite(high(i)) || !(low(i) < high(i)))
+      throw InvalidArgument("DdpgAgent: action bound " + std::to_string(i) + " is [" + num(low(i)) + ", " +
+                            num(high(i)) + "]; the tanh actor needs finite bounds with low < high");
+  action_low_ = low;
+  action_center_ = (high + low) / 2.0;
+  action_scale_ = (high - low) / 2.0;
+
+  Rng init_rng(streamSeed(seed, kInitStream));
+  buildNetworks(init_rng);
+  if (use_param_noise_)
+    perturbActor();
+  refreshNormalizer();
+
+  const auto b = static_cast<Eigen::Index>(config_.batch_size);
+  obs_n_.resize(obs_dim_, b);
+  next_obs_n_.resize(obs_dim_, b);
+  targets_.resize(1, b);
+  q_grad_.resize(1, b);
+  dq_da_.resize(act_dim_, b);
+  actions_a_.resize(act_dim_, b);
+  obs1_.resize(obs_dim_, 1);
+  obs1_n_.resize(obs_dim_, 1);
+  obs_f_.resize(obs_dim_);
+  next_obs_f_.resize(obs_dim_);
+  action_f_.resize(act_dim_);
+}
+
+DdpgAgent::~DdpgAgent() = default;
+
+void DdpgAgent::buildNetworks(Rng& init_rng)
+{
+  // The paper's init: hidden layers U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases, the output
+  // layers U(-3e-3, 3e-3). Actor first, then critic, from one stream.
+  nn::InitConfig init;
+  init.weights = nn::WeightInit::FanInUniform;
+  init.bias = nn::BiasInit::FanInUniform;
+  for (nn::Mlp<float>* net : {&actor_, &critic_})
+  {
+    net->initialize(init, init_rng);
+    initFinalLayer(net->layer(net->numLayers() - 1), config_.final_layer_init, init_rng);
+  }
+  actor_target_.copyFrom(actor_);
+  critic_target_.copyFrom(critic_);
+  perturbed_actor_.copyFrom(actor_);
+  adaptive_actor_.copyFrom(actor_);
+}
+
+std::unique_ptr<ActionNoise> DdpgAgent::makeActionNoise(uint64_t seed) const
+{
+  if (config_.noise == "ou")
+  {
+    OrnsteinUhlenbeckConfig ou;
+    ou.theta = config_.ou_theta;
+    ou.sigma = config_.ou_sigma;
+    ou.dt = config_.ou_dt;
+    return std::make_unique<OrnsteinUhlenbeckNoise>(act_dim_, seed, ou);
+  }
+  if (config_.noise == "gaussian")
+    return std::make_unique<GaussianNoise>(act_dim_, seed, config_.gaussian_sigma);
+  return nullptr;
+}
+
+double DdpgAgent::paramNoiseStddev() const
+{
+  return use_param_noise_ ? param_noise_.current() : 0.0;
+}
+
+// ---- observation normalization ----
+
+void DdpgAgent::refreshNormalizer()
+{
+  if (!config_.normalize_observations)
+    return;
+  norm_mean_ = obs_rms_.mean().cast<float>();
+  norm_inv_std_ = (obs_rms_.var().array() + kNormEpsilon).rsqrt().matrix().cast<float>();
+}
+
+void DdpgAgent::normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eigen::MatrixXf& out) const
+{
+  out.resize(raw.rows(), raw.cols());  // keeps the allocation when the shape is unchanged
+  if (!config_.normalize_observations)
+  {
+    out = raw;
+    return;
+  }
+  const auto clip = static_cast<float>(config_.observation_clip);
+  out = ((raw.colwise() - norm_mean_).array().colwise() * norm_inv_std_.array()).max(-clip).min(clip).matrix();
+}
+
+// ---- acting ----
+
+Eigen::VectorXd DdpgAgent::act(const Eigen::VectorXd& obs, bool explore)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("DdpgAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  if (!obs.allFinite())
+    throw InvalidArgument("DdpgAgent::act: observation is not finite");
+  Eigen::VectorXd action(act_dim_);
+  if (explore && steps_observed_ < config_.random_steps)
+  {
+    for (int i = 0; i < act_dim_; ++i)
+      action(i) = action_low_(i) + 2.0 * action_scale_(i) * uniform01(rng_);
+    return action;
+  }
+  obs1_.col(0) = obs.cast<float>();
+  normalizeInto(obs1_, obs1_n_);
+  const bool perturbed = explore && use_param_noise_;
+  const auto a = (perturbed ? perturbed_actor_ : actor_).forward(obs1_n_);  // (act_dim x 1) in [-1, 1]
+  const Eigen::VectorXd* noise = explore && action_noise_ ? &action_noise_->sample() : nullptr;
+  for (int i = 0; i < act_dim_; ++i)
+  {
+    double u = static_cast<double>(a(i, 0));
+    if (noise != nullptr)
+      u += (*noise)(i);
+    u = std::clamp(u, -1.0, 1.0);
+    action(i) = action_center_(i) + action_scale_(i) * u;
+  }
+  return action;
+}
+
+void DdpgAgent::episodeStart()
+{
+  if (action_noise_)
+    action_noise_->reset();
+  if (use_param_noise_)
+    perturbActor();
+}
+
+void DdpgAgent::perturbActor()
+{
+  param_noise_.perturb(actor_.params(), perturbed_actor_.params());
+}
+
+// ---- learning ----
+
+void DdpgAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
+                        const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
+{
+  if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_)
+    throw ShapeError("DdpgAgent::observe: obs " + std::to_string(obs.size()) + ", action " +
+                     std::to_string(action.size()) + ", next_obs " + std::to_string(next_obs.size()) +
+                     " entries; expected " + std::to_string(obs_dim_) + ", " + std::to_string(act_dim_) + ", " +
+                     std::to_string(obs_dim_));
+  obs_f_ = obs.cast<float>();
+  next_obs_f_ = next_obs.cast<float>();
+  for (int i = 0; i < act_dim_; ++i)
+    action_f_(i) = static_cast<float>(std::clamp((action(i) - action_center_(i)) / action_scale_(i), -1.0, 1.0));
+  // The buffer rejects NaN/Inf before anything here has changed.
+  replay_.add(obs_f_, action_f_, static_cast<float>(reward), next_obs_f_, terminated, truncated);
+  ++steps_observed_;
+
+  if (config_.normalize_observations)
+  {
+    obs_rms_.update(obs);
+    refreshNormalizer();
+  }
+
+  if (use_param_noise_)
+  {
+    if (config_.param_noise_reperturb_every > 0 &&
+        steps_observed_ % static_cast<uint64_t>(config_.param_noise_reperturb_every) == 0)
+      perturbActor();
+    if (steps_observed_ % static_cast<uint64_t>(config_.param_noise_adapt_every) == 0 &&
+        replay_.size() >= static_cast<size_t>(config_.batch_size))
+      adaptParamNoise();
+  }
+
+  if (steps_observed_ >= config_.learning_starts && replay_.size() >= static_cast<size_t>(config_.batch_size) &&
+      steps_observed_ % static_cast<uint64_t>(config_.train_frequency) == 0)
+  {
+    for (int g = 0; g < config_.gradient_steps; ++g)
+    {
+      replay_.sample(static_cast<size_t>(config_.batch_size), batch_);
+      update(batch_);
+    }
+  }
+}
+
+void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
+{
+  const auto b = static_cast<Eigen::Index>(batch.size());
+  if (batch.next_obs.rows() != obs_dim_ || batch.next_obs.cols() != b || batch.rewards.size() != b ||
+      batch.terminated.size() != b)
+    throw ShapeError("DdpgAgent::criticTargets: batch of " + std::to_string(b) + " transitions has next_obs " +
+                     std::to_string(batch.next_obs.rows()) + "x" + std::to_string(batch.next_obs.cols()) + ", " +
+                     std::to_string(batch.rewards.size()) + " rewards, " + std::to_string(batch.terminated.size()) +
+                     " terminated flags");
+  normalizeInto(batch.next_obs, next_obs_n_);
+  const auto q_next = critic_target_.forward(next_obs_n_, actor_target_.forward(next_obs_n_));  // (1 x B)
+  targets.resize(1, b);
+  const auto scale = static_cast<float>(config_.reward_scale);
+  const auto gamma = static_cast<float>(config_.gamma);
+  // Truncation still bootstraps: only a terminal state has no future value.
+  for (Eigen::Index j = 0; j < b; ++j)
+    targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next(0, j);
+}
+
+double DdpgAgent::actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n)
+{
+  const Eigen::Index b = obs_n.cols();
+  actor_.zeroGrad();
+  const auto mu = actor_.forward(obs_n);
+  const auto q = critic_.forward(obs_n, mu);
+  const double loss = -q.cast<double>().mean();
+  // d(-mean Q)/dQ_j = -1/B; the critic passes dQ/da back (its own gradients untouched), the actor takes it on.
+  q_grad_.setConstant(1, b, -1.0f / static_cast<float>(b));
+  critic_.backward(q_grad_, nn::Grads::Input);
+  actor_.backward(critic_.sideInputGrad(), nn::Grads::Params);
+  return loss;
+}
+
+void DdpgAgent::update(const Batch& batch)
+{
+  const auto b = static_cast<Eigen::Index>(batch.size());
+  if (b == 0 || batch.obs.rows() != obs_dim_ || batch.obs.cols() != b || batch.actions.rows() != act_dim_ ||
+      batch.actions.cols() != b)
+    throw ShapeError("DdpgAgent::update: batch of " + std::to_string(b) + " transitions has obs " +
+                     std::to_string(batch.obs.rows()) + "x" + std::to_string(batch.obs.cols()) + " and actions " +
+                     std::to_string(batch.actions.rows()) + "x" + std::to_string(batch.actions.cols()));
+  criticTargets(batch, targets_);
+  normalizeInto(batch.obs, obs_n_);
+
+  // critic: MSE to the targets, plus L2 on its weights
+  critic_.zeroGrad();
+  const auto q = critic_.forward(obs_n_, batch.actions);
+  q_values_ = q.cast<double>().mean();
+  q_loss_ = nn::mseLoss<float>(q, targets_, q_grad_);
+  critic_.backward(q_grad_, nn::Grads::Params);
+  if (config_.critic_weight_decay > 0.0)
+  {
+    const auto wd = static_cast<float>(config_.critic_weight_decay);
+    for (nn::Index k = 0; k < critic_.numLayers(); ++k)
+    {
+      nn::Dense<float>& layer = critic_.layer(k);
+      layer.weightGrad() += wd * layer.weight();
+    }
+  }
+  if (config_.max_grad_norm > 0.0)
+    nn::clipGradNorm(critic_.grads(), static_cast<float>(config_.max_grad_norm));
+  critic_adam_.step(critic_);
+
+  // actor: ascend Q(s, mu(s)) through the freshly updated critic
+  actor_loss_ = actorLossAndGrad(obs_n_);
+  if (config_.max_grad_norm > 0.0)
+    nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
+  actor_adam_.step(actor_);
+
+  const auto tau = static_cast<float>(config_.tau);
+  actor_target_.softUpdateFrom(actor_, tau);
+  critic_target_.softUpdateFrom(critic_, tau);
+  ++updates_;
+}
+
+double DdpgAgent::actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad)
+{
+  if (obs.rows() != obs_dim_ || obs.cols() == 0)
+    throw ShapeError("DdpgAgent::actorLoss: observations are " + std::to_string(obs.rows()) + "x" +
+                     std::to_string(obs.cols()) + ", expected " + std::to_string(obs_dim_) + " rows");
+  saved_grads_ = actor_.grads();
+  Eigen::MatrixXf obs_n;
+  normalizeInto(obs, obs_n);
+  const double loss = actorLossAndGrad(obs_n);
+  if (grad != nullptr)
+    *grad = actor_.grads();
+  actor_.grads() = saved_grads_;
+  return loss;
+}
+
+double DdpgAgent::adaptParamNoise()
+{
+  if (!use_param_noise_)
+    throw InvalidArgument("DdpgAgent::adaptParamNoise: noise is '" + config_.noise + "', not param");
+  if (replay_.size() == 0)
+    throw InvalidArgument("DdpgAgent::adaptParamNoise: the replay buffer is empty");
+  replay_.sample(static_cast<size_t>(config_.batch_size), batch_);
+  normalizeInto(batch_.obs, obs_n_);
+  // A fresh perturbation at the current stddev (baselines' adaptive actor), so the distance measures this
+  // stddev and not the one the acting copy was drawn with an episode ago.
+  param_noise_.perturb(actor_.params(), adaptive_actor_.params());
+  actions_a_ = actor_.forward(obs_n_);
+  const double distance = actionSpaceDistance(actions_a_, adaptive_actor_.forward(obs_n_));
+  param_noise_.adapt(distance);
+  param_noise_distance_ = distance;
+  ++adaptations_;
+  return distance;
+}
+
+Metrics DdpgAgent::metrics() const
+{
+  Metrics m;
+  if (updates_ > 0)
+  {
+    m["losses/q_loss"] = q_loss_;
+    m["losses/actor_loss"] = actor_loss_;
+    m["losses/q_values"] = q_values_;
+  }
+  if (use_param_noise_ && (updates_ > 0 || adaptations_ > 0))
+  {
+    m["charts/param_noise_stddev"] = param_noise_.current();
+    if (adaptations_ > 0)
+      m["charts/param_noise_distance"] = param_noise_distance_;
+  }
+  return m;
+}
+
+// ---- serialization ----
+
+void DdpgAgent::save(BinaryWriter& out, const SaveOptions& options) const
+{
+  out.writeTag(kTag);
+  out.write<uint32_t>(kVersion);
+  out.writeString(algorithm());
+  out.write<int32_t>(obs_dim_);
+  out.write<int32_t>(act_dim_);
+  out.writeString(config_.noise);
+  out.write<uint8_t>(config_.normalize_observations ? 1 : 0);
+  out.write<uint64_t>(steps_observed_);
+  out.write<uint64_t>(updates_);
+  out.write<uint64_t>(adaptations_);
+  out.writeRng(rng_);
+  actor_.save(out);
+  critic_.save(out);
+  actor_target_.save(out);
+  critic_target_.save(out);
+  perturbed_actor_.save(out);
+  actor_adam_.save(out);
+  critic_adam_.save(out);
+  out.write<uint8_t>(action_noise_ ? 1 : 0);
+  if (action_noise_)
+    action_noise_->save(out);
+  param_noise_.save(out);
+  obs_rms_.save(out);
+  out.write<double>(q_loss_);
+  out.write<double>(actor_loss_);
+  out.write<double>(q_values_);
+  out.write<double>(param_noise_distance_);
+  // Last: the replay buffer's own load is all-or-nothing, so it can be the final step of ours.
+  replay_.save(out, options.include_replay);
+}
+
+void DdpgAgent::load(BinaryReader& in)
+{
+  in.expectTag(kTag);
+  detail::readVersion(in, "DdpgAgent", kVersion);
+  const std::string algo = in.readString();
+  if (algo != algorithm())
+    in.fail("checkpoint holds a '" + algo.substr(0, 64) + "' agent, this one is '" + algorithm() + "'");
+  detail::readExpected<int32_t>(in, "DdpgAgent obs_dim", obs_dim_);
+  detail::readExpected<int32_t>(in, "DdpgAgent act_dim", act_dim_);
+  const std::string noise = in.readString();
+  if (noise != config_.noise)
+    in.fail("DdpgAgent noise is '" + noise.substr(0, 64) + "' in the data, '" + config_.noise + "' in this agent");
+  detail::readExpected<uint8_t>(in, "DdpgAgent normalize_observations", config_.normalize_observations ? 1 : 0);
+  const auto steps = in.read<uint64_t>();
+  const auto updates = in.read<uint64_t>();
+  const auto adaptations = in.read<uint64_t>();
+  Rng rng;
+  in.readRng(rng);
+
+  // Everything goes into copies first; nothing of this agent changes until all of it has been read.
+  nn::Mlp<float> actor(actor_.config()), critic(critic_.config()), actor_target(actor_.config()),
+      critic_target(critic_.config()), perturbed(actor_.config());
+  actor.load(in);
+  critic.load(in);
+  actor_target.load(in);
+  critic_target.load(in);
+  perturbed.load(in);
+  nn::Adam<float> actor_adam = actor_adam_;
+  nn::Adam<float> critic_adam = critic_adam_;
+  actor_adam.load(in);
+  critic_adam.load(in);
+  const bool has_noise = in.read<uint8_t>() != 0;
+  if (has_noise != static_cast<bool>(action_noise_))
+    in.fail(std::string("DdpgAgent action noise is ") + (has_noise ? "present" : "absent") + " in the data, " +
+            (action_noise_ ? "present" : "absent") + " in this agent");
+  std::unique_ptr<ActionNoise> action_noise = makeActionNoise(0);
+  if (action_noise)
+    action_noise->load(in);
+  AdaptiveParamNoise param_noise = param_noise_;
+  param_noise.load(in);
+  RunningMeanStd obs_rms = obs_rms_;
+  obs_rms.load(in);
+  const auto q_loss = in.read<double>();
+  const auto actor_loss = in.read<double>();
+  const auto q_values = in.read<double>();
+  const auto distance = in.read<double>();
+  replay_.load(in);
+
+  // commit (nothing below throws)
+  steps_observed_ = steps;
+  updates_ = updates;
+  adaptations_ = adaptations;
+  rng_ = rng;
+  actor_.copyFrom(actor);
+  critic_.copyFrom(critic);
+  actor_target_.copyFrom(actor_target);
+  critic_target_.copyFrom(critic_target);
+  perturbed_actor_.copyFrom(perturbed);
+  actor_adam_ = std::move(actor_adam);
+  critic_adam_ = std::move(critic_adam);
+  action_noise_ = std::move(action_noise);
+  param_noise_ = param_noise;
+  obs_rms_ = obs_rms;
+  refreshNormalizer();
+  q_loss_ = q_loss;
+  actor_loss_ = actor_loss;
+  q_values_ = q_values;
+  param_noise_distance_ = distance;
+}
+
+}  // namespace rl
+}  // namespace snake_rl

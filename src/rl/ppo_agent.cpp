@@ -1,0 +1,898 @@
+// PPO: config checks, sampling with per-trajectory std modes, the in-agent normalizers, rollout collection with
+// exact truncation bootstraps, the minibatch update (clipped surrogate, value loss, entropy) and bit-exact
+// checkpoints.
+#include "snake_rl/rl/ppo_agent.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/common/serialization.h"
+#include "snake_rl/nn/gaussian_head.h"
+#include "snake_rl/nn/parameters.h"
+
+namespace snake_rl::rl
+{
+namespace
+{
+constexpr char kTag[] = "ppo";
+constexpr uint32_t kVersion = 1;
+constexpr double kNormEpsilon = 1e-8;                   // VecNormalize's epsilon under the square root
+constexpr double kAdvantageEpsilon = 1e-8;              // SB3's advantage normalization epsilon
+constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 log(2 pi)
+constexpr double kStatsPrior = 1e-4;                    // RunningMeanStd's pseudo-count
+
+[[noreturn]] void bad(const std::string& key, const std::string& what)
+{
+  throw ConfigError("agent." + key + ": " + what);
+}
+
+std::string num(double x)
+{
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+void requirePositive(const std::string& key, double x)
+{
+  if (!(x > 0.0) || !std::isfinite(x))
+    bad(key, "must be positive, got " + num(x));
+}
+
+void requireNonNegative(const std::string& key, double x, const char* zero_means)
+{
+  if (!(x >= 0.0) || !std::isfinite(x))
+    bad(key, std::string("must be >= 0 (0: ") + zero_means + "), got " + num(x));
+}
+
+void requireUnit(const std::string& key, double x)
+{
+  if (!(x >= 0.0 && x <= 1.0))
+    bad(key, "must lie in [0, 1], got " + num(x));
+}
+
+nn::Activation activationOf(const std::string& name)
+{
+  try
+  {
+    return nn::parseActivation(name);
+  }
+  catch (const InvalidArgument&)
+  {
+    bad("activation", "unknown '" + name + "' (known: tanh, relu, identity)");
+  }
+}
+
+PpoAgent::StdMode stdModeOf(const std::string& name)
+{
+  if (name == "learned")
+    return PpoAgent::StdMode::Learned;
+  if (name == "fixed")
+    return PpoAgent::StdMode::Fixed;
+  if (name == "uniform")
+    return PpoAgent::StdMode::Uniform;
+  if (name == "normal")
+    return PpoAgent::StdMode::Normal;
+  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal)");
+}
+
+bool sampledMode(PpoAgent::StdMode mode)
+{
+  return mode == PpoAgent::StdMode::Uniform || mode == PpoAgent::StdMode::Normal;
+}
+
+void checkHidden(const std::string& key, const std::vector<int>& sizes)
+{
+  for (size_t i = 0; i < sizes.size(); ++i)
+    if (sizes[i] <= 0)
+      bad(key + "[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(sizes[i]));
+}
+
+nn::InitConfig initOf(const PpoConfig& c, double output_gain, double log_std)
+{
+  nn::InitConfig init;
+  if (c.init == "orthogonal")
+  {
+    init.weights = nn::WeightInit::Orthogonal;
+    init.bias = nn::BiasInit::Zero;
+    init.hidden_gain = std::sqrt(2.0);
+    init.output_gain = output_gain;
+  }
+  else if (c.init == "fan_in_uniform")
+  {
+    init.weights = nn::WeightInit::FanInUniform;
+    init.bias = nn::BiasInit::FanInUniform;
+  }
+  else
+  {
+    bad("init", "unknown '" + c.init + "' (known: orthogonal, fan_in_uniform)");
+  }
+  init.log_std = log_std;
+  return init;
+}
+
+nn::MlpConfig networkOf(const PpoConfig& c, const std::vector<int>& hidden, int in, int out, nn::Head head)
+{
+  nn::MlpConfig m;
+  m.sizes.push_back(in);
+  for (int h : hidden)
+    m.sizes.push_back(h);
+  m.sizes.push_back(out);
+  m.hidden = activationOf(c.activation);
+  m.output = nn::Activation::Identity;
+  m.head = head;
+  return m;
+}
+
+const PpoConfig& validated(const PpoConfig& c)
+{
+  c.validate();
+  return c;
+}
+
+int checkedObsDim(const env::Space& observation_space)
+{
+  if (observation_space.isDiscrete() || observation_space.dim() <= 0)
+    throw InvalidArgument("PpoAgent: the observation space must be a non-empty Box");
+  return observation_space.dim();
+}
+
+int checkedActDim(const env::Space& action_space)
+{
+  if (action_space.isDiscrete())
+    throw InvalidArgument("PpoAgent: the action space must be a Box (a Gaussian policy), got Discrete(" +
+                          std::to_string(action_space.n) + ")");
+  if (action_space.dim() <= 0)
+    throw InvalidArgument("PpoAgent: the action space has no dimensions");
+  return action_space.dim();
+}
+
+// One independent stream per consumer (actor init, critic init, minibatch shuffling, action draws), all
+// derived from the agent seed, so a change in how often one draws does not shift the others.
+uint64_t streamSeed(uint64_t seed, uint64_t stream)
+{
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32U), static_cast<uint32_t>(stream),
+                    0x70706fU};
+  Rng rng(seq);
+  return rng();
+}
+
+nn::Mlp<float> makeNetwork(const nn::MlpConfig& config, const nn::InitConfig& init, uint64_t seed)
+{
+  Rng rng(seed);
+  return nn::Mlp<float>(config, init, rng);
+}
+
+/// Population variance of a vector, in double.
+double variance(const Eigen::Ref<const Eigen::VectorXf>& x)
+{
+  if (x.size() == 0)
+    return 0.0;
+  const Eigen::ArrayXd d = x.cast<double>().array();
+  return (d - d.mean()).square().mean();
+}
+
+/// SB3's RunningMeanStd update with a batch of one sample (batch variance 0), element by element.
+void mergeSample(double x, double& mean, double& var, double count)
+{
+  const double delta = x - mean;
+  const double tot = count + 1.0;
+  mean += delta / tot;
+  var = (var * count + delta * delta * count / tot) / tot;
+}
+}  // namespace
+
+// ---- config ----
+
+void PpoConfig::validate() const
+{
+  checkHidden("actor_hidden_sizes", actor_hidden_sizes);
+  checkHidden("critic_hidden_sizes", critic_hidden_sizes);
+  activationOf(activation);
+  initOf(*this, 1.0, 0.0);
+  if (!std::isfinite(log_std_init))
+    bad("log_std_init", "must be finite, got " + num(log_std_init));
+  if (n_steps <= 0)
+    bad("n_steps", "must be positive, got " + std::to_string(n_steps));
+  if (rollout_episodes < 0)
+    bad("rollout_episodes", "must be >= 0 (0: update every n_steps), got " + std::to_string(rollout_episodes));
+  requirePositive("lr_actor", lr_actor);
+  requirePositive("lr_critic", lr_critic);
+  if (anneal_lr && anneal_steps == 0)
+    bad("anneal_steps", "must be positive when anneal_lr is on");
+  requirePositive("adam_epsilon", adam_epsilon);
+  if (n_epochs <= 0)
+    bad("n_epochs", "must be positive, got " + std::to_string(n_epochs));
+  if (minibatch_size <= 0)
+    bad("minibatch_size", "must be positive, got " + std::to_string(minibatch_size));
+  requireUnit("gamma", gamma);
+  requireUnit("gae_lambda", gae_lambda);
+  requirePositive("clip_range", clip_range);
+  requireNonNegative("clip_range_vf", clip_range_vf, "off");
+  if (!std::isfinite(ent_coef))
+    bad("ent_coef", "must be finite, got " + num(ent_coef));
+  requireNonNegative("max_grad_norm", max_grad_norm, "off");
+  requireNonNegative("target_kl", target_kl, "off");
+  requirePositive("obs_clip", obs_clip);
+  requirePositive("reward_clip", reward_clip);
+  const PpoAgent::StdMode mode = stdModeOf(std_mode);
+  if (mode == PpoAgent::StdMode::Fixed)
+    requirePositive("fixed_std", fixed_std);
+  if (mode == PpoAgent::StdMode::Uniform)
+  {
+    requirePositive("uniform_std_low", uniform_std_low);
+    requirePositive("uniform_std_high", uniform_std_high);
+    if (uniform_std_high < uniform_std_low)
+      bad("uniform_std_high",
+          "must be >= uniform_std_low (" + num(uniform_std_low) + "), got " + num(uniform_std_high));
+  }
+  if (mode == PpoAgent::StdMode::Normal)
+  {
+    if (!std::isfinite(normal_std_mean))
+      bad("normal_std_mean", "must be finite, got " + num(normal_std_mean));
+    requireNonNegative("normal_std_stddev", normal_std_stddev, "always the mean");
+    requirePositive("normal_std_min", normal_std_min);
+  }
+}
+
+// ---- the surrogate ----
+
+SurrogateStats clippedSurrogate(const Eigen::Ref<const Eigen::RowVectorXf>& new_log_probs,
+                                const Eigen::Ref<const Eigen::VectorXf>& old_log_probs,
+                                const Eigen::Ref<const Eigen::VectorXf>& advantages, float clip_range,
+                                Eigen::RowVectorXf& grad_new_log_probs)
+{
+  const Eigen::Index m = new_log_probs.size();
+  if (old_log_probs.size() != m || advantages.size() != m)
+    throw ShapeError("clippedSurrogate: " + std::to_string(m) + " new log-probs, " +
+                     std::to_string(old_log_probs.size()) + " old log-probs, " + std::to_string(advantages.size()) +
+                     " advantages");
+  grad_new_log_probs.resize(m);
+  SurrogateStats stats;
+  if (m == 0)
+    return stats;
+  const double eps = clip_range;
+  const double inv_m = 1.0 / static_cast<double>(m);
+  double loss = 0.0;
+  double kl = 0.0;
+  double clipped = 0.0;
+  for (Eigen::Index j = 0; j < m; ++j)
+  {
+    const double log_ratio = static_cast<double>(new_log_probs(j)) - static_cast<double>(old_log_probs(j));
+    const double r = std::exp(log_ratio);
+    const double a = advantages(j);
+    loss -= std::min(r * a, std::clamp(r, 1.0 - eps, 1.0 + eps) * a);
+    // Where the clipped term is the smaller one it is constant in the parameters: no gradient.
+    const bool active = (a > 0.0 && r > 1.0 + eps) || (a < 0.0 && r < 1.0 - eps);
+    grad_new_log_probs(j) = active ? 0.0f : static_cast<float>(-a * r * inv_m);
+    kl += (r - 1.0) - log_ratio;
+    if (std::abs(r - 1.0) > eps)
+      clipped += 1.0;
+  }
+  stats.loss = loss * inv_m;
+  stats.approx_kl = kl * inv_m;
+  stats.clip_fraction = clipped * inv_m;
+  return stats;
+}
+
+SurrogateStats clippedSurrogateGaussian(const Eigen::MatrixXf& mean, const Eigen::MatrixXf& log_std,
+                                        const Eigen::MatrixXf& actions, const Eigen::VectorXf& old_log_probs,
+                                        const Eigen::VectorXf& advantages, float clip_range, Eigen::MatrixXf& grad_mean,
+                                        Eigen::MatrixXf& grad_log_std)
+{
+  if (log_std.rows() != mean.rows() || log_std.cols() != mean.cols())
+    throw ShapeError("clippedSurrogateGaussian: log_std must have the shape of mean");
+  Eigen::RowVectorXf log_probs;
+  nn::GaussianHead<float>::logProb(mean, log_std, actions, log_probs);
+  Eigen::RowVectorXf grad_log_probs;
+  const SurrogateStats stats = clippedSurrogate(log_probs, old_log_probs, advantages, clip_range, grad_log_probs);
+  nn::GaussianHead<float>::logProbGradMean(mean, log_std, actions, grad_log_probs, grad_mean);
+  // d log N / d log_std_i = z_i^2 - 1
+  const Eigen::ArrayXXf z = (actions - mean).array() * (-log_std.array()).exp();
+  grad_log_std = ((z.square() - 1.0f).rowwise() * grad_log_probs.array()).matrix();
+  return stats;
+}
+
+// ---- construction ----
+
+PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space, const env::Space& action_space,
+                   uint64_t seed)
+  : config_(validated(config)),
+    std_mode_(stdModeOf(config_.std_mode)),
+    obs_dim_(checkedObsDim(observation_space)),
+    act_dim_(checkedActDim(action_space)),
+    act_low_(action_space.low),
+    act_high_(action_space.high),
+    actor_(makeNetwork(
+        networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
+        initOf(config_, 0.01, std_mode_ == StdMode::Fixed ? std::log(config_.fixed_std) : config_.log_std_init),
+        streamSeed(seed, 0))),
+    critic_(makeNetwork(networkOf(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
+                        initOf(config_, 1.0, 0.0), streamSeed(seed, 1))),
+    actor_adam_(actor_.numParams(), nn::AdamConfig{config_.lr_actor, 0.9, 0.999, config_.adam_epsilon}),
+    critic_adam_(critic_.numParams(), nn::AdamConfig{config_.lr_critic, 0.9, 0.999, config_.adam_epsilon}),
+    buffer_(static_cast<size_t>(config_.n_steps), obs_dim_, act_dim_, streamSeed(seed, 2)),
+    sample_log_std_(Eigen::MatrixXf::Zero(act_dim_, config_.n_steps)),
+    rng_(streamSeed(seed, 3)),
+    obs_mean_(Eigen::VectorXd::Zero(obs_dim_)),
+    obs_var_(Eigen::VectorXd::Ones(obs_dim_)),
+    obs_count_(kStatsPrior),
+    ret_count_(kStatsPrior)
+{
+  if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
+    throw InvalidArgument("PpoAgent: the action space's bounds do not match its dimension");
+  // Until the first episodeStart() a sampled mode explores with the centre of its distribution.
+  if (std_mode_ == StdMode::Uniform)
+    traj_log_std_ = static_cast<float>(std::log(0.5 * (config_.uniform_std_low + config_.uniform_std_high)));
+  else if (std_mode_ == StdMode::Normal)
+    traj_log_std_ = static_cast<float>(std::log(std::max(config_.normal_std_mean, config_.normal_std_min)));
+
+  pending_obs_.setZero(obs_dim_);
+  pending_norm_.setZero(obs_dim_, 1);
+  pending_sample_.setZero(act_dim_, 1);
+  pending_log_std_.setZero(act_dim_);
+  last_next_obs_.setZero(obs_dim_);
+  obs_col_.setZero(obs_dim_, 1);
+  eval_col_.setZero(obs_dim_, 1);
+  log_prob1_.setZero(1);
+  for (auto& v : step_vectors_)
+    v.setZero(1);
+  perm_.reserve(static_cast<size_t>(config_.n_steps));
+  mb_indices_.reserve(static_cast<size_t>(config_.minibatch_size));
+}
+
+// ---- acting ----
+
+void PpoAgent::normalizeInto(const Eigen::VectorXd& obs, Eigen::MatrixXf& out) const
+{
+  out.resize(obs_dim_, 1);
+  if (!config_.normalize_observations)
+  {
+    out.col(0) = obs.cast<float>();
+    return;
+  }
+  for (int i = 0; i < obs_dim_; ++i)
+  {
+    const double z = (obs[i] - obs_mean_[i]) / std::sqrt(obs_var_[i] + kNormEpsilon);
+    out(i, 0) = static_cast<float>(std::clamp(z, -config_.obs_clip, config_.obs_clip));
+  }
+}
+
+void PpoAgent::updateObsStats(const Eigen::VectorXd& obs)
+{
+  for (int i = 0; i < obs_dim_; ++i)
+    mergeSample(obs[i], obs_mean_[i], obs_var_[i], obs_count_);
+  obs_count_ += 1.0;
+}
+
+float PpoAgent::scaleReward(double reward, bool done)
+{
+  // VecNormalize(norm_reward): divide by the std of the running discounted return, which resets at episode ends.
+  ret_ = ret_ * config_.gamma + reward;
+  mergeSample(ret_, ret_mean_, ret_var_, ret_count_);
+  ret_count_ += 1.0;
+  const double scaled =
+      std::clamp(reward / std::sqrt(ret_var_ + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
+  if (done)
+    ret_ = 0.0;
+  return static_cast<float>(scaled);
+}
+
+double PpoAgent::criticValue(const Eigen::MatrixXf& obs_col)
+{
+  return static_cast<double>(critic_.forward(obs_col)(0, 0));
+}
+
+Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("PpoAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  if (!obs.allFinite())
+    throw InvalidArgument("PpoAgent::act: observation is not finite");
+  Eigen::VectorXd action(act_dim_);
+  if (!explore)
+  {
+    normalizeInto(obs, eval_col_);
+    const auto mean = actor_.forward(eval_col_);
+    for (int i = 0; i < act_dim_; ++i)
+      action[i] = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
+    return action;
+  }
+
+  pending_obs_ = obs;
+  normalizeInto(obs, pending_norm_);
+  if (sampledMode(std_mode_))
+    pending_log_std_.setConstant(traj_log_std_);
+  else
+    pending_log_std_ = actor_.gaussianHead().logStd();
+  const auto mean = actor_.forward(pending_norm_);
+  // The same draws as GaussianHead::sample, with the std of the current mode.
+  for (int i = 0; i < act_dim_; ++i)
+    pending_sample_(i, 0) = mean(i, 0) + std::exp(pending_log_std_[i]) * static_cast<float>(normal(rng_));
+  nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
+  pending_log_prob_ = log_prob1_(0);
+  pending_value_ = static_cast<float>(criticValue(pending_norm_));
+  pending_ = true;
+  for (int i = 0; i < act_dim_; ++i)
+    action[i] = std::clamp(static_cast<double>(pending_sample_(i, 0)), act_low_[i], act_high_[i]);
+  return action;
+}
+
+void PpoAgent::episodeStart()
+{
+  sampleTrajectoryStd();
+}
+
+void PpoAgent::sampleTrajectoryStd()
+{
+  if (std_mode_ == StdMode::Uniform)
+  {
+    traj_log_std_ = static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
+  }
+  else if (std_mode_ == StdMode::Normal)
+  {
+    const double s = normal(rng_, config_.normal_std_mean, config_.normal_std_stddev);
+    traj_log_std_ = static_cast<float>(std::log(std::max(s, config_.normal_std_min)));
+  }
+}
+
+void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
+                       const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
+{
+  if (!pending_)
+    throw InvalidArgument("PpoAgent::observe: no act(obs, explore=true) preceded this transition");
+  if (obs.size() != obs_dim_ || obs != pending_obs_)
+    throw InvalidArgument("PpoAgent::observe: obs is not the observation of the last act(obs, explore=true)");
+  if (action.size() != act_dim_)
+    throw ShapeError("PpoAgent::observe: action has " + std::to_string(action.size()) + " entries, expected " +
+                     std::to_string(act_dim_));
+  if (next_obs.size() != obs_dim_)
+    throw ShapeError("PpoAgent::observe: next_obs has " + std::to_string(next_obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  if (!next_obs.allFinite())
+    throw InvalidArgument("PpoAgent::observe: next_obs is not finite");
+  if (!std::isfinite(reward))
+    throw InvalidArgument("PpoAgent::observe: reward is not finite");
+  pending_ = false;
+
+  const bool done = terminated || truncated;
+  if (config_.normalize_observations)
+    updateObsStats(obs);
+  const float r = config_.normalize_reward ? scaleReward(reward, done) : static_cast<float>(reward);
+  float truncation_value = 0.0f;
+  if (truncated && !terminated)
+  {
+    // The cut episode's future still counts: bootstrap with V of its final observation.
+    normalizeInto(next_obs, obs_col_);
+    truncation_value = static_cast<float>(criticValue(obs_col_));
+    last_truncation_value_ = truncation_value;
+  }
+  // The unclipped sample is stored: its log-prob is what the ratio compares against.
+  // The n_envs form with preallocated 1-vectors: RolloutBuffer's single-env add() converts its arguments
+  // through temporaries that allocate on every call.
+  step_vectors_[0](0) = r;
+  step_vectors_[1](0) = pending_value_;
+  step_vectors_[2](0) = pending_log_prob_;
+  step_vectors_[3](0) = terminated ? 1.0f : 0.0f;
+  step_vectors_[4](0) = truncated ? 1.0f : 0.0f;
+  step_vectors_[5](0) = truncation_value;
+  buffer_.add(pending_norm_, pending_sample_, step_vectors_[0], step_vectors_[1], step_vectors_[2], step_vectors_[3],
+              step_vectors_[4], step_vectors_[5]);
+  sample_log_std_.col(static_cast<Eigen::Index>(buffer_.steps()) - 1) = pending_log_std_;
+  last_next_obs_ = next_obs;
+  last_done_ = done;
+  ++steps_;
+  if (done)
+    ++rollout_episodes_done_;
+  if (buffer_.full() || (config_.rollout_episodes > 0 && rollout_episodes_done_ >= config_.rollout_episodes))
+    update();
+}
+
+// ---- update ----
+
+void PpoAgent::applyLearningRate()
+{
+  double frac = 1.0;
+  if (config_.anneal_lr)
+    frac = std::max(0.0, 1.0 - static_cast<double>(steps_) / static_cast<double>(config_.anneal_steps));
+  actor_adam_.setLearningRate(config_.lr_actor * frac);
+  critic_adam_.setLearningRate(config_.lr_critic * frac);
+}
+
+PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool backward)
+{
+  const auto m = static_cast<Eigen::Index>(batch.size());
+  if (batch.obs.rows() != obs_dim_ || batch.obs.cols() != m || batch.actions.rows() != act_dim_ ||
+      batch.actions.cols() != m || batch.old_log_probs.size() != m || batch.advantages.size() != m)
+    throw ShapeError("PpoAgent::policyLoss: batch shapes do not match its " + std::to_string(m) + " indices");
+  adv_ = batch.advantages;
+  if (config_.normalize_advantage && m > 1)
+  {
+    const double mean = adv_.cast<double>().mean();
+    // Unbiased std, as torch.std in SB3 and CleanRL.
+    const double var = (adv_.cast<double>().array() - mean).square().sum() / static_cast<double>(m - 1);
+    const double scale = 1.0 / (std::sqrt(var) + kAdvantageEpsilon);
+    for (Eigen::Index j = 0; j < m; ++j)
+      adv_(j) = static_cast<float>((adv_(j) - mean) * scale);
+  }
+
+  const auto mean = actor_.forward(batch.obs);
+  if (sampledMode(std_mode_))
+  {
+    mb_log_std_.resize(act_dim_, m);
+    for (Eigen::Index j = 0; j < m; ++j)
+    {
+      const size_t k = batch.indices[static_cast<size_t>(j)];
+      if (k >= static_cast<size_t>(sample_log_std_.cols()))
+        throw InvalidArgument("PpoAgent::policyLoss: sample index " + std::to_string(k) + " out of range");
+      mb_log_std_.col(j) = sample_log_std_.col(static_cast<Eigen::Index>(k));
+    }
+  }
+  else
+  {
+    mb_log_std_ = actor_.gaussianHead().logStd();
+  }
+  nn::GaussianHead<float>::logProb(mean, mb_log_std_, batch.actions, new_log_probs_);
+
+  PolicyLossStats stats;
+  stats.surrogate = clippedSurrogate(new_log_probs_, batch.old_log_probs, adv_, static_cast<float>(config_.clip_range),
+                                     grad_log_probs_);
+  const double per_sample_const = static_cast<double>(act_dim_) * (0.5 + kHalfLog2Pi);
+  if (sampledMode(std_mode_))
+    stats.entropy = static_cast<double>(mb_log_std_.cast<double>().sum()) / static_cast<double>(m) + per_sample_const;
+  else
+    stats.entropy = static_cast<double>(actor_.gaussianHead().entropy());
+  // Only the learned std depends on the parameters; the other modes' entropy is a constant.
+  stats.total = stats.surrogate.loss - (std_mode_ == StdMode::Learned ? config_.ent_coef * stats.entropy : 0.0);
+
+  if (backward)
+  {
+    actor_.zeroGrad();
+    if (std_mode_ == StdMode::Learned)
+    {
+      actor_.gaussianHead().logProbBackward(mean, batch.actions, grad_log_probs_, grad_mean_);
+      actor_.gaussianHead().entropyBackward(static_cast<float>(-config_.ent_coef));
+    }
+    else
+    {
+      // Nothing reaches the log-std parameters: only the mean is trained.
+      nn::GaussianHead<float>::logProbGradMean(mean, mb_log_std_, batch.actions, grad_log_probs_, grad_mean_);
+    }
+    actor_.backward(grad_mean_, nn::Grads::Params);
+  }
+  return stats;
+}
+
+double PpoAgent::valueLoss(const RolloutBatch& batch, bool backward)
+{
+  const auto m = static_cast<Eigen::Index>(batch.size());
+  const auto v = critic_.forward(batch.obs);
+  grad_value_.resize(1, m);
+  const double c = config_.clip_range_vf;
+  const double inv_m = 1.0 / static_cast<double>(m);
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < m; ++j)
+  {
+    const double ret = batch.returns(j);
+    const double d = static_cast<double>(v(0, j)) - ret;
+    double sq = d * d;
+    double grad = 2.0 * d * inv_m;
+    if (c > 0.0)
+    {
+      // baselines' clipped value loss: the larger of the plain and the clipped error. When the clipped one is
+      // larger the prediction lies outside the clip range and the clipped term is constant there.
+      const double old = batch.old_values(j);
+      const double dc = old + std::clamp(static_cast<double>(v(0, j)) - old, -c, c) - ret;
+      if (dc * dc > sq)
+      {
+        sq = dc * dc;
+        grad = 0.0;
+      }
+    }
+    sum += sq;
+    grad_value_(0, j) = static_cast<float>(grad);
+  }
+  if (backward)
+  {
+    critic_.zeroGrad();
+    critic_.backward(grad_value_, nn::Grads::Params);
+  }
+  return sum * inv_m;
+}
+
+void PpoAgent::update()
+{
+  if (buffer_.steps() == 0)
+    return;
+  float last_value = 0.0f;
+  if (!last_done_)
+  {
+    normalizeInto(last_next_obs_, obs_col_);
+    last_value = static_cast<float>(criticValue(obs_col_));
+  }
+  last_bootstrap_value_ = last_value;
+  buffer_.computeReturnsAndAdvantage(last_value, config_.gamma, config_.gae_lambda);
+  applyLearningRate();
+
+  const size_t n = buffer_.size();
+  const size_t mb = std::min(static_cast<size_t>(config_.minibatch_size), n);
+  double policy_sum = 0.0;
+  double value_sum = 0.0;
+  double entropy_sum = 0.0;
+  double kl_sum = 0.0;
+  double clip_sum = 0.0;
+  size_t batches = 0;
+  size_t value_batches = 0;
+  bool stop = false;
+  for (int epoch = 0; epoch < config_.n_epochs && !stop; ++epoch)
+  {
+    buffer_.permutation(perm_);
+    for (size_t start = 0; start < n; start += mb)
+    {
+      const size_t end = std::min(start + mb, n);
+      mb_indices_.assign(perm_.begin() + static_cast<std::ptrdiff_t>(start),
+                         perm_.begin() + static_cast<std::ptrdiff_t>(end));
+      buffer_.getBatch(mb_indices_, batch_);
+
+      const PolicyLossStats p = policyLoss(batch_, true);
+      kl_sum += p.surrogate.approx_kl;
+      ++batches;
+      policy_sum += p.surrogate.loss;
+      entropy_sum += p.entropy;
+      clip_sum += p.surrogate.clip_fraction;
+      // SB3's early stop: this minibatch's step is skipped as well.
+      if (config_.target_kl > 0.0 && p.surrogate.approx_kl > 1.5 * config_.target_kl)
+      {
+        stop = true;
+        break;
+      }
+      if (config_.max_grad_norm > 0.0)
+        nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
+      actor_adam_.step(actor_);
+
+      value_sum += valueLoss(batch_, true);
+      ++value_batches;
+      if (config_.max_grad_norm > 0.0)
+        nn::clipGradNorm(critic_.grads(), static_cast<float>(config_.max_grad_norm));
+      critic_adam_.step(critic_);
+    }
+  }
+
+  const double var_returns = variance(buffer_.returns());
+  const double explained = var_returns == 0.0 ? std::numeric_limits<double>::quiet_NaN()
+                                              : 1.0 - variance(buffer_.returns() - buffer_.values()) / var_returns;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto mean_of = [&](double sum, size_t count) { return count ? sum / static_cast<double>(count) : nan; };
+  metrics_["losses/policy_loss"] = mean_of(policy_sum, batches);
+  metrics_["losses/value_loss"] = mean_of(value_sum, value_batches);
+  metrics_["losses/entropy"] = mean_of(entropy_sum, batches);
+  metrics_["losses/approx_kl"] = mean_of(kl_sum, batches);
+  metrics_["losses/clip_fraction"] = mean_of(clip_sum, batches);
+  metrics_["losses/explained_variance"] = explained;
+  metrics_["charts/learning_rate"] = actor_adam_.learningRate();
+  metrics_["charts/learning_rate_critic"] = critic_adam_.learningRate();
+  metrics_["charts/std"] = stdSummary();
+  metrics_["charts/updates"] = static_cast<double>(updates_ + 1);
+  metrics_["charts/rollout_steps"] = static_cast<double>(n);
+
+  buffer_.reset();
+  rollout_episodes_done_ = 0;
+  ++updates_;
+}
+
+double PpoAgent::stdSummary() const
+{
+  if (sampledMode(std_mode_))
+  {
+    const auto n = static_cast<Eigen::Index>(buffer_.size());
+    if (n == 0)
+      return std::exp(static_cast<double>(traj_log_std_));
+    return sample_log_std_.leftCols(n).cast<double>().array().exp().mean();
+  }
+  return actor_.gaussianHead().logStd().cast<double>().array().exp().mean();
+}
+
+Metrics PpoAgent::metrics() const
+{
+  return metrics_;
+}
+
+// ---- inspection ----
+
+double PpoAgent::value(const Eigen::VectorXd& obs)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("PpoAgent::value: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  normalizeInto(obs, eval_col_);
+  return criticValue(eval_col_);
+}
+
+Eigen::VectorXd PpoAgent::policyMean(const Eigen::VectorXd& obs)
+{
+  if (obs.size() != obs_dim_)
+    throw ShapeError("PpoAgent::policyMean: observation has " + std::to_string(obs.size()) + " entries, expected " +
+                     std::to_string(obs_dim_));
+  normalizeInto(obs, eval_col_);
+  return actor_.forward(eval_col_).col(0).cast<double>();
+}
+
+Eigen::VectorXd PpoAgent::currentStd() const
+{
+  if (sampledMode(std_mode_))
+    return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(traj_log_std_)));
+  return actor_.gaussianHead().logStd().cast<double>().array().exp().matrix();
+}
+
+Eigen::Ref<const Eigen::MatrixXf> PpoAgent::sampleLogStd() const
+{
+  return sample_log_std_.leftCols(static_cast<Eigen::Index>(buffer_.size()));
+}
+
+// ---- checkpoints ----
+
+void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
+{
+  // The rollout buffer is always written: it is at most one rollout, and an exact resume mid-rollout needs it.
+  out.writeTag(kTag);
+  out.write<uint32_t>(kVersion);
+  out.write<int32_t>(obs_dim_);
+  out.write<int32_t>(act_dim_);
+  out.write<int32_t>(static_cast<int32_t>(std_mode_));
+  out.write<int32_t>(config_.n_steps);
+  out.write<uint8_t>(config_.normalize_observations ? 1 : 0);
+  out.write<uint8_t>(config_.normalize_reward ? 1 : 0);
+  actor_.save(out);
+  critic_.save(out);
+  actor_adam_.save(out);
+  critic_adam_.save(out);
+  buffer_.save(out);
+  out.writeMatrix(sample_log_std_.leftCols(static_cast<Eigen::Index>(buffer_.size())));
+  out.writeRng(rng_);
+  out.writeMatrix(obs_mean_);
+  out.writeMatrix(obs_var_);
+  out.write<double>(obs_count_);
+  out.write<double>(ret_);
+  out.write<double>(ret_mean_);
+  out.write<double>(ret_var_);
+  out.write<double>(ret_count_);
+  out.write<float>(traj_log_std_);
+  out.write<uint8_t>(pending_ ? 1 : 0);
+  out.writeMatrix(pending_obs_);
+  out.writeMatrix(pending_norm_);
+  out.writeMatrix(pending_sample_);
+  out.writeMatrix(pending_log_std_);
+  out.write<float>(pending_value_);
+  out.write<float>(pending_log_prob_);
+  out.writeMatrix(last_next_obs_);
+  out.write<uint8_t>(last_done_ ? 1 : 0);
+  out.write<uint64_t>(steps_);
+  out.write<uint64_t>(updates_);
+  out.write<int32_t>(rollout_episodes_done_);
+  out.write<float>(last_truncation_value_);
+  out.write<float>(last_bootstrap_value_);
+  out.write<uint64_t>(metrics_.size());
+  for (const auto& [name, value] : metrics_)
+  {
+    out.writeString(name);
+    out.write<double>(value);
+  }
+}
+
+void PpoAgent::load(BinaryReader& in)
+{
+  in.expectTag(kTag);
+  const auto version = in.read<uint32_t>();
+  if (version != kVersion)
+    in.fail("ppo agent format version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
+  const auto expect = [&in](const char* what, int64_t got, int64_t mine)
+  {
+    if (got != mine)
+      in.fail(std::string("ppo agent ") + what + " is " + std::to_string(got) + " in the data, " +
+              std::to_string(mine) + " in this agent");
+  };
+  expect("obs_dim", in.read<int32_t>(), obs_dim_);
+  expect("act_dim", in.read<int32_t>(), act_dim_);
+  expect("std_mode", in.read<int32_t>(), static_cast<int32_t>(std_mode_));
+  expect("n_steps", in.read<int32_t>(), config_.n_steps);
+  expect("normalize_observations", in.read<uint8_t>(), config_.normalize_observations ? 1 : 0);
+  expect("normalize_reward", in.read<uint8_t>(), config_.normalize_reward ? 1 : 0);
+
+  // Everything is read into copies and committed at the end: a failed load leaves the agent untouched.
+  nn::Mlp<float> actor(actor_);
+  actor.load(in);
+  nn::Mlp<float> critic(critic_);
+  critic.load(in);
+  nn::Adam<float> actor_adam(actor_adam_);
+  actor_adam.load(in);
+  nn::Adam<float> critic_adam(critic_adam_);
+  critic_adam.load(in);
+  RolloutBuffer buffer(buffer_);
+  buffer.load(in);
+  Eigen::MatrixXf log_std;
+  in.readMatrix(log_std, true);
+  if (log_std.rows() != act_dim_ || log_std.cols() != static_cast<Eigen::Index>(buffer.size()))
+    in.fail("ppo agent per-sample log std is " + std::to_string(log_std.rows()) + "x" + std::to_string(log_std.cols()) +
+            ", expected " + std::to_string(act_dim_) + "x" + std::to_string(buffer.size()));
+  Rng rng;
+  in.readRng(rng);
+  Eigen::VectorXd obs_mean(obs_dim_), obs_var(obs_dim_);
+  in.readMatrix(obs_mean);
+  in.readMatrix(obs_var);
+  const auto obs_count = in.read<double>();
+  const auto ret = in.read<double>();
+  const auto ret_mean = in.read<double>();
+  const auto ret_var = in.read<double>();
+  const auto ret_count = in.read<double>();
+  const auto traj_log_std = in.read<float>();
+  const bool pending = in.read<uint8_t>() != 0;
+  Eigen::VectorXd pending_obs(obs_dim_);
+  Eigen::MatrixXf pending_norm(obs_dim_, 1), pending_sample(act_dim_, 1);
+  Eigen::VectorXf pending_log_std(act_dim_);
+  in.readMatrix(pending_obs);
+  in.readMatrix(pending_norm);
+  in.readMatrix(pending_sample);
+  in.readMatrix(pending_log_std);
+  const auto pending_value = in.read<float>();
+  const auto pending_log_prob = in.read<float>();
+  Eigen::VectorXd last_next_obs(obs_dim_);
+  in.readMatrix(last_next_obs);
+  const bool last_done = in.read<uint8_t>() != 0;
+  const auto steps = in.read<uint64_t>();
+  const auto updates = in.read<uint64_t>();
+  const auto rollout_episodes_done = in.read<int32_t>();
+  const auto last_truncation_value = in.read<float>();
+  const auto last_bootstrap_value = in.read<float>();
+  const auto n_metrics = in.read<uint64_t>();
+  if (n_metrics > in.remaining())
+    in.fail("ppo agent metrics count " + std::to_string(n_metrics) + " exceeds the data");
+  Metrics metrics;
+  for (uint64_t k = 0; k < n_metrics; ++k)
+  {
+    std::string name = in.readString();
+    metrics[name] = in.read<double>();
+  }
+  if (!(obs_count > 0.0) || !(ret_count > 0.0) || !obs_var.allFinite() || (obs_var.array() < 0.0).any() ||
+      !(ret_var >= 0.0))
+    in.fail("ppo agent normalizer statistics are invalid");
+
+  actor_ = std::move(actor);
+  critic_ = std::move(critic);
+  actor_adam_ = std::move(actor_adam);
+  critic_adam_ = std::move(critic_adam);
+  buffer_ = std::move(buffer);
+  sample_log_std_.leftCols(log_std.cols()) = log_std;
+  rng_ = rng;
+  obs_mean_ = obs_mean;
+  obs_var_ = obs_var;
+  obs_count_ = obs_count;
+  ret_ = ret;
+  ret_mean_ = ret_mean;
+  ret_var_ = ret_var;
+  ret_count_ = ret_count;
+  traj_log_std_ = traj_log_std;
+  pending_ = pending;
+  pending_obs_ = pending_obs;
+  pending_norm_ = pending_norm;
+  pending_sample_ = pending_sample;
+  pending_log_std_ = pending_log_std;
+  pending_value_ = pending_value;
+  pending_log_prob_ = pending_log_prob;
+  last_next_obs_ = last_next_obs;
+  last_done_ = last_done;
+  steps_ = steps;
+  updates_ = updates;
+  rollout_episodes_done_ = rollout_episodes_done;
+  last_truncation_value_ = last_truncation_value;
+  last_bootstrap_value_ = last_bootstrap_value;
+  metrics_ = std::move(metrics);
+}
+
+}  // namespace snake_rl::rl

@@ -1,0 +1,321 @@
+// The policy node's lifecycle state machine (ROS-free): which call fits which state, and the run it owns.
+#include "snake_rl/ros/policy_controller.h"
+
+#include <cmath>
+#include <ctime>
+#include <exception>
+#include <filesystem>
+#include <utility>
+
+#include "snake_rl/train/run_directory.h"
+
+namespace snake_rl::ros
+{
+namespace fs = std::filesystem;
+
+std::string toString(PolicyState state)
+{
+  switch (state)
+  {
+    case PolicyState::Idle:
+      return "idle";
+    case PolicyState::WaitingForSim:
+      return "waiting_for_sim";
+    case PolicyState::Training:
+      return "training";
+    case PolicyState::Paused:
+      return "paused";
+    case PolicyState::Evaluating:
+      return "evaluating";
+    case PolicyState::Done:
+      return "done";
+    case PolicyState::Deploying:
+      return "deploying";
+    case PolicyState::Error:
+      return "error";
+  }
+  return "unknown";
+}
+
+PolicyController::PolicyController(ControllerOptions options) : options_(std::move(options)) {}
+
+PolicyController::~PolicyController() = default;
+
+ControlResult PolicyController::refuse(const std::string& what) const
+{
+  std::string message = "cannot " + what + " while " + toString(state_);
+  if (state_ == PolicyState::Error && !error_.empty())
+    message += " (" + error_ + ")";
+  return {false, message};
+}
+
+std::string PolicyController::makeRunId(const std::string& algorithm, uint64_t seed) const
+{
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  localtime_r(&now, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y%m%d_%H%M%S", &tm);
+  const std::string base = algorithm + "_" + stamp + "_seed" + std::to_string(seed);
+  // Two starts in the same second (tests, scripts) must not share a directory.
+  std::string id = base;
+  for (int k = 2; fs::exists(fs::path(options_.run_dir_root) / id); ++k)
+    id = base + "_" + std::to_string(k);
+  return id;
+}
+
+void PolicyController::hookEpisodes()
+{
+  // Chain onto the session's hook (it writes episodes.csv); the session re-attaches its own after a load.
+  train::Trainer& trainer = session_->trainer();
+  auto log = trainer.on_episode;
+  trainer.on_episode = [this, log](const train::EpisodeRecord& rec)
+  {
+    if (log)
+      log(rec);
+    last_return_ = rec.episode_return;
+    if (on_episode)
+      on_episode(rec);
+  };
+}
+
+ControlResult PolicyController::start(const StartRequest& request)
+{
+  if (state_ != PolicyState::Idle && state_ != PolicyState::Done && state_ != PolicyState::Error)
+    return refuse("start");
+  if (options_.env == "ros")
+    return {false, "env 'ros' (driving swimmer_sim over topics) is not implemented yet; use env 'inprocess'"};
+  if (options_.env != "inprocess")
+    return {false, "unknown env '" + options_.env + "' (known: inprocess)"};
+  if (!request.resume_checkpoint.empty() && !fs::is_regular_file(request.resume_checkpoint))
+    return {false, "resume_checkpoint '" + request.resume_checkpoint + "' is not an existing file"};
+
+  train::SessionOptions o;
+  o.algorithm = request.algorithm.empty() ? options_.algorithm : request.algorithm;
+  o.env = options_.task;
+  o.config_path = options_.config_path;
+  o.config_text = request.config_text;
+  const uint64_t total = request.total_steps > 0 ? request.total_steps : options_.total_steps;
+  if (total > 0)
+    o.total_steps = total;
+  const int64_t seed = request.seed >= 0 ? request.seed : options_.seed;
+  o.seed = static_cast<uint64_t>(seed < 0 ? 0 : seed);
+  o.resume = request.resume_checkpoint;
+  if (!o.resume.empty())
+    o.algorithm = request.algorithm;  // empty: whatever the checkpoint holds
+  const std::string id = makeRunId(o.algorithm.empty() ? "resumed" : o.algorithm, o.seed);
+  o.out = (fs::path(options_.run_dir_root) / id).string();
+
+  std::unique_ptr<train::Session> session;
+  try
+  {
+    session = std::make_unique<train::Session>(o);
+  }
+  catch (const std::exception& e)
+  {
+    // Nothing changed: the previous run (done or errored) stays inspectable.
+    std::error_code ec;
+    fs::remove_all(o.out, ec);  // a half-written directory of a run that never started
+    return {false, std::string("start failed: ") + e.what()};
+  }
+  session_ = std::move(session);
+  run_id_ = id;
+  run_dir_ = o.out;
+  algorithm_ = session_->spec().algorithm;
+  error_.clear();
+  summary_ = RunSummary{};
+  last_return_ = 0.0;
+  run_start_ = Clock::now();
+  training_seconds_ = 0.0;
+  trained_steps_ = 0;
+  hookEpisodes();
+  state_ = PolicyState::Training;
+  return {true, "training " + algorithm_ + " for " + std::to_string(session_->trainer().config().total_steps) +
+                    " steps in " + run_dir_};
+}
+
+ControlResult PolicyController::pause()
+{
+  if (state_ != PolicyState::Training)
+    return refuse("pause");
+  state_ = PolicyState::Paused;
+  return {true, "paused at step " + std::to_string(session_->trainer().state().step)};
+}
+
+ControlResult PolicyController::resume()
+{
+  if (state_ != PolicyState::Paused)
+    return refuse("resume");
+  state_ = PolicyState::Training;
+  return {true, "resumed at step " + std::to_string(session_->trainer().state().step)};
+}
+
+ControlResult PolicyController::stop()
+{
+  if (!hasRun() || state_ == PolicyState::Evaluating)
+    return refuse("stop");
+  std::string message = "stopped run " + run_id_;
+  if (state_ == PolicyState::Training || state_ == PolicyState::Paused)
+  {
+    try
+    {
+      message += "; checkpoint " + session_->saveCheckpoint("stopped");
+    }
+    catch (const std::exception& e)
+    {
+      // Stopping must always work; the failure is reported, not fatal.
+      message += std::string("; could not save a checkpoint: ") + e.what();
+    }
+  }
+  session_.reset();
+  state_ = PolicyState::Idle;
+  return {true, message};
+}
+
+ControlResult PolicyController::saveCheckpoint(const std::string& name, std::string* path)
+{
+  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done)
+    return refuse("save a checkpoint");
+  if (!train::isSafeName(name))
+    return {false,
+            "checkpoint name '" + name + "' must be a plain file name inside the run directory (no '/', not '..')"};
+  try
+  {
+    const std::string written = session_->saveCheckpoint(name);
+    if (path)
+      *path = written;
+    return {true, "saved " + written};
+  }
+  catch (const std::exception& e)
+  {
+    return {false, std::string("save failed: ") + e.what()};
+  }
+}
+
+ControlResult PolicyController::loadCheckpoint(const std::string& path)
+{
+  if (!hasRun() || state_ == PolicyState::Evaluating)
+    return refuse("load a checkpoint");
+  if (path.empty() || !fs::is_regular_file(path))
+    return {false, "checkpoint '" + path + "' is not an existing file"};
+  try
+  {
+    session_->loadCheckpoint(path);  // strong guarantee: on a throw the running trainer is untouched
+  }
+  catch (const std::exception& e)
+  {
+    return {false, std::string("load failed: ") + e.what()};
+  }
+  hookEpisodes();
+  std::string message = "loaded " + path + " (step " + std::to_string(session_->trainer().state().step) + ")";
+  if ((state_ == PolicyState::Done && !session_->trainer().done()) || state_ == PolicyState::Error)
+  {
+    state_ = PolicyState::Paused;
+    error_.clear();
+    message += "; paused, call resume to continue";
+  }
+  return {true, message};
+}
+
+ControlResult PolicyController::evaluate(int episodes, bool deterministic, train::EvalResult* result)
+{
+  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done)
+    return refuse("evaluate");
+  if (episodes < 0 || episodes > 10000)
+    return {false, "episodes must be in [0, 10000] (0: the config's eval_episodes), got " + std::to_string(episodes)};
+  train::Trainer& trainer = session_->trainer();
+  const int n = episodes > 0 ? episodes : std::max(1, trainer.config().eval_episodes);
+  // Training is paused while the separate evaluation env runs (the call is synchronous) and resumes after.
+  const PolicyState before = state_;
+  state_ = PolicyState::Evaluating;
+  try
+  {
+    const train::EvalResult r = trainer.evaluate(n, deterministic);
+    state_ = before;
+    if (result)
+      *result = r;
+    return {true, "evaluated " + std::to_string(n) + (deterministic ? " deterministic" : " exploring") +
+                      " episodes at step " + std::to_string(r.step) + ": mean " + std::to_string(r.mean_return) +
+                      ", std " + std::to_string(r.std_return)};
+  }
+  catch (const std::exception& e)
+  {
+    state_ = before;
+    return {false, std::string("evaluation failed: ") + e.what()};
+  }
+}
+
+ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
+{
+  if (state_ != PolicyState::Training)
+    return refuse("train");
+  train::Trainer& trainer = session_->trainer();
+  const Clock::time_point t0 = Clock::now();
+  const uint64_t step0 = trainer.state().step;
+  try
+  {
+    for (uint64_t k = 0; k < max_steps && !trainer.done(); ++k)
+    {
+      trainer.step();
+      // The clock is cheap next to an env step + agent update, but a slice of several hundred steps only
+      // needs a look every few of them.
+      if ((k & 15) == 15 && std::chrono::duration<double>(Clock::now() - t0).count() >= max_seconds)
+        break;
+    }
+  }
+  catch (const std::exception& e)
+  {
+    state_ = PolicyState::Error;
+    error_ = e.what();
+    return {false, "training failed at step " + std::to_string(trainer.state().step) + ": " + error_};
+  }
+  training_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
+  trained_steps_ += trainer.state().step - step0;
+  if (!trainer.done())
+    return {true, "step " + std::to_string(trainer.state().step)};
+
+  try
+  {
+    summary_.evaluation = session_->finish();
+    summary_.run_id = run_id_;
+    summary_.run_dir = run_dir_;
+    summary_.checkpoint = (fs::path(run_dir_) / "checkpoints" / "final.ckpt").string();
+  }
+  catch (const std::exception& e)
+  {
+    state_ = PolicyState::Error;
+    error_ = std::string("final evaluation / checkpoint failed: ") + e.what();
+    return {false, error_};
+  }
+  state_ = PolicyState::Done;
+  if (on_done)
+    on_done(summary_);
+  return {true, "done at step " + std::to_string(trainer.state().step)};
+}
+
+PolicyStatus PolicyController::status() const
+{
+  PolicyStatus s;
+  s.state = toString(state_);
+  s.run_id = run_id_;
+  s.run_dir = run_dir_;
+  s.algorithm = algorithm_;
+  if (!hasRun())
+    return s;
+  const train::Trainer& trainer = session_->trainer();
+  s.step = trainer.state().step;
+  s.total_steps = trainer.config().total_steps;
+  s.episode = trainer.state().episode;
+  s.last_return = last_return_;
+  s.mean_return_100 = trainer.meanRecentReturn();
+  s.steps_per_second = training_seconds_ > 0.0 ? static_cast<double>(trained_steps_) / training_seconds_ : 0.0;
+  s.elapsed = std::chrono::duration<double>(Clock::now() - run_start_).count();
+  for (const auto& [name, value] : trainer.agent().metrics())
+  {
+    s.loss_names.push_back(name);
+    s.loss_values.push_back(value);
+  }
+  return s;
+}
+
+}  // namespace snake_rl::ros

@@ -1,0 +1,374 @@
+// PolicyNode: params, services, ~status / ~episode and the training timer around PolicyController.
+#include "snake_rl/ros/policy_node.h"
+
+#include <std_msgs/Float64MultiArray.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/ros/conversions.h"
+
+namespace snake_rl::ros
+{
+namespace
+{
+/// Keeps `value` (the default) when the param is unset; a param of the wrong type is an error, not a silent
+/// fallback to the default.
+template <typename T>
+void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value, const char* type_name)
+{
+  if (!pnh.hasParam(name))
+    return;
+  if (!pnh.getParam(name, value))
+    throw ConfigError("~" + name + " must be " + type_name);
+}
+
+/// A count that may exceed XmlRpc's 32-bit int: an integer, or a whole number written as a double (1e7).
+void readCount(const ::ros::NodeHandle& pnh, const std::string& name, uint64_t& value)
+{
+  if (!pnh.hasParam(name))
+    return;
+  int i = 0;
+  double d = 0.0;
+  if (pnh.getParam(name, i) && i >= 0)
+    value = static_cast<uint64_t>(i);
+  else if (pnh.getParam(name, d) && d >= 0.0 && std::floor(d) == d && d < 1.8e19)
+    value = static_cast<uint64_t>(d);
+  else
+    throw ConfigError("~" + name + " must be a whole number >= 0");
+}
+
+/// $ROS_HOME/snake_rl/runs, else ~/.ros/snake_rl/runs (where roslaunch keeps its logs too).
+std::string defaultRunDir()
+{
+  if (const char* ros_home = std::getenv("ROS_HOME"); ros_home && *ros_home)
+    return std::string(ros_home) + "/snake_rl/runs";
+  const char* home = std::getenv("HOME");
+  return std::string(home && *home ? home : ".") + "/.ros/snake_rl/runs";
+}
+}  // namespace
+
+PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
+{
+  PolicyNodeConfig c;
+  ControllerOptions& o = c.controller;
+  readParam(pnh, "algorithm", o.algorithm, "a string");
+  readParam(pnh, "config", o.config_path, "a string (a YAML file path)");
+  readParam(pnh, "env", o.env, "a string");
+  readParam(pnh, "task", o.task, "a string (an env name or a URDF path)");
+  readParam(pnh, "run_dir", o.run_dir_root, "a string");
+  if (o.run_dir_root.empty())
+    o.run_dir_root = defaultRunDir();
+  readCount(pnh, "total_steps", o.total_steps);
+  int seed = 0;
+  readParam(pnh, "seed", seed, "an integer");
+  if (seed < 0)
+    throw ConfigError("~seed must be >= 0, got " + std::to_string(seed));
+  o.seed = seed;
+  readParam(pnh, "mode", c.mode, "a string");
+  readParam(pnh, "checkpoint", c.checkpoint, "a string");
+  readParam(pnh, "config_overrides", c.config_text, "a string (YAML)");
+  readParam(pnh, "autostart", c.autostart, "a boolean");
+  readParam(pnh, "exit_when_done", c.exit_when_done, "a boolean");
+  readParam(pnh, "slice", c.slice, "a number");
+  readParam(pnh, "sim_ns", c.sim_ns, "a string");
+
+  if (o.env != "inprocess" && o.env != "ros")
+    throw ConfigError("~env must be inprocess or ros, got '" + o.env + "'");
+  if (o.env == "ros" && c.mode == "train")
+    throw ConfigError("~env ros (driving swimmer_sim over topics) is not implemented yet; use inprocess");
+  if (c.mode != "train" && c.mode != "deploy")
+    throw ConfigError("~mode must be train or deploy, got '" + c.mode + "'");
+  if (c.mode == "deploy" && !std::filesystem::is_regular_file(c.checkpoint))
+    throw ConfigError("~mode deploy needs ~checkpoint, an existing checkpoint file (got '" + c.checkpoint + "')");
+  if (!(c.slice > 0.0 && c.slice <= 10.0))
+    throw ConfigError("~slice must be in (0, 10] s");
+  return c;
+}
+
+TrainingStatus PolicyNode::toMessage(const PolicyStatus& s)
+{
+  TrainingStatus m;
+  m.run_id = s.run_id;
+  m.state = s.state;
+  m.algorithm = s.algorithm;
+  m.step = s.step;
+  m.total_steps = s.total_steps;
+  m.episode = s.episode;
+  m.last_return = s.last_return;
+  m.mean_return_100 = s.mean_return_100;
+  m.steps_per_second = s.steps_per_second;
+  m.elapsed = s.elapsed;
+  m.loss_names = s.loss_names;
+  m.loss_values = s.loss_values;
+  return m;
+}
+
+PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
+{
+  status_pub_ = pnh_.advertise<TrainingStatus>("status", 1, true);
+  episode_pub_ = pnh_.advertise<EpisodeStats>("episode", 100);
+  controller_.on_episode = [this](const train::EpisodeRecord& rec)
+  {
+    EpisodeStats m;
+    m.episode = rec.episode;
+    m.step = rec.step;
+    m.episode_return = rec.episode_return;
+    m.length = static_cast<uint32_t>(rec.length);
+    episode_pub_.publish(m);
+  };
+  controller_.on_done = [this](const RunSummary& s) { onDone(s); };
+
+  services_.push_back(pnh_.advertiseService("start", &PolicyNode::startService, this));
+  services_.push_back(pnh_.advertiseService("pause", &PolicyNode::pauseService, this));
+  services_.push_back(pnh_.advertiseService("resume", &PolicyNode::resumeService, this));
+  services_.push_back(pnh_.advertiseService("stop", &PolicyNode::stopService, this));
+  services_.push_back(pnh_.advertiseService("save_checkpoint", &PolicyNode::saveCheckpointService, this));
+  services_.push_back(pnh_.advertiseService("load_checkpoint", &PolicyNode::loadCheckpointService, this));
+  services_.push_back(pnh_.advertiseService("evaluate", &PolicyNode::evaluateService, this));
+  services_.push_back(pnh_.advertiseService("get_status", &PolicyNode::getStatusService, this));
+
+  // Back-to-back slices: each callback trains for at most `slice` seconds, then the spinner serves what queued.
+  train_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
+  status_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
+
+  if (config_.mode == "deploy")
+  {
+    setupDeploy();
+    return;
+  }
+  ROS_INFO_STREAM("snake_policy: algorithm " << config_.controller.algorithm << ", env " << config_.controller.env
+                                             << ", runs in " << config_.controller.run_dir_root);
+  if (config_.autostart)
+  {
+    StartRequest r;
+    r.algorithm = config_.checkpoint.empty() ? config_.controller.algorithm : "";
+    r.config_text = config_.config_text;
+    r.resume_checkpoint = config_.checkpoint;
+    const ControlResult result = controller_.start(r);
+    logResult("autostart", result);
+    if (!result.success)
+      throw ConfigError("autostart failed: " + result.message);
+  }
+  status_pub_.publish(toMessage(controller_.status()));
+}
+
+void PolicyNode::logResult(const std::string& what, const ControlResult& result) const
+{
+  if (result.success)
+    ROS_INFO_STREAM("snake_policy: " << what << ": " << result.message);
+  else
+    ROS_WARN_STREAM("snake_policy: " << what << " refused: " << result.message);
+}
+
+bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::StartTraining::Response& res)
+{
+  if (deploy_trainer_)
+  {
+    res.success = false;
+    res.message = "cannot start while deploying (~mode deploy)";
+    return true;
+  }
+  StartRequest r;
+  r.algorithm = req.algorithm;
+  r.config_text = req.config;
+  r.total_steps = req.total_steps;
+  r.seed = req.seed;
+  r.resume_checkpoint = req.resume_checkpoint;
+  const ControlResult result = controller_.start(r);
+  logResult("start", result);
+  res.success = result.success;
+  res.message = result.message;
+  if (result.success)
+  {
+    res.run_id = controller_.runId();
+    res.run_dir = controller_.runDir();
+  }
+  return true;
+}
+
+bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+{
+  const ControlResult result = controller_.pause();
+  logResult("pause", result);
+  res.success = result.success;
+  res.message = result.message;
+  return true;
+}
+
+bool PolicyNode::resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+{
+  const ControlResult result = controller_.resume();
+  logResult("resume", result);
+  res.success = result.success;
+  res.message = result.message;
+  return true;
+}
+
+bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+{
+  const ControlResult result = controller_.stop();
+  logResult("stop", result);
+  res.success = result.success;
+  res.message = result.message;
+  return true;
+}
+
+bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, snake_rl::SaveCheckpoint::Response& res)
+{
+  std::string path;
+  const ControlResult result = controller_.saveCheckpoint(req.name, &path);
+  logResult("save_checkpoint", result);
+  res.success = result.success;
+  res.message = result.message;
+  res.path = path;
+  return true;
+}
+
+bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, snake_rl::LoadCheckpoint::Response& res)
+{
+  const ControlResult result = controller_.loadCheckpoint(req.path);
+  logResult("load_checkpoint", result);
+  res.success = result.success;
+  res.message = result.message;
+  return true;
+}
+
+bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Evaluate::Response& res)
+{
+  train::EvalResult r;
+  const ControlResult result =
+      controller_.evaluate(req.episodes > 10000 ? -1 : static_cast<int>(req.episodes), req.deterministic, &r);
+  logResult("evaluate", result);
+  res.success = result.success;
+  res.message = result.message;
+  if (result.success)
+  {
+    res.mean_return = r.mean_return;
+    res.std_return = r.std_return;
+    res.returns = r.returns;
+    res.lengths.assign(r.lengths.begin(), r.lengths.end());
+  }
+  return true;
+}
+
+bool PolicyNode::getStatusService(snake_rl::GetStatus::Request&, snake_rl::GetStatus::Response& res)
+{
+  res.status = toMessage(controller_.status());
+  return true;
+}
+
+void PolicyNode::trainTimerCallback(const ::ros::SteadyTimerEvent&)
+{
+  if (controller_.state() != PolicyState::Training)
+    return;
+  const ControlResult result = controller_.stepFor(1000000, config_.slice);
+  if (!result.success)
+    ROS_ERROR_STREAM("snake_policy: " << result.message);
+}
+
+void PolicyNode::statusTimerCallback(const ::ros::SteadyTimerEvent&)
+{
+  status_pub_.publish(toMessage(currentStatus()));
+}
+
+PolicyStatus PolicyNode::currentStatus() const
+{
+  if (!deploy_trainer_)
+    return controller_.status();
+  PolicyStatus s;
+  s.state = toString(PolicyState::Deploying);
+  s.run_id = config_.checkpoint;
+  s.algorithm = deploy_spec_.algorithm;
+  s.step = commands_sent_;
+  s.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - deploy_start_).count();
+  s.steps_per_second = s.elapsed > 0.0 ? static_cast<double>(commands_sent_) / s.elapsed : 0.0;
+  return s;
+}
+
+void PolicyNode::setupDeploy()
+{
+  deploy_trainer_ = train::loadTrainerForEvaluation(config_.checkpoint, "", 0, &deploy_spec_);
+  if (deploy_trainer_->env().actionSpace().isDiscrete())
+    throw ConfigError("~mode deploy: " + deploy_spec_.algorithm + " (discrete actions) cannot drive the sim yet");
+
+  // The joints in command order come from the sim itself, so any URDF it was given works.
+  const std::string get_info = "/" + config_.sim_ns + "/swimmer_sim/get_info";
+  if (!::ros::service::waitForService(get_info, ::ros::Duration(30.0)))
+    throw ConfigError("~mode deploy: " + get_info + " did not come up within 30 s");
+  snake_rl::GetInfo info;
+  if (!::ros::service::call(get_info, info))
+    throw ConfigError("~mode deploy: " + get_info + " failed");
+  joint_names_ = info.response.joint_names;
+  if (static_cast<int>(info.response.observation_dim) != deploy_spec_.observation_dim ||
+      static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
+    throw ConfigError("~mode deploy: the sim's dims (obs " + std::to_string(info.response.observation_dim) + ", act " +
+                      std::to_string(info.response.action_dim) + ") differ from the checkpoint's");
+  env::SwimmerParams params;  // the observation needs only the joint count; the defaults validate
+  task_ = std::make_unique<env::SwimmerTask>(static_cast<int>(joint_names_.size()), params);
+
+  ::ros::NodeHandle robot(config_.sim_ns);
+  command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
+  joint_state_sub_ =
+      robot.subscribe("joint_states", 10, &PolicyNode::jointStateCallback, this, ::ros::TransportHints().tcpNoDelay());
+  odom_sub_ = robot.subscribe("odom", 10, &PolicyNode::odomCallback, this, ::ros::TransportHints().tcpNoDelay());
+  deploy_start_ = std::chrono::steady_clock::now();
+  ROS_INFO_STREAM("snake_policy: deploying " << deploy_spec_.algorithm << " from " << config_.checkpoint << " on /"
+                                             << config_.sim_ns);
+  status_pub_.publish(toMessage(currentStatus()));
+}
+
+void PolicyNode::jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg)
+{
+  last_joint_state_ = msg;
+  actIfPaired();
+}
+
+void PolicyNode::odomCallback(const nav_msgs::Odometry::ConstPtr& msg)
+{
+  last_odom_ = msg;
+  actIfPaired();
+}
+
+void PolicyNode::actIfPaired()
+{
+  // joint_states and odom of one state carry the same stamp; act once per state.
+  if (!last_joint_state_ || !last_odom_ || last_joint_state_->header.stamp != last_odom_->header.stamp ||
+      last_odom_->header.stamp == last_acted_)
+    return;
+  last_acted_ = last_odom_->header.stamp;
+  try
+  {
+    const GeneralizedCoordinates q = fromMessages(*last_joint_state_, *last_odom_, joint_names_, yaw_);
+    yaw_ = q.qpos[2];
+    const Eigen::VectorXd obs = task_->observation(q.qpos, q.qvel);
+    const Eigen::VectorXd action = deploy_trainer_->agent().act(obs, false);
+    std_msgs::Float64MultiArray cmd;
+    cmd.data = toStdVector(action);
+    command_pub_.publish(cmd);
+    ++commands_sent_;
+  }
+  catch (const std::exception& e)
+  {
+    ROS_WARN_STREAM_THROTTLE(1.0, "snake_policy: deploy: " << e.what());
+  }
+}
+
+void PolicyNode::onDone(const RunSummary& s)
+{
+  ROS_INFO_STREAM("snake_policy: run " << s.run_id << " done; final evaluation over " << s.evaluation.returns.size()
+                                       << " episodes: mean " << s.evaluation.mean_return << ", std "
+                                       << s.evaluation.std_return);
+  ROS_INFO_STREAM("snake_policy: run dir " << s.run_dir);
+  ROS_INFO_STREAM("snake_policy: checkpoint " << s.checkpoint);
+  status_pub_.publish(toMessage(controller_.status()));
+  if (config_.exit_when_done)
+  {
+    ROS_INFO("snake_policy: exit_when_done: shutting down");
+    ::ros::shutdown();
+  }
+}
+
+}  // namespace snake_rl::ros

@@ -1,0 +1,259 @@
+// PolicyController without a master: every refusal, a short PPO run to done, and checkpoint round trips that
+// evaluate to the same numbers.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "snake_rl/ros/policy_controller.h"
+
+namespace snake_rl::ros
+{
+namespace
+{
+namespace fs = std::filesystem;
+
+// Small networks, short rollouts and 100-step episodes keep a run well under a second of CPU.
+const char* const kSmallPpo =
+    "trainer: {eval_every: 0, eval_episodes: 2}\n"
+    "env_options: {max_episode_steps: 100}\n"
+    "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 2, actor_hidden_sizes: [16, 16], "
+    "critic_hidden_sizes: [16, 16]}\n";
+
+class PolicyControllerTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    root_ = fs::temp_directory_path() / ("snake_rl_policy_controller_" + std::to_string(::getpid()) + "_" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    ControllerOptions o;
+    o.run_dir_root = root_.string();
+    o.algorithm = "ppo";
+    o.total_steps = 300;
+    o.seed = 1;
+    controller_ = std::make_unique<PolicyController>(o);
+  }
+  void TearDown() override
+  {
+    controller_.reset();
+    fs::remove_all(root_);
+  }
+
+  StartRequest smallRun(uint64_t steps = 300) const
+  {
+    StartRequest r;
+    r.algorithm = "ppo";
+    r.config_text = kSmallPpo;
+    r.total_steps = steps;
+    r.seed = 3;
+    return r;
+  }
+
+  /// Steps until done (or a bound), in slices like the node's timer.
+  void runToDone()
+  {
+    for (int k = 0; k < 1000 && controller_->state() == PolicyState::Training; ++k)
+      ASSERT_TRUE(controller_->stepFor(50, 1.0).success);
+    ASSERT_EQ(controller_->state(), PolicyState::Done);
+  }
+
+  fs::path root_;
+  std::unique_ptr<PolicyController> controller_;
+};
+
+TEST_F(PolicyControllerTest, IdleRefusesEverythingButStartAndChangesNothing)
+{
+  PolicyController& c = *controller_;
+  EXPECT_EQ(c.status().state, "idle");
+  for (const ControlResult& r : {c.pause(), c.resume(), c.stop(), c.saveCheckpoint("a"),
+                                 c.loadCheckpoint("/nonexistent"), c.evaluate(1, true), c.stepFor(10, 1.0)})
+  {
+    EXPECT_FALSE(r.success);
+    EXPECT_NE(r.message.find("while idle"), std::string::npos) << r.message;
+  }
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+  EXPECT_TRUE(fs::is_empty(root_));
+}
+
+TEST_F(PolicyControllerTest, BadStartLeavesIdleAndNoDirectory)
+{
+  StartRequest r = smallRun();
+  r.algorithm = "nonsense";
+  ControlResult res = controller_->start(r);
+  EXPECT_FALSE(res.success);
+  EXPECT_NE(res.message.find("nonsense"), std::string::npos) << res.message;
+
+  r = smallRun();
+  r.config_text = "agent: {no_such_key: 1}";
+  res = controller_->start(r);
+  EXPECT_FALSE(res.success);
+  EXPECT_NE(res.message.find("no_such_key"), std::string::npos) << res.message;
+
+  r = smallRun();
+  r.resume_checkpoint = (root_ / "missing.ckpt").string();
+  EXPECT_FALSE(controller_->start(r).success);
+
+  EXPECT_EQ(controller_->state(), PolicyState::Idle);
+  EXPECT_TRUE(fs::is_empty(root_));
+}
+
+TEST_F(PolicyControllerTest, RosEnvIsRefusedForNow)
+{
+  ControllerOptions o;
+  o.run_dir_root = root_.string();
+  o.env = "ros";
+  PolicyController c(o);
+  const ControlResult r = c.start(smallRun());
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.message.find("not implemented"), std::string::npos) << r.message;
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+}
+
+TEST_F(PolicyControllerTest, LifecycleRefusalsWhileTrainingAndPaused)
+{
+  PolicyController& c = *controller_;
+  const ControlResult started = c.start(smallRun());
+  ASSERT_TRUE(started.success) << started.message;
+  EXPECT_EQ(c.state(), PolicyState::Training);
+  // run_id: <algorithm>_<YYYYmmdd_HHMMSS>_seed<S>, inside the root
+  EXPECT_EQ(c.runId().rfind("ppo_", 0), 0u);
+  EXPECT_NE(c.runId().find("_seed3"), std::string::npos);
+  EXPECT_EQ(fs::path(c.runDir()).parent_path(), root_);
+  EXPECT_TRUE(fs::exists(fs::path(c.runDir()) / "config.yaml"));
+
+  EXPECT_FALSE(c.start(smallRun()).success);
+  EXPECT_FALSE(c.resume().success);
+  EXPECT_EQ(c.state(), PolicyState::Training);
+
+  ASSERT_TRUE(c.stepFor(20, 1.0).success);
+  EXPECT_EQ(c.status().step, 20u);
+
+  ASSERT_TRUE(c.pause().success);
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+  EXPECT_FALSE(c.pause().success);
+  EXPECT_FALSE(c.start(smallRun()).success);
+  const ControlResult stepped = c.stepFor(10, 1.0);
+  EXPECT_FALSE(stepped.success);
+  EXPECT_NE(stepped.message.find("while paused"), std::string::npos) << stepped.message;
+  EXPECT_EQ(c.status().step, 20u);
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+
+  // names that would leave the run directory, and load paths that are not files
+  for (const std::string name : {"..", "../x", "a/b", "/tmp/x", "", "."})
+  {
+    std::string path;
+    EXPECT_FALSE(c.saveCheckpoint(name, &path).success) << name;
+    EXPECT_TRUE(path.empty());
+  }
+  EXPECT_FALSE(c.loadCheckpoint((root_ / "missing.ckpt").string()).success);
+  EXPECT_FALSE(c.loadCheckpoint(root_.string()).success);  // a directory
+  EXPECT_FALSE(c.loadCheckpoint("").success);
+  // an existing file that is not a checkpoint: refused with the reason, the run untouched
+  const fs::path junk = root_ / "junk.ckpt";
+  std::ofstream(junk) << "not a checkpoint";
+  EXPECT_FALSE(c.loadCheckpoint(junk.string()).success);
+  EXPECT_EQ(c.status().step, 20u);
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+
+  ASSERT_TRUE(c.resume().success);
+  EXPECT_EQ(c.state(), PolicyState::Training);
+  EXPECT_FALSE(c.evaluate(-1, true).success);
+
+  const ControlResult stopped = c.stop();
+  ASSERT_TRUE(stopped.success) << stopped.message;
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+  EXPECT_TRUE(fs::exists(fs::path(c.runDir()) / "checkpoints" / "stopped.ckpt"));
+  EXPECT_FALSE(c.stop().success);
+}
+
+TEST_F(PolicyControllerTest, ShortRunReachesDoneWithEpisodesAndFinalCheckpoint)
+{
+  PolicyController& c = *controller_;
+  int episodes = 0;
+  int done_calls = 0;
+  c.on_episode = [&](const train::EpisodeRecord& rec)
+  {
+    ++episodes;
+    EXPECT_EQ(rec.length, 100u);
+  };
+  RunSummary summary;
+  c.on_done = [&](const RunSummary& s)
+  {
+    ++done_calls;
+    summary = s;
+  };
+  ASSERT_TRUE(c.start(smallRun(300)).success);
+  runToDone();
+  EXPECT_EQ(episodes, 3);
+  EXPECT_EQ(done_calls, 1);
+  EXPECT_EQ(summary.evaluation.returns.size(), 2u);
+  EXPECT_TRUE(fs::is_regular_file(summary.checkpoint));
+  EXPECT_EQ(summary.run_dir, c.runDir());
+
+  const PolicyStatus s = c.status();
+  EXPECT_EQ(s.state, "done");
+  EXPECT_EQ(s.algorithm, "ppo");
+  EXPECT_EQ(s.step, 300u);
+  EXPECT_EQ(s.total_steps, 300u);
+  EXPECT_EQ(s.episode, 3u);
+  EXPECT_GT(s.steps_per_second, 0.0);
+  EXPECT_FALSE(s.loss_names.empty());  // two PPO updates happened
+  EXPECT_EQ(s.loss_names.size(), s.loss_values.size());
+
+  // done: no more training, but pause/resume do not fit either; a new start does
+  EXPECT_FALSE(c.stepFor(10, 1.0).success);
+  EXPECT_FALSE(c.pause().success);
+  EXPECT_FALSE(c.resume().success);
+  const std::string first_dir = c.runDir();
+  ASSERT_TRUE(c.start(smallRun(300)).success);
+  EXPECT_NE(c.runDir(), first_dir);  // same second, other directory
+}
+
+TEST_F(PolicyControllerTest, SaveLoadEvaluateGivesTheSameResult)
+{
+  PolicyController& c = *controller_;
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ASSERT_TRUE(c.stepFor(300, 10.0).success);
+  ASSERT_TRUE(c.pause().success);
+
+  std::string path;
+  ASSERT_TRUE(c.saveCheckpoint("best", &path).success);
+  EXPECT_EQ(fs::path(path), fs::path(c.runDir()) / "checkpoints" / "best.ckpt");
+  train::EvalResult before;
+  ASSERT_TRUE(c.evaluate(2, true, &before).success);
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+
+  // train on (the policy changes), then go back to the checkpoint
+  ASSERT_TRUE(c.resume().success);
+  runToDone();
+  train::EvalResult later;
+  ASSERT_TRUE(c.evaluate(2, true, &later).success);
+  EXPECT_NE(later.mean_return, before.mean_return);
+
+  const ControlResult loaded = c.loadCheckpoint(path);
+  ASSERT_TRUE(loaded.success) << loaded.message;
+  EXPECT_EQ(c.state(), PolicyState::Paused);  // the loaded state has budget left
+  EXPECT_EQ(c.status().step, 300u);
+  train::EvalResult after;
+  ASSERT_TRUE(c.evaluate(2, true, &after).success);
+  EXPECT_DOUBLE_EQ(after.mean_return, before.mean_return);
+  EXPECT_DOUBLE_EQ(after.std_return, before.std_return);
+  EXPECT_EQ(after.returns, before.returns);
+
+  // evaluating while training pauses it for the call and goes back to training
+  ASSERT_TRUE(c.resume().success);
+  ASSERT_TRUE(c.evaluate(1, true).success);
+  EXPECT_EQ(c.state(), PolicyState::Training);
+  EXPECT_EQ(c.status().step, 300u);
+  runToDone();
+  EXPECT_EQ(c.status().step, 600u);
+}
+
+}  // namespace
+}  // namespace snake_rl::ros

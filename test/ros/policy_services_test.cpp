@@ -1,0 +1,195 @@
+// snake_policy through ROS: the services' state machine (refusals included), a short run reaching done,
+// save_checkpoint by name + load_checkpoint + evaluate giving the same mean, names that would escape refused,
+// and the ~status / ~episode topics.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+
+#include <atomic>
+#include <filesystem>
+#include <string>
+
+#include "snake_rl/EpisodeStats.h"
+#include "snake_rl/Evaluate.h"
+#include "snake_rl/GetStatus.h"
+#include "snake_rl/LoadCheckpoint.h"
+#include "snake_rl/SaveCheckpoint.h"
+#include "snake_rl/StartTraining.h"
+#include "snake_rl/TrainingStatus.h"
+
+namespace
+{
+const char* const kSmallPpo =
+    "trainer: {eval_every: 0, eval_episodes: 2}\n"
+    "env_options: {max_episode_steps: 100}\n"
+    "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 2, actor_hidden_sizes: [16, 16], "
+    "critic_hidden_sizes: [16, 16]}\n";
+
+class PolicyServicesTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    for (const char* name :
+         {"start", "pause", "resume", "stop", "save_checkpoint", "load_checkpoint", "evaluate", "get_status"})
+      ASSERT_TRUE(::ros::service::waitForService(std::string("/snake_policy/") + name, ::ros::Duration(30.0))) << name;
+  }
+
+  bool trigger(const std::string& name, std::string* message = nullptr)
+  {
+    std_srvs::Trigger srv;
+    EXPECT_TRUE(::ros::service::call("/snake_policy/" + name, srv)) << name;
+    if (message)
+      *message = srv.response.message;
+    return srv.response.success;
+  }
+
+  snake_rl::TrainingStatus status()
+  {
+    snake_rl::GetStatus srv;
+    EXPECT_TRUE(::ros::service::call("/snake_policy/get_status", srv));
+    return srv.response.status;
+  }
+
+  snake_rl::Evaluate::Response evaluate(uint32_t episodes)
+  {
+    snake_rl::Evaluate srv;
+    srv.request.episodes = episodes;
+    srv.request.deterministic = true;
+    EXPECT_TRUE(::ros::service::call("/snake_policy/evaluate", srv));
+    EXPECT_TRUE(srv.response.success) << srv.response.message;
+    return srv.response;
+  }
+
+  bool waitForState(const std::string& state, double timeout)
+  {
+    const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
+    while (::ros::WallTime::now() < end)
+    {
+      if (status().state == state)
+        return true;
+      ::ros::WallDuration(0.05).sleep();
+    }
+    return false;
+  }
+};
+
+TEST_F(PolicyServicesTest, LifecycleThroughServices)
+{
+  ::ros::NodeHandle nh;
+  std::atomic<int> episodes{0};
+  std::atomic<int> statuses{0};
+  ::ros::Subscriber episode_sub = nh.subscribe<snake_rl::EpisodeStats>("/snake_policy/episode", 100,
+                                                                       [&](const snake_rl::EpisodeStats::ConstPtr& m)
+                                                                       {
+                                                                         EXPECT_EQ(m->length, 100u);
+                                                                         ++episodes;
+                                                                       });
+  ::ros::Subscriber status_sub = nh.subscribe<snake_rl::TrainingStatus>(
+      "/snake_policy/status", 10, [&](const snake_rl::TrainingStatus::ConstPtr&) { ++statuses; });
+
+  // idle: everything but start is refused with the reason
+  std::string message;
+  EXPECT_EQ(status().state, "idle");
+  EXPECT_FALSE(trigger("pause", &message));
+  EXPECT_NE(message.find("while idle"), std::string::npos) << message;
+  EXPECT_FALSE(trigger("resume"));
+  EXPECT_FALSE(trigger("stop"));
+  {
+    snake_rl::Evaluate srv;
+    srv.request.episodes = 1;
+    ASSERT_TRUE(::ros::service::call("/snake_policy/evaluate", srv));
+    EXPECT_FALSE(srv.response.success);
+  }
+  EXPECT_EQ(status().state, "idle");
+
+  // a bad config is refused and leaves idle
+  snake_rl::StartTraining start;
+  start.request.algorithm = "ppo";
+  start.request.config = "agent: {no_such_key: 1}";
+  start.request.total_steps = 5000;  // seconds of training: still running when the next calls come
+  start.request.seed = 2;
+  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  EXPECT_FALSE(start.response.success);
+  EXPECT_NE(start.response.message.find("no_such_key"), std::string::npos) << start.response.message;
+  EXPECT_EQ(status().state, "idle");
+
+  start.request.config = kSmallPpo;
+  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  ASSERT_TRUE(start.response.success) << start.response.message;
+  EXPECT_EQ(start.response.run_id.rfind("ppo_", 0), 0u) << start.response.run_id;
+  EXPECT_EQ(start.response.run_dir, "/tmp/snake_rl_policy_services_test/" + start.response.run_id);
+  const std::string run_dir = start.response.run_dir;
+  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  EXPECT_FALSE(start.response.success);  // already training
+  EXPECT_NE(start.response.message.find("while training"), std::string::npos) << start.response.message;
+
+  // pause (the timer may have trained a little), checkpoint by name, evaluate
+  ASSERT_TRUE(trigger("pause"));
+  EXPECT_FALSE(trigger("pause"));
+  EXPECT_EQ(status().state, "paused");
+  const uint64_t paused_step = status().step;
+  ::ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(status().step, paused_step);  // paused means paused
+
+  for (const std::string bad : {"../evil", "a/b", ".."})
+  {
+    snake_rl::SaveCheckpoint save;
+    save.request.name = bad;
+    ASSERT_TRUE(::ros::service::call("/snake_policy/save_checkpoint", save));
+    EXPECT_FALSE(save.response.success) << bad;
+    EXPECT_TRUE(save.response.path.empty());
+  }
+  snake_rl::SaveCheckpoint save;
+  save.request.name = "best";
+  ASSERT_TRUE(::ros::service::call("/snake_policy/save_checkpoint", save));
+  ASSERT_TRUE(save.response.success) << save.response.message;
+  EXPECT_EQ(save.response.path, run_dir + "/checkpoints/best.ckpt");
+  const snake_rl::Evaluate::Response before = evaluate(2);
+  EXPECT_EQ(before.returns.size(), 2u);
+  EXPECT_EQ(status().state, "paused");
+
+  // train to done
+  ASSERT_TRUE(trigger("resume"));
+  EXPECT_FALSE(trigger("resume"));
+  ASSERT_TRUE(waitForState("done", 120.0));
+  const snake_rl::TrainingStatus done = status();
+  EXPECT_EQ(done.step, 5000u);
+  EXPECT_EQ(done.episode, 50u);
+  EXPECT_FALSE(done.loss_names.empty());
+  EXPECT_FALSE(trigger("pause"));
+
+  // back to the checkpoint: the same evaluation as when it was saved
+  snake_rl::LoadCheckpoint load;
+  load.request.path = "/nonexistent/best.ckpt";
+  ASSERT_TRUE(::ros::service::call("/snake_policy/load_checkpoint", load));
+  EXPECT_FALSE(load.response.success);
+  load.request.path = save.response.path;
+  ASSERT_TRUE(::ros::service::call("/snake_policy/load_checkpoint", load));
+  ASSERT_TRUE(load.response.success) << load.response.message;
+  EXPECT_EQ(status().step, paused_step);
+  const snake_rl::Evaluate::Response after = evaluate(2);
+  EXPECT_DOUBLE_EQ(after.mean_return, before.mean_return);
+  EXPECT_EQ(after.returns, before.returns);
+
+  ::ros::WallDuration(1.2).sleep();  // one more ~status period
+  EXPECT_EQ(episodes.load(), 50);    // every training episode, before and after the pause
+  EXPECT_GT(statuses.load(), 0);
+
+  ASSERT_TRUE(trigger("stop"));
+  EXPECT_EQ(status().state, "idle");
+  EXPECT_FALSE(trigger("stop"));
+  std::error_code ec;
+  std::filesystem::remove_all(run_dir, ec);
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  ::testing::InitGoogleTest(&argc, argv);
+  ::ros::init(argc, argv, "policy_services_test");
+  ::ros::AsyncSpinner spinner(1);  // the topic callbacks run while the test blocks in service calls
+  spinner.start();
+  return RUN_ALL_TESTS();
+}

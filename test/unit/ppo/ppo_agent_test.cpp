@@ -1,0 +1,676 @@
+// PpoAgent behaviour: config checks, acting, std modes, truncation bootstraps, normalizers, rollout lengths,
+// metrics, determinism and exact checkpoints.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "ppo_test_util.h"
+#include "snake_rl/common/running_mean_std.h"
+#include "snake_rl/nn/gaussian_head.h"
+#include "snake_rl/train/config.h"
+
+namespace snake_rl::rl::test
+{
+namespace
+{
+std::string configErrorOf(const PpoConfig& c)
+{
+  try
+  {
+    c.validate();
+  }
+  catch (const ConfigError& e)
+  {
+    return e.what();
+  }
+  return "<no ConfigError>";
+}
+
+bool contains(const std::string& text, const std::string& part)
+{
+  return text.find(part) != std::string::npos;
+}
+}  // namespace
+
+// ---- config ----
+
+TEST(PpoConfig, DefaultsAreValid)
+{
+  EXPECT_NO_THROW(PpoConfig().validate());
+}
+
+TEST(PpoConfig, BadValuesNameTheKey)
+{
+  struct Bad
+  {
+    const char* key;
+    void (*apply)(PpoConfig&);
+  };
+  const std::vector<Bad> cases = {
+      {"agent.clip_range", [](PpoConfig& c) { c.clip_range = 0.0; }},
+      {"agent.clip_range_vf", [](PpoConfig& c) { c.clip_range_vf = -0.1; }},
+      {"agent.gamma", [](PpoConfig& c) { c.gamma = 1.5; }},
+      {"agent.gae_lambda", [](PpoConfig& c) { c.gae_lambda = -0.1; }},
+      {"agent.lr_actor", [](PpoConfig& c) { c.lr_actor = 0.0; }},
+      {"agent.lr_critic", [](PpoConfig& c) { c.lr_critic = std::nan(""); }},
+      {"agent.n_steps", [](PpoConfig& c) { c.n_steps = 0; }},
+      {"agent.rollout_episodes", [](PpoConfig& c) { c.rollout_episodes = -1; }},
+      {"agent.n_epochs", [](PpoConfig& c) { c.n_epochs = 0; }},
+      {"agent.minibatch_size", [](PpoConfig& c) { c.minibatch_size = -4; }},
+      {"agent.max_grad_norm", [](PpoConfig& c) { c.max_grad_norm = -1.0; }},
+      {"agent.target_kl", [](PpoConfig& c) { c.target_kl = -0.01; }},
+      {"agent.adam_epsilon", [](PpoConfig& c) { c.adam_epsilon = 0.0; }},
+      {"agent.obs_clip", [](PpoConfig& c) { c.obs_clip = 0.0; }},
+      {"agent.reward_clip", [](PpoConfig& c) { c.reward_clip = -1.0; }},
+      {"agent.actor_hidden_sizes[1]",
+       [](PpoConfig& c) {
+         c.actor_hidden_sizes = {64, 0};
+       }},
+      {"agent.critic_hidden_sizes[0]", [](PpoConfig& c) { c.critic_hidden_sizes = {-3}; }},
+      {"agent.activation", [](PpoConfig& c) { c.activation = "sigmoid"; }},
+      {"agent.init", [](PpoConfig& c) { c.init = "zeros"; }},
+      {"agent.std_mode", [](PpoConfig& c) { c.std_mode = "adaptive"; }},
+      {"agent.fixed_std",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "fixed";
+         c.fixed_std = 0.0;
+       }},
+      {"agent.uniform_std_high",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "uniform";
+         c.uniform_std_low = 1.0;
+         c.uniform_std_high = 0.5;
+       }},
+      {"agent.uniform_std_low",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "uniform";
+         c.uniform_std_low = -1.0;
+       }},
+      {"agent.normal_std_min",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "normal";
+         c.normal_std_min = 0.0;
+       }},
+      {"agent.normal_std_stddev",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "normal";
+         c.normal_std_stddev = -0.5;
+       }},
+      {"agent.anneal_steps",
+       [](PpoConfig& c)
+       {
+         c.anneal_lr = true;
+         c.anneal_steps = 0;
+       }},
+      {"agent.log_std_init", [](PpoConfig& c) { c.log_std_init = INFINITY; }},
+  };
+  for (const Bad& b : cases)
+  {
+    PpoConfig c;
+    b.apply(c);
+    const std::string message = configErrorOf(c);
+    EXPECT_TRUE(contains(message, std::string(b.key) + ":")) << b.key << " -> " << message;
+    ToyEnv env;
+    EXPECT_THROW(PpoAgent(c, env.observationSpace(), env.actionSpace(), 0), ConfigError) << b.key;
+  }
+}
+
+TEST(PpoConfig, YamlKeysMirrorTheStructAndUnknownKeysAreRejected)
+{
+  PpoConfig c;
+  train::readFields(YAML::Load("{clip_range: 0.1, std_mode: normal, actor_hidden_sizes: [32], anneal_steps: 5}"), c,
+                    "agent");
+  EXPECT_DOUBLE_EQ(c.clip_range, 0.1);
+  EXPECT_EQ(c.std_mode, "normal");
+  EXPECT_EQ(c.actor_hidden_sizes, std::vector<int>{32});
+  EXPECT_EQ(c.anneal_steps, 5u);
+  try
+  {
+    train::readFields(YAML::Load("{clip_rnage: 0.1}"), c, "agent");
+    ADD_FAILURE() << "unknown key accepted";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_TRUE(contains(e.what(), "agent.clip_rnage")) << e.what();
+  }
+}
+
+TEST(PpoAgent, RejectsDiscreteActionsAndNonBoxObservations)
+{
+  ToyEnv env;
+  EXPECT_THROW(PpoAgent(PpoConfig(), env.observationSpace(), env::Space::discrete(3), 0), InvalidArgument);
+  EXPECT_THROW(PpoAgent(PpoConfig(), env::Space::discrete(4), env.actionSpace(), 0), InvalidArgument);
+}
+
+// ---- acting ----
+
+TEST(PpoAgent, DeterministicActIsTheClippedMeanAndDrawsNothing)
+{
+  PpoConfig c = smallConfig();
+  ToyEnv env_a, env_b;
+  PpoAgent a(c, env_a.observationSpace(), env_a.actionSpace(), 9);
+  PpoAgent b(c, env_b.observationSpace(), env_b.actionSpace(), 9);
+  // A mean far outside the bounds.
+  a.actor().layer(a.actor().numLayers() - 1).bias() << 5.0f, -5.0f;
+  b.actor().layer(b.actor().numLayers() - 1).bias() << 5.0f, -5.0f;
+  Eigen::VectorXd obs_a = env_a.reset(1), obs_b = env_b.reset(1);
+  const Eigen::VectorXd det = a.act(obs_a, false);
+  EXPECT_EQ(det, (Eigen::VectorXd(2) << 1.0, -1.0).finished());
+  const Eigen::VectorXd mean = a.policyMean(obs_a);
+  EXPECT_GT(mean[0], 4.0);
+
+  // Interleaving deterministic calls changes nothing: no draws, no statistics.
+  std::vector<Eigen::VectorXd> acts_a, acts_b;
+  for (int t = 0; t < 50; ++t)
+  {
+    for (int k = 0; k < 3; ++k)
+      a.act(Eigen::VectorXd::Random(3), false);
+    acts_a.push_back(drive(a, env_a, obs_a, 1)[0]);
+    acts_b.push_back(drive(b, env_b, obs_b, 1)[0]);
+  }
+  EXPECT_TRUE(bitIdentical(acts_a, acts_b));
+  EXPECT_EQ(agentBytes(a), agentBytes(b));
+}
+
+TEST(PpoAgent, ExploreSendsTheClippedSampleAndStoresTheUnclippedOne)
+{
+  PpoConfig c = smallConfig();
+  c.log_std_init = std::log(3.0);    // wide: many samples leave [-1, 1]
+  c.normalize_observations = false;  // value() and policyMean() afterwards see what act() saw
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 2);
+  Eigen::VectorXd obs = env.reset(0);
+  int outside = 0;
+  for (int t = 0; t < 20; ++t)
+  {
+    const Eigen::VectorXd a = agent.act(obs, true);
+    EXPECT_TRUE((a.array() >= -1.0).all() && (a.array() <= 1.0).all());
+    env::StepResult r = env.step(a);
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    const Eigen::VectorXf stored = agent.rolloutBuffer().actions().col(t);
+    outside += (stored.array().abs() > 1.0f).any() ? 1 : 0;
+    EXPECT_TRUE(((stored.cast<double>().array().max(-1.0).min(1.0)) == a.array()).all()) << t;
+    // The stored log-prob is the unclipped sample's under the acting policy.
+    const Eigen::MatrixXf mean = agent.policyMean(obs).cast<float>();
+    Eigen::RowVectorXf lp;
+    nn::GaussianHead<float>::logProb(mean, agent.actor().gaussianHead().logStd(), stored, lp);
+    EXPECT_NEAR(lp(0), agent.rolloutBuffer().logProbs()(t), 1e-5f);
+    EXPECT_NEAR(agent.value(obs), agent.rolloutBuffer().values()(t), 1e-6);
+    obs = r.observation;
+    if (r.truncated)
+      obs = env.reset();
+  }
+  EXPECT_GT(outside, 5);
+}
+
+TEST(PpoAgent, ObserveWithoutActOrWithAnotherObservationThrows)
+{
+  ToyEnv env;
+  PpoAgent agent(smallConfig(), env.observationSpace(), env.actionSpace(), 0);
+  const Eigen::VectorXd obs = env.reset(0);
+  const Eigen::VectorXd a = Eigen::VectorXd::Zero(2);
+  EXPECT_THROW(agent.observe(obs, a, 0.0, obs, false, false), InvalidArgument);
+  agent.act(obs, true);
+  EXPECT_THROW(agent.observe(obs + Eigen::VectorXd::Constant(3, 0.1), a, 0.0, obs, false, false), InvalidArgument);
+  EXPECT_THROW(agent.act(Eigen::VectorXd::Zero(4), true), ShapeError);
+  EXPECT_THROW(agent.act(Eigen::VectorXd::Constant(3, NAN), false), InvalidArgument);
+}
+
+// ---- std modes ----
+
+TEST(PpoStdModes, UniformStdIsConstantWithinAnEpisodeAndChangesBetweenEpisodes)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = "uniform";
+  c.n_steps = 200;
+  ToyEnv env(10);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 5);
+  Eigen::VectorXd obs = env.reset(0);
+  agent.episodeStart();
+  drive(agent, env, obs, 150);  // 15 episodes, no update yet
+  const Eigen::MatrixXf log_std = agent.sampleLogStd();
+  ASSERT_EQ(log_std.cols(), 150);
+  std::set<float> per_episode;
+  for (int e = 0; e < 15; ++e)
+  {
+    const float s = log_std(0, e * 10);
+    for (int t = 0; t < 10; ++t)
+      for (int i = 0; i < 2; ++i)
+        EXPECT_EQ(log_std(i, e * 10 + t), s) << "episode " << e << " step " << t;
+    EXPECT_GE(std::exp(s), 0.5f - 1e-6f);
+    EXPECT_LE(std::exp(s), 1.5f + 1e-6f);
+    per_episode.insert(s);
+  }
+  EXPECT_EQ(per_episode.size(), 15u);
+  // The stored log-prob uses the trajectory's std.
+  const Eigen::MatrixXf obs0 = agent.rolloutBuffer().observations().col(0);
+  const Eigen::MatrixXf mean = agent.actor().forward(obs0);
+  Eigen::RowVectorXf lp;
+  nn::GaussianHead<float>::logProb(mean, log_std.col(0), agent.rolloutBuffer().actions().col(0), lp);
+  EXPECT_NEAR(lp(0), agent.rolloutBuffer().logProbs()(0), 1e-5f);
+}
+
+TEST(PpoStdModes, NormalStdIsClippedAtItsMinimumAndSpreadsAroundItsMean)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = "normal";
+  c.normal_std_mean = 0.3;
+  c.normal_std_stddev = 0.4;
+  c.normal_std_min = 0.1;
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 6);
+  int at_min = 0;
+  double sum = 0.0;
+  const int n = 2000;
+  for (int k = 0; k < n; ++k)
+  {
+    agent.episodeStart();
+    const double s = agent.currentStd()[0];
+    EXPECT_GE(s, 0.1 - 1e-6);
+    at_min += std::abs(s - 0.1) < 1e-6 ? 1 : 0;
+    sum += s;
+  }
+  // P(N(0.3, 0.4) < 0.1) = Phi(-0.5) = 0.31
+  EXPECT_NEAR(static_cast<double>(at_min) / n, 0.31, 0.05);
+  EXPECT_GT(sum / n, 0.3);
+}
+
+namespace
+{
+/// Log-std parameters before and after a few updates in `mode`.
+std::pair<Eigen::VectorXf, Eigen::VectorXf> logStdAcrossUpdates(const std::string& mode)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = mode;
+  c.ent_coef = 0.01;
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
+  const Eigen::VectorXf before = agent.actor().gaussianHead().logStd();
+  const Eigen::VectorXf mean_params_before = agent.actor().params().head(agent.actor().numParams() - 2);
+  Eigen::VectorXd obs = env.reset(0);
+  agent.episodeStart();
+  drive(agent, env, obs, 4 * c.n_steps);
+  EXPECT_EQ(agent.updates(), 4u);
+  // Every mode trains the mean.
+  EXPECT_FALSE(bitIdentical(mean_params_before, agent.actor().params().head(agent.actor().numParams() - 2)));
+  return {before, agent.actor().gaussianHead().logStd()};
+}
+}  // namespace
+
+TEST(PpoStdModes, FixedStdIsNotTrainedLearnedStdIs)
+{
+  const auto [fixed_before, fixed_after] = logStdAcrossUpdates("fixed");
+  EXPECT_TRUE(bitIdentical(fixed_before, fixed_after));
+  EXPECT_FLOAT_EQ(fixed_before[0], 0.0f);  // log(fixed_std = 1)
+  const auto [learned_before, learned_after] = logStdAcrossUpdates("learned");
+  EXPECT_GT((learned_after - learned_before).norm(), 1e-4f);
+  const auto [normal_before, normal_after] = logStdAcrossUpdates("normal");
+  EXPECT_TRUE(bitIdentical(normal_before, normal_after));
+}
+
+TEST(PpoStdModes, FixedStdIsTheConfiguredOne)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = "fixed";
+  c.fixed_std = 0.3;
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
+  EXPECT_NEAR(agent.currentStd()[0], 0.3, 1e-6);
+  EXPECT_NEAR(agent.currentStd()[1], 0.3, 1e-6);
+}
+
+// ---- truncation and bootstraps ----
+
+TEST(PpoBootstrap, TruncationStoresTheValueOfTheFinalObservation)
+{
+  PpoConfig c = smallConfig();
+  c.n_steps = 64;
+  ToyEnv env(5, false);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 3);
+  // A critic with a visibly state-dependent output.
+  agent.critic().layer(agent.critic().numLayers() - 1).bias()(0) = 2.0f;
+  Eigen::VectorXd obs = env.reset(0);
+  for (int t = 0; t < 5; ++t)
+  {
+    const Eigen::VectorXd a = agent.act(obs, true);
+    env::StepResult r = env.step(a);
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    if (t == 4)
+    {
+      ASSERT_TRUE(r.truncated);
+      const double v_final = agent.value(r.observation);
+      EXPECT_NE(v_final, 0.0);
+      EXPECT_FLOAT_EQ(agent.lastTruncationValue(), static_cast<float>(v_final));
+      // The buffer bootstraps the cut step with that value: A = r + gamma V(final) - V(s) (lambda carry 0).
+      RolloutBuffer copy = agent.rolloutBuffer();
+      copy.computeReturnsAndAdvantage(123.0f, c.gamma, c.gae_lambda);
+      const float expected = copy.rewards()(4) + static_cast<float>(c.gamma * v_final) - copy.values()(4);
+      EXPECT_NEAR(copy.advantages()(4), expected, 1e-5f);
+    }
+    obs = r.observation;
+  }
+}
+
+TEST(PpoBootstrap, TerminationGetsNoBootstrap)
+{
+  PpoConfig c = smallConfig();
+  c.n_steps = 64;
+  ToyEnv env(5, true);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 3);
+  agent.critic().layer(agent.critic().numLayers() - 1).bias()(0) = 2.0f;
+  Eigen::VectorXd obs = env.reset(0);
+  drive(agent, env, obs, 5);
+  RolloutBuffer copy = agent.rolloutBuffer();
+  copy.computeReturnsAndAdvantage(123.0f, c.gamma, c.gae_lambda);
+  EXPECT_NEAR(copy.advantages()(4), copy.rewards()(4) - copy.values()(4), 1e-5f);
+}
+
+TEST(PpoBootstrap, UpdateBootstrapsAMidEpisodeRolloutWithTheNextObservation)
+{
+  PpoConfig c = smallConfig();
+  c.n_steps = 7;                     // episodes of 5: the first rollout ends mid-episode
+  c.normalize_observations = false;  // so V(next obs) can be taken before observe() updates the statistics
+  ToyEnv env(5, false);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 3);
+  agent.critic().layer(agent.critic().numLayers() - 1).bias()(0) = 2.0f;
+  Eigen::VectorXd obs = env.reset(0);
+  for (int t = 0; t < 7; ++t)
+  {
+    const Eigen::VectorXd a = agent.act(obs, true);
+    env::StepResult r = env.step(a);
+    if (t == 6)
+    {
+      // V(next obs) before the update changes the critic.
+      const double v_next = agent.value(r.observation);
+      agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+      EXPECT_EQ(agent.updates(), 1u);
+      EXPECT_FLOAT_EQ(agent.lastBootstrapValue(), static_cast<float>(v_next));
+      break;
+    }
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    obs = r.observation;
+    if (r.truncated)
+      obs = env.reset();
+  }
+
+  // A rollout that ends exactly at an episode end gets no bootstrap.
+  PpoConfig c2 = c;
+  c2.n_steps = 10;
+  ToyEnv env2(5, false);
+  PpoAgent agent2(c2, env2.observationSpace(), env2.actionSpace(), 3);
+  agent2.critic().layer(agent2.critic().numLayers() - 1).bias()(0) = 2.0f;
+  Eigen::VectorXd obs2 = env2.reset(0);
+  drive(agent2, env2, obs2, 10);
+  EXPECT_EQ(agent2.updates(), 1u);
+  EXPECT_EQ(agent2.lastBootstrapValue(), 0.0f);
+}
+
+// ---- rollouts, normalizers, metrics ----
+
+TEST(PpoRollout, EpisodeModeUpdatesAfterTheConfiguredNumberOfEpisodes)
+{
+  PpoConfig c = smallConfig();
+  c.rollout_episodes = 3;
+  c.n_steps = 100;
+  ToyEnv env(7);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+  Eigen::VectorXd obs = env.reset(0);
+  drive(agent, env, obs, 20);
+  EXPECT_EQ(agent.updates(), 0u);
+  EXPECT_EQ(agent.rolloutEpisodes(), 2);
+  drive(agent, env, obs, 1);
+  EXPECT_EQ(agent.updates(), 1u);
+  EXPECT_EQ(agent.metrics().at("charts/rollout_steps"), 21.0);
+  EXPECT_EQ(agent.rolloutBuffer().steps(), 0u);
+  // n_steps still caps a rollout whose episodes are too long.
+  PpoConfig c2 = c;
+  c2.n_steps = 10;
+  PpoAgent capped(c2, env.observationSpace(), env.actionSpace(), 0);
+  obs = env.reset(0);
+  drive(capped, env, obs, 10);
+  EXPECT_EQ(capped.updates(), 1u);
+}
+
+TEST(PpoNormalization, ObservationStatisticsMatchRunningMeanStdOverTrainingObservations)
+{
+  PpoConfig c = smallConfig();
+  c.normalize_observations = true;
+  ToyEnv env(6);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+  RunningMeanStd reference(3);
+  Eigen::VectorXd obs = env.reset(0);
+  for (int t = 0; t < 50; ++t)
+  {
+    reference.update(obs);
+    const Eigen::VectorXd a = agent.act(obs, true);
+    env::StepResult r = env.step(a);
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    obs = r.truncated ? env.reset() : r.observation;
+    agent.act(Eigen::VectorXd::Constant(3, 50.0), false);  // evaluation inputs do not count
+  }
+  EXPECT_NEAR(agent.obsCount(), reference.count(), 1e-12);
+  for (int i = 0; i < 3; ++i)
+  {
+    EXPECT_NEAR(agent.obsMean()[i], reference.mean()[i], 1e-12);
+    EXPECT_NEAR(agent.obsVar()[i], reference.var()[i], 1e-12);
+  }
+  // The buffer holds what the networks saw: the normalized, clipped observation.
+  const Eigen::VectorXd last = agent.rolloutBuffer()
+                                   .observations()
+                                   .col(static_cast<Eigen::Index>(agent.rolloutBuffer().steps()) - 1)
+                                   .cast<double>();
+  EXPECT_TRUE((last.array().abs() <= c.obs_clip).all());
+}
+
+TEST(PpoNormalization, RewardScalingDividesByTheStdOfTheDiscountedReturn)
+{
+  PpoConfig c = smallConfig();
+  c.normalize_reward = true;
+  c.n_steps = 64;
+  ToyEnv env(8);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+  RunningMeanStd ret_rms(1);
+  double ret = 0.0;
+  Eigen::VectorXd obs = env.reset(0);
+  for (int t = 0; t < 30; ++t)
+  {
+    const Eigen::VectorXd a = agent.act(obs, true);
+    env::StepResult r = env.step(a);
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    ret = ret * c.gamma + r.reward;
+    ret_rms.update(Eigen::VectorXd::Constant(1, ret));
+    const double expected = std::clamp(r.reward / std::sqrt(ret_rms.var()[0] + 1e-8), -10.0, 10.0);
+    EXPECT_NEAR(agent.rolloutBuffer().rewards()(t), expected, 1e-5 * std::max(1.0, std::abs(expected))) << t;
+    if (r.truncated)
+    {
+      ret = 0.0;
+      obs = env.reset();
+    }
+    else
+      obs = r.observation;
+  }
+}
+
+TEST(PpoMetrics, UpdateReportsTheFixedNames)
+{
+  PpoConfig c = smallConfig();
+  c.anneal_lr = true;
+  c.anneal_steps = 320;
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+  EXPECT_TRUE(agent.metrics().empty());
+  Eigen::VectorXd obs = env.reset(0);
+  drive(agent, env, obs, 2 * c.n_steps);
+  const Metrics m = agent.metrics();
+  for (const char* name : {"losses/policy_loss", "losses/value_loss", "losses/entropy", "losses/approx_kl",
+                           "losses/clip_fraction", "losses/explained_variance", "charts/learning_rate", "charts/std"})
+  {
+    ASSERT_TRUE(m.count(name)) << name;
+    EXPECT_TRUE(std::isfinite(m.at(name))) << name;
+  }
+  // Linear annealing: at step 64 of 320 the rate is 80% of lr_actor.
+  EXPECT_NEAR(m.at("charts/learning_rate"), 0.8 * c.lr_actor, 1e-12);
+  EXPECT_NEAR(m.at("charts/std"), agent.currentStd().mean(), 1e-6);
+  EXPECT_EQ(agent.stepsObserved(), 64u);
+}
+
+TEST(PpoMetrics, TargetKlStopsTheEpochsEarly)
+{
+  PpoConfig c = smallConfig();
+  c.n_epochs = 50;
+  c.lr_actor = 0.01;
+  ToyEnv env;
+  PpoAgent free_run(c, env.observationSpace(), env.actionSpace(), 0);
+  c.target_kl = 1e-4;
+  PpoAgent stopped(c, env.observationSpace(), env.actionSpace(), 0);
+  Eigen::VectorXd obs = env.reset(0);
+  drive(free_run, env, obs, c.n_steps);
+  obs = env.reset(0);
+  drive(stopped, env, obs, c.n_steps);
+  EXPECT_LT(stopped.actorOptimizer().stepCount(), free_run.actorOptimizer().stepCount());
+  EXPECT_EQ(free_run.actorOptimizer().stepCount(), 50 * 4);
+}
+
+// ---- determinism and checkpoints ----
+
+TEST(PpoDeterminism, SameSeedGivesABitIdenticalRun)
+{
+  for (const char* mode : {"learned", "normal"})
+  {
+    PpoConfig c = smallConfig();
+    c.std_mode = mode;
+    c.normalize_reward = true;
+    ToyEnv env_a(9), env_b(9);
+    PpoAgent a(c, env_a.observationSpace(), env_a.actionSpace(), 42);
+    PpoAgent b(c, env_b.observationSpace(), env_b.actionSpace(), 42);
+    Eigen::VectorXd obs_a = env_a.reset(1), obs_b = env_b.reset(1);
+    a.episodeStart();
+    b.episodeStart();
+    EXPECT_TRUE(bitIdentical(drive(a, env_a, obs_a, 150), drive(b, env_b, obs_b, 150))) << mode;
+    EXPECT_EQ(agentBytes(a), agentBytes(b)) << mode;
+    EXPECT_GE(a.updates(), 4u);
+    PpoAgent other(c, env_a.observationSpace(), env_a.actionSpace(), 43);
+    EXPECT_FALSE(bitIdentical(a.actor().params(), other.actor().params()));
+  }
+}
+
+TEST(PpoCheckpoint, RoundTripMidRolloutContinuesBitExactly)
+{
+  for (const char* mode : {"learned", "uniform"})
+  {
+    PpoConfig c = smallConfig();
+    c.std_mode = mode;
+    c.normalize_reward = true;
+    c.clip_range_vf = 0.2;
+    ToyEnv env_a(9);
+    PpoAgent a(c, env_a.observationSpace(), env_a.actionSpace(), 1);
+    Eigen::VectorXd obs_a = env_a.reset(1);
+    a.episodeStart();
+    drive(a, env_a, obs_a, 2 * c.n_steps + 13);  // two updates, then 13 steps into a rollout
+    ASSERT_EQ(a.updates(), 2u);
+    ASSERT_EQ(a.rolloutBuffer().steps(), 13u);
+    // A transition in flight is part of the state too.
+    const Eigen::VectorXd pending_action = a.act(obs_a, true);
+
+    const std::string bytes = agentBytes(a);
+    BinaryWriter env_state;
+    env_a.saveState(env_state);
+    const std::string env_bytes = env_state.release();
+
+    ToyEnv env_b(9);
+    PpoAgent b(c, env_b.observationSpace(), env_b.actionSpace(), 777);  // another seed: load must replace it all
+    BinaryReader in(bytes, "checkpoint");
+    b.load(in);
+    EXPECT_TRUE(in.atEnd());
+    BinaryReader env_in(env_bytes, "env");
+    env_b.loadState(env_in);
+    EXPECT_EQ(agentBytes(b), bytes);
+    Eigen::VectorXd obs_b = obs_a;
+
+    for (PpoAgent* agent : {&a, &b})
+    {
+      ToyEnv& env = agent == &a ? env_a : env_b;
+      Eigen::VectorXd& obs = agent == &a ? obs_a : obs_b;
+      env::StepResult r = env.step(pending_action);
+      agent->observe(obs, pending_action, r.reward, r.observation, r.terminated, r.truncated);
+      obs = r.observation;
+      if (r.truncated)
+      {
+        obs = env.reset();
+        agent->episodeStart();
+      }
+    }
+    const auto acts_a = drive(a, env_a, obs_a, 3 * c.n_steps);
+    const auto acts_b = drive(b, env_b, obs_b, 3 * c.n_steps);
+    EXPECT_TRUE(bitIdentical(acts_a, acts_b)) << mode;
+    EXPECT_EQ(a.updates(), 5u);
+    EXPECT_TRUE(bitIdentical(a.actor().params(), b.actor().params())) << mode;
+    EXPECT_TRUE(bitIdentical(a.critic().params(), b.critic().params())) << mode;
+    EXPECT_EQ(agentBytes(a), agentBytes(b)) << mode;
+    EXPECT_EQ(a.metrics(), b.metrics());
+  }
+}
+
+TEST(PpoCheckpoint, MismatchedOrTruncatedDataIsRejectedAndLeavesTheAgentUntouched)
+{
+  PpoConfig c = smallConfig();
+  ToyEnv env;
+  PpoAgent a(c, env.observationSpace(), env.actionSpace(), 1);
+  Eigen::VectorXd obs = env.reset(0);
+  drive(a, env, obs, 40);
+  const std::string bytes = agentBytes(a);
+
+  PpoAgent b(c, env.observationSpace(), env.actionSpace(), 2);
+  const std::string before = agentBytes(b);
+  for (size_t n = 0; n < bytes.size(); n += 97)
+  {
+    BinaryReader r(bytes.data(), n, "prefix");
+    EXPECT_THROW(b.load(r), SerializationError) << n;
+    ASSERT_EQ(agentBytes(b), before) << "a failed load of " << n << " bytes changed the agent";
+  }
+
+  const auto expectRejected =
+      [&](const PpoConfig& other, const env::Space& obs_space, const env::Space& act_space, const std::string& needle)
+  {
+    PpoAgent x(other, obs_space, act_space, 3);
+    const std::string x_before = agentBytes(x);
+    BinaryReader r(bytes, "ckpt");
+    try
+    {
+      x.load(r);
+      ADD_FAILURE() << "load did not throw (expected '" << needle << "')";
+    }
+    catch (const SerializationError& e)
+    {
+      EXPECT_TRUE(contains(e.what(), needle)) << e.what();
+    }
+    EXPECT_EQ(agentBytes(x), x_before);
+  };
+  PpoConfig wider = c;
+  wider.actor_hidden_sizes = {16, 17};
+  expectRejected(wider, env.observationSpace(), env.actionSpace(), "architecture mismatch");
+  PpoConfig normal = c;
+  normal.std_mode = "normal";
+  expectRejected(normal, env.observationSpace(), env.actionSpace(), "std_mode");
+  PpoConfig longer = c;
+  longer.n_steps = 33;
+  expectRejected(longer, env.observationSpace(), env.actionSpace(), "n_steps");
+  const env::Space obs4 = env::Space::box(Eigen::VectorXd::Constant(4, -1.0), Eigen::VectorXd::Constant(4, 1.0));
+  expectRejected(c, obs4, env.actionSpace(), "obs_dim");
+
+  std::string wrong_tag = bytes;
+  wrong_tag[8] = 'x';
+  BinaryReader r(wrong_tag, "ckpt");
+  EXPECT_THROW(b.load(r), SerializationError);
+  EXPECT_EQ(agentBytes(b), before);
+}
+
+}  // namespace snake_rl::rl::test

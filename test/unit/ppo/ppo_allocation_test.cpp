@@ -1,0 +1,133 @@
+// PPO's per-step path does not allocate after warm-up: observe() makes no heap allocation between updates,
+// act() only the Eigen::VectorXd it returns (the Agent interface returns by value), and the update's
+// minibatch loop none (its allocation count does not grow with the number of epochs). Counted by interposing
+// malloc/calloc/realloc in this executable (glibc; operator new and Eigen's allocator both end in malloc).
+#include <gtest/gtest.h>
+
+#include <cstddef>
+
+#include "ppo_test_util.h"
+
+#if defined(__GLIBC__)
+extern "C" void* __libc_malloc(size_t size);
+extern "C" void* __libc_calloc(size_t count, size_t size);
+extern "C" void* __libc_realloc(void* ptr, size_t size);
+
+namespace
+{
+bool g_counting = false;
+long g_allocations = 0;
+}  // namespace
+
+extern "C" void* malloc(size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_malloc(size);
+}
+
+extern "C" void* calloc(size_t count, size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_calloc(count, size);
+}
+
+extern "C" void* realloc(void* ptr, size_t size)
+{
+  if (g_counting)
+    ++g_allocations;
+  return __libc_realloc(ptr, size);
+}
+
+namespace snake_rl::rl::test
+{
+namespace
+{
+class Counter
+{
+public:
+  Counter()
+  {
+    g_allocations = 0;
+    g_counting = true;
+  }
+  ~Counter() { g_counting = false; }
+  long count() const { return g_allocations; }
+};
+
+/// Allocations of the update that ends a rollout, after a warm-up rollout.
+long updateAllocations(const PpoConfig& c)
+{
+  ToyEnv env(1000);
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+  Eigen::VectorXd obs = env.reset(0);
+  drive(agent, env, obs, c.n_steps);  // warm-up: the first update sizes every workspace
+  drive(agent, env, obs, c.n_steps - 1);
+  const Eigen::VectorXd a = agent.act(obs, true);
+  const env::StepResult r = env.step(a);
+  long n = 0;
+  {
+    Counter counter;
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    n = counter.count();
+  }
+  EXPECT_EQ(agent.updates(), 2u);
+  return n;
+}
+}  // namespace
+
+TEST(PpoAllocation, StepsBetweenUpdatesAllocateOnlyTheReturnedAction)
+{
+  for (const char* mode : {"learned", "normal"})
+  {
+    PpoConfig c = smallConfig();
+    c.std_mode = mode;
+    c.normalize_reward = true;
+    ToyEnv env(7);
+    PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 0);
+    Eigen::VectorXd obs = env.reset(0);
+    drive(agent, env, obs, c.n_steps + 3);  // warm-up through one update
+    ASSERT_EQ(agent.updates(), 1u);
+    for (int t = 0; t < 20; ++t)
+    {
+      long act_allocations = 0;
+      long observe_allocations = 0;
+      Eigen::VectorXd a;
+      {
+        Counter counter;
+        a = agent.act(obs, true);
+        agent.act(obs, false);
+        act_allocations = counter.count();
+      }
+      const env::StepResult r = env.step(a);
+      {
+        Counter counter;
+        agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+        if (r.truncated)
+          agent.episodeStart();
+        observe_allocations = counter.count();
+      }
+      EXPECT_LE(act_allocations, 2) << mode << " step " << t;  // the two returned vectors
+      EXPECT_EQ(observe_allocations, 0) << mode << " step " << t;
+      obs = r.truncated ? env.reset() : r.observation;
+    }
+    EXPECT_EQ(agent.updates(), 1u);
+  }
+}
+
+TEST(PpoAllocation, TheMinibatchLoopDoesNotAllocate)
+{
+  PpoConfig c = smallConfig();
+  c.n_steps = 64;  // whole minibatches only: a remainder batch would resize the batch storage
+  c.minibatch_size = 16;
+  c.n_epochs = 1;
+  const long one_epoch = updateAllocations(c);
+  c.n_epochs = 6;
+  const long six_epochs = updateAllocations(c);
+  EXPECT_EQ(six_epochs, one_epoch);
+  EXPECT_LT(one_epoch, 40);  // the metrics map and two variance temporaries per update
+}
+
+}  // namespace snake_rl::rl::test
+#endif

@@ -1,0 +1,125 @@
+// Issue 3's resume guarantee, for every algorithm: run A trains to step 4000 writing a checkpoint at step
+// 2000; run B resumes from A's step-2000 checkpoint and trains to 4000. B's episodes.csv rows must equal A's
+// rows after step 2000 exactly (wall time aside), and so must the final evaluation. Small networks and
+// short warm-ups make sure updates (and, for off-policy agents, the replay buffer) matter before step 2000.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "snake_rl/train/session.h"
+
+using namespace snake_rl;
+using namespace snake_rl::train;
+namespace fs = std::filesystem;
+
+namespace
+{
+struct Case
+{
+  std::string algorithm;
+  std::string env;
+  std::vector<std::string> overrides;
+};
+
+std::string tempDir(const std::string& name)
+{
+  const fs::path p = fs::path(::testing::TempDir()) / ("snake_rl_resume_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p.string();
+}
+
+/// Rows of a CSV whose column `step_column` (0-based) is > step, without the last column (wall_s).
+std::vector<std::string> rowsAfter(const std::string& csv, uint64_t step, int step_column)
+{
+  std::ifstream in(csv);
+  std::vector<std::string> rows;
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line))
+  {
+    std::stringstream ss(line);
+    std::string at;
+    for (int c = 0; c <= step_column; ++c)
+      std::getline(ss, at, ',');
+    if (std::stoull(at) > step)
+      rows.push_back(line.substr(0, line.rfind(',')));  // drop wall_s
+  }
+  return rows;
+}
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.algorithm << " on " << c.env; }
+
+class ResumeTest : public ::testing::TestWithParam<Case>
+{
+};
+}  // namespace
+
+TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
+{
+  const Case& c = GetParam();
+  const std::string out_a = tempDir(c.algorithm + "_a");
+  const std::string out_b = tempDir(c.algorithm + "_b");
+  std::vector<std::string> base = {"trainer.eval_every=1000", "trainer.eval_episodes=2"};
+  base.insert(base.end(), c.overrides.begin(), c.overrides.end());
+
+  double final_a = 0.0;
+  {
+    SessionOptions o;
+    o.algorithm = c.algorithm;
+    o.env = c.env;
+    o.overrides = base;
+    o.total_steps = 4000;
+    o.checkpoint_every = 2000;
+    o.seed = 11;
+    o.out = out_a;
+    Session s(o);
+    s.trainer().run();
+    final_a = s.finish().mean_return;
+    EXPECT_GT(s.trainer().agent().stepsObserved(), 0u);
+  }
+  double final_b = 0.0;
+  {
+    SessionOptions o;
+    o.resume = out_a + "/checkpoints/step_2000.ckpt";
+    o.total_steps = 4000;
+    o.out = out_b;
+    Session s(o);
+    ASSERT_EQ(s.trainer().state().step, 2000u);
+    s.trainer().run();
+    final_b = s.finish().mean_return;
+  }
+  const auto rows_a = rowsAfter(out_a + "/episodes.csv", 2000, 1);
+  const auto rows_b = rowsAfter(out_b + "/episodes.csv", 2000, 1);
+  ASSERT_FALSE(rows_a.empty());
+  EXPECT_EQ(rows_b, rows_a);
+  EXPECT_EQ(final_b, final_a);
+  EXPECT_EQ(rowsAfter(out_b + "/evaluations.csv", 2000, 0), rowsAfter(out_a + "/evaluations.csv", 2000, 0));
+  fs::remove_all(out_a);
+  fs::remove_all(out_b);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryAlgorithm, ResumeTest,
+    ::testing::Values(
+        Case{"dqn", "cartpole",
+             {"agent.hidden_sizes=[32, 32]", "agent.learning_starts=200", "agent.buffer_size=5000",
+              "agent.epsilon_decay_steps=1000", "agent.prioritized=true", "agent.double_dqn=true", "agent.dueling=true"}},
+        Case{"ddpg", "pendulum",
+             {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
+              "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=ou"}},
+        Case{"ddpg", "pendulum",
+             {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
+              "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=param"}},
+        Case{"ppo", "pendulum",
+             {"agent.actor_hidden_sizes=[32, 32]", "agent.critic_hidden_sizes=[32, 32]", "agent.n_steps=768",
+              "agent.minibatch_size=64", "agent.n_epochs=2", "agent.normalize_observations=true",
+              "agent.normalize_reward=true"}},
+        Case{"ppo", "swimmer",
+             {"agent.actor_hidden_sizes=[16, 16]", "agent.critic_hidden_sizes=[16, 16]", "agent.rollout_episodes=1", "agent.minibatch_size=100", "agent.n_epochs=1", "agent.std_mode=normal",
+              "env_options.max_episode_steps=300"}},
+        Case{"wave", "swimmer", {"agent.population=3", "agent.elites=1", "env_options.max_episode_steps=250"}}),
+    [](const ::testing::TestParamInfo<Case>& info) {
+      return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index);
+    });
