@@ -117,8 +117,11 @@ void WaveAgent::endGeneration()
 
 Metrics WaveAgent::metrics() const
 {
-  return {{"charts/best_return", best_return_}, {"charts/amplitude", best_[0]}, {"charts/frequency", best_[1]},
-          {"charts/phase_lag", best_[2]}, {"charts/generations", static_cast<double>(generations_)}};
+  return {{"charts/best_return", best_return_},
+          {"charts/amplitude", best_[0]},
+          {"charts/frequency", best_[1]},
+          {"charts/phase_lag", best_[2]},
+          {"charts/generations", static_cast<double>(generations_)}};
 }
 
 void WaveAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const

@@ -34,7 +34,8 @@ int main(int argc, char** argv)
     for (int i = 1; i < argc; ++i)
     {
       const std::string a = argv[i];
-      auto value = [&]() -> std::string {
+      auto value = [&]() -> std::string
+      {
         if (i + 1 >= argc)
           throw snake_rl::InvalidArgument(a + " needs a value");
         return argv[++i];

@@ -16,7 +16,10 @@
 namespace
 {
 volatile std::sig_atomic_t g_interrupted = 0;
-void onSignal(int) { g_interrupted = 1; }
+void onSignal(int)
+{
+  g_interrupted = 1;
+}
 
 const char* const kUsage =
     "usage: train --algorithm {dqn,ddpg,ppo} --env {cartpole,pendulum,swimmer,<path.urdf>}\n"
@@ -50,7 +53,8 @@ int main(int argc, char** argv)
     for (int i = 1; i < argc; ++i)
     {
       const std::string a = argv[i];
-      auto value = [&]() -> std::string {
+      auto value = [&]() -> std::string
+      {
         if (i + 1 >= argc)
           throw snake_rl::InvalidArgument(a + " needs a value");
         return argv[++i];

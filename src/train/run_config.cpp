@@ -30,7 +30,10 @@ std::string joinNames(const std::vector<std::string>& names)
   return s;
 }
 
-bool isUrdfPath(const std::string& env) { return env.size() > 5 && env.substr(env.size() - 5) == ".urdf"; }
+bool isUrdfPath(const std::string& env)
+{
+  return env.size() > 5 && env.substr(env.size() - 5) == ".urdf";
+}
 }  // namespace
 
 const std::vector<std::string>& algorithmNames()

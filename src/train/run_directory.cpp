@@ -47,7 +47,10 @@ RunDirectory::RunDirectory(const std::string& out, bool force) : path_(out), sta
   evaluations_ << "step,mean_return,std_return,episodes,wall_s\n" << std::flush;
 }
 
-void RunDirectory::writeConfig(const std::string& yaml) const { writeFileAtomic(path_ + "/config.yaml", yaml); }
+void RunDirectory::writeConfig(const std::string& yaml) const
+{
+  writeFileAtomic(path_ + "/config.yaml", yaml);
+}
 
 double RunDirectory::wallSeconds() const
 {
@@ -56,9 +59,9 @@ double RunDirectory::wallSeconds() const
 
 void RunDirectory::logEpisode(const EpisodeRecord& rec)
 {
-  episodes_ << rec.episode << ',' << rec.step << ',' << std::setprecision(10) << rec.episode_return << ','
-            << rec.length << ',' << int(rec.terminated) << ',' << int(rec.truncated) << ',' << std::setprecision(6)
-            << wallSeconds() << '\n'
+  episodes_ << rec.episode << ',' << rec.step << ',' << std::setprecision(10) << rec.episode_return << ',' << rec.length
+            << ',' << int(rec.terminated) << ',' << int(rec.truncated) << ',' << std::setprecision(6) << wallSeconds()
+            << '\n'
             << std::flush;
 }
 

@@ -186,7 +186,8 @@ std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint,
   env::EnvPtr eval_env = makeEnv(eval_config, eval_seed);
   if (eval_env->observationSpace().dim() != env->observationSpace().dim() ||
       eval_env->actionSpace().dim() != env->actionSpace().dim())
-    throw InvalidArgument("env '" + env_override + "' has other dimensions than the checkpoint's env '" + spec.env + "'");
+    throw InvalidArgument("env '" + env_override + "' has other dimensions than the checkpoint's env '" + spec.env +
+                          "'");
   rl::AgentPtr agent = makeAgent(config, env->observationSpace(), env->actionSpace(), spec.seed);
   auto trainer = std::make_unique<Trainer>(std::move(env), std::move(eval_env), std::move(agent), config.trainer,
                                            spec.seed, eval_seed);

@@ -15,12 +15,12 @@ constexpr size_t kRecentWindow = 100;
 
 Trainer::Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
                  uint64_t eval_seed)
-  : env_(std::move(env))
-  , eval_env_(std::move(eval_env))
-  , agent_(std::move(agent))
-  , config_(std::move(config))
-  , seed_(seed)
-  , eval_seed_(eval_seed)
+  : env_(std::move(env)),
+    eval_env_(std::move(eval_env)),
+    agent_(std::move(agent)),
+    config_(std::move(config)),
+    seed_(seed),
+    eval_seed_(eval_seed)
 {
   if (!env_ || !eval_env_ || !agent_)
     throw InvalidArgument("Trainer: env, eval env and agent must all be given");

@@ -16,11 +16,12 @@ void writeFileAtomic(const std::string& path, const std::string& bytes);
 
 /// A self-checking container: magic (8 bytes), format version, kind string, payload size, CRC-32 of the
 /// payload, payload. Used for network files and checkpoints.
-std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind, const std::string& payload);
+std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind,
+                          const std::string& payload);
 
 /// Checks magic, version, kind, size and checksum and returns the payload; throws SerializationError
 /// naming `context` (usually the file path) and what did not match.
-std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version, const std::string& kind,
-                            const std::string& context);
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version,
+                            const std::string& kind, const std::string& context);
 
 }  // namespace snake_rl

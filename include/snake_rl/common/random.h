@@ -12,10 +12,16 @@ namespace snake_rl
 using Rng = std::mt19937_64;
 
 /// Uniform in [0, 1) with 53 random bits.
-inline double uniform01(Rng& rng) { return static_cast<double>(rng() >> 11U) * 0x1.0p-53; }
+inline double uniform01(Rng& rng)
+{
+  return static_cast<double>(rng() >> 11U) * 0x1.0p-53;
+}
 
 /// Uniform in [lo, hi).
-inline double uniform(Rng& rng, double lo, double hi) { return lo + (hi - lo) * uniform01(rng); }
+inline double uniform(Rng& rng, double lo, double hi)
+{
+  return lo + (hi - lo) * uniform01(rng);
+}
 
 /// Standard normal by Box-Muller, two engine draws per call, no cached second value.
 inline double normal(Rng& rng)
@@ -27,7 +33,10 @@ inline double normal(Rng& rng)
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
 }
 
-inline double normal(Rng& rng, double mean, double stddev) { return mean + stddev * normal(rng); }
+inline double normal(Rng& rng, double mean, double stddev)
+{
+  return mean + stddev * normal(rng);
+}
 
 /// Uniform integer in [0, n) without modulo bias (n > 0).
 inline uint64_t uniformIndex(Rng& rng, uint64_t n)

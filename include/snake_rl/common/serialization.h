@@ -85,8 +85,14 @@ private:
 class BinaryReader
 {
 public:
-  BinaryReader(const std::string& buffer, std::string context) : data_(buffer.data()), size_(buffer.size()), context_(std::move(context)) {}
-  BinaryReader(const char* data, size_t size, std::string context) : data_(data), size_(size), context_(std::move(context)) {}
+  BinaryReader(const std::string& buffer, std::string context)
+    : data_(buffer.data()), size_(buffer.size()), context_(std::move(context))
+  {
+  }
+  BinaryReader(const char* data, size_t size, std::string context)
+    : data_(data), size_(size), context_(std::move(context))
+  {
+  }
   // The reader only points at its bytes: a temporary would dangle.
   BinaryReader(std::string&&, std::string) = delete;
 

@@ -15,13 +15,13 @@ namespace snake_rl::rl
 {
 struct WaveConfig
 {
-  double control_period = 0.04;  // s per env step (the swimmer's timestep 0.01 x frame_skip 4)
-  int population = 24;           // candidates per generation, one training episode each
-  int elites = 6;                // best candidates that set the next generation's mean and spread
-  double amplitude_low = 0.0, amplitude_high = 3.0;  // search box for A; above 1 the wave saturates (clipped)
+  double control_period = 0.04;                       // s per env step (the swimmer's timestep 0.01 x frame_skip 4)
+  int population = 24;                                // candidates per generation, one training episode each
+  int elites = 6;                                     // best candidates that set the next generation's mean and spread
+  double amplitude_low = 0.0, amplitude_high = 3.0;   // search box for A; above 1 the wave saturates (clipped)
   double frequency_low = 0.05, frequency_high = 2.0;  // Hz
   double phase_low = 0.0, phase_high = 6.283185307179586;  // rad between neighbouring joints
-  double min_spread = 0.02;      // floor on the search spread, as a fraction of each box width
+  double min_spread = 0.02;  // floor on the search spread, as a fraction of each box width
 
   template <class V>
   void visit(V& v)

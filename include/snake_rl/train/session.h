@@ -18,18 +18,18 @@ namespace snake_rl::train
 {
 struct SessionOptions
 {
-  std::string algorithm;                 // required unless resuming
-  std::string env;                       // required unless resuming
-  std::string config_path;               // empty: config/<algorithm>_<env>.yaml if it exists
-  std::string config_text;               // YAML overrides as text (the ROS start service), applied after the file
-  std::vector<std::string> overrides;    // "section.key=value", applied last
-  std::optional<uint64_t> total_steps;   // --steps
+  std::string algorithm;                   // required unless resuming
+  std::string env;                         // required unless resuming
+  std::string config_path;                 // empty: config/<algorithm>_<env>.yaml if it exists
+  std::string config_text;                 // YAML overrides as text (the ROS start service), applied after the file
+  std::vector<std::string> overrides;      // "section.key=value", applied last
+  std::optional<uint64_t> total_steps;     // --steps
   std::optional<uint64_t> total_episodes;  // --episodes
   std::optional<uint64_t> checkpoint_every;
   uint64_t seed = 0;
-  std::string out;                       // run directory
-  bool force = false;                    // allow a non-empty run directory
-  std::string resume;                    // checkpoint to continue from
+  std::string out;     // run directory
+  bool force = false;  // allow a non-empty run directory
+  std::string resume;  // checkpoint to continue from
 };
 
 class Session

@@ -19,12 +19,12 @@ namespace snake_rl::train
 {
 struct TrainerConfig
 {
-  uint64_t total_steps = 1000000;  // stop after this many training env steps (0: no step limit)
-  uint64_t total_episodes = 0;     // stop after this many training episodes (0: no episode limit)
-  uint64_t eval_every = 50000;     // steps between deterministic evaluations (0: only at the end)
-  int eval_episodes = 10;          // episodes per periodic evaluation
-  uint64_t checkpoint_every = 0;   // steps between checkpoints in OUT/checkpoints (0: only final)
-  bool save_replay = true;         // off-policy checkpoints include the replay buffer (exact resume)
+  uint64_t total_steps = 1000000;   // stop after this many training env steps (0: no step limit)
+  uint64_t total_episodes = 0;      // stop after this many training episodes (0: no episode limit)
+  uint64_t eval_every = 50000;      // steps between deterministic evaluations (0: only at the end)
+  int eval_episodes = 10;           // episodes per periodic evaluation
+  uint64_t checkpoint_every = 0;    // steps between checkpoints in OUT/checkpoints (0: only final)
+  bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
   double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
 
   template <class V>

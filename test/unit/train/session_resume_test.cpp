@@ -49,7 +49,10 @@ std::vector<std::string> rowsAfter(const std::string& csv, uint64_t step, int st
   return rows;
 }
 
-void PrintTo(const Case& c, std::ostream* os) { *os << c.algorithm << " on " << c.env; }
+void PrintTo(const Case& c, std::ostream* os)
+{
+  *os << c.algorithm << " on " << c.env;
+}
 
 class ResumeTest : public ::testing::TestWithParam<Case>
 {
@@ -103,23 +106,29 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
 INSTANTIATE_TEST_SUITE_P(
     EveryAlgorithm, ResumeTest,
     ::testing::Values(
-        Case{"dqn", "cartpole",
+        Case{"dqn",
+             "cartpole",
              {"agent.hidden_sizes=[32, 32]", "agent.learning_starts=200", "agent.buffer_size=5000",
-              "agent.epsilon_decay_steps=1000", "agent.prioritized=true", "agent.double_dqn=true", "agent.dueling=true"}},
-        Case{"ddpg", "pendulum",
+              "agent.epsilon_decay_steps=1000", "agent.prioritized=true", "agent.double_dqn=true",
+              "agent.dueling=true"}},
+        Case{"ddpg",
+             "pendulum",
              {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
               "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=ou"}},
-        Case{"ddpg", "pendulum",
+        Case{"ddpg",
+             "pendulum",
              {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
               "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=param"}},
-        Case{"ppo", "pendulum",
+        Case{"ppo",
+             "pendulum",
              {"agent.actor_hidden_sizes=[32, 32]", "agent.critic_hidden_sizes=[32, 32]", "agent.n_steps=768",
               "agent.minibatch_size=64", "agent.n_epochs=2", "agent.normalize_observations=true",
               "agent.normalize_reward=true"}},
-        Case{"ppo", "swimmer",
-             {"agent.actor_hidden_sizes=[16, 16]", "agent.critic_hidden_sizes=[16, 16]", "agent.rollout_episodes=1", "agent.minibatch_size=100", "agent.n_epochs=1", "agent.std_mode=normal",
+        Case{"ppo",
+             "swimmer",
+             {"agent.actor_hidden_sizes=[16, 16]", "agent.critic_hidden_sizes=[16, 16]", "agent.rollout_episodes=1",
+              "agent.minibatch_size=100", "agent.n_epochs=1", "agent.std_mode=normal",
               "env_options.max_episode_steps=300"}},
         Case{"wave", "swimmer", {"agent.population=3", "agent.elites=1", "env_options.max_episode_steps=250"}}),
-    [](const ::testing::TestParamInfo<Case>& info) {
-      return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index);
-    });
+    [](const ::testing::TestParamInfo<Case>& info)
+    { return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index); });

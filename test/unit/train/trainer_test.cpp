@@ -68,7 +68,8 @@ TEST(Trainer, CountsStepsAndEpisodesAndStopsAtTheBudget)
   Trainer t(env::makeCartPoleV0(), env::makeCartPoleV0(), std::make_unique<rl::RandomAgent>(actions, 1), cfg, 3, 99);
   uint64_t episodes = 0;
   uint64_t steps_in_episodes = 0;
-  t.on_episode = [&](const EpisodeRecord& r) {
+  t.on_episode = [&](const EpisodeRecord& r)
+  {
     ++episodes;
     steps_in_episodes += r.length;
     EXPECT_EQ(r.episode, episodes);
@@ -194,7 +195,8 @@ TEST(Checkpoint, CorruptTruncatedAndForeignFilesAreRejectedAndTheRunningTrainerK
   const std::string good = s.saveCheckpoint("good");
   const std::string bytes = readFile(good);
 
-  auto writeVariant = [&](const std::string& name, const std::string& content) {
+  auto writeVariant = [&](const std::string& name, const std::string& content)
+  {
     const std::string p = out + "/" + name;
     std::ofstream(p, std::ios::binary) << content;
     return p;

@@ -10,7 +10,10 @@ using namespace snake_rl;
 
 namespace
 {
-std::string swimmerUrdf() { return std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/swimmer3.urdf"; }
+std::string swimmerUrdf()
+{
+  return std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/swimmer3.urdf";
+}
 
 double episodeReturn(env::Env& e, rl::WaveAgent& agent, const Eigen::Vector3d& params, uint64_t seed)
 {
@@ -66,7 +69,8 @@ TEST(WaveAgent, SaveLoadContinuesTheSearchExactly)
   rl::WaveAgent a(cfg, sw.actionSpace(), 9);
   rl::WaveAgent b(cfg, sw.actionSpace(), 1);
   const Eigen::VectorXd obs = Eigen::VectorXd::Zero(8);
-  auto episode = [&](rl::WaveAgent& agent, int n) {
+  auto episode = [&](rl::WaveAgent& agent, int n)
+  {
     for (int e = 0; e < n; ++e)
     {
       agent.episodeStart();
