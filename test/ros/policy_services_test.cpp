@@ -87,6 +87,10 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
                                                                        });
   ::ros::Subscriber status_sub = nh.subscribe<snake_rl::TrainingStatus>(
       "/snake_policy/status", 10, [&](const snake_rl::TrainingStatus::ConstPtr&) { ++statuses; });
+  // Messages published before the connection is up are lost: wait for it before any episode can end.
+  for (int i = 0; i < 200 && (episode_sub.getNumPublishers() == 0 || status_sub.getNumPublishers() == 0); ++i)
+    ::ros::WallDuration(0.05).sleep();
+  ASSERT_GT(episode_sub.getNumPublishers(), 0u) << "no connection to /snake_policy/episode";
 
   // idle: everything but start is refused with the reason
   std::string message;
