@@ -3,6 +3,7 @@
 // see them directly (no transposed copies, no temporaries): y += w x, dw += delta x^T, dx = w^T delta.
 #include "kernels.h"
 
+#include <algorithm>
 #include <type_traits>
 
 #include "kernels_avx512.h"
@@ -33,7 +34,12 @@ MMap<Scalar> eig(View<Scalar> v)
 }
 
 template <typename Scalar>
-constexpr bool kUseAvx512 = SNAKE_RL_NN_HAVE_AVX512&& std::is_same<Scalar, float>::value;
+constexpr bool kUseAvx512 = (SNAKE_RL_NN_HAVE_AVX512 != 0) && std::is_same<Scalar, float>::value;
+
+// Eigen packs the blocks of a product on the stack only up to 128 KB and allocates beyond. Splitting the batch
+// into chunks of kChunk samples keeps a large batch (a PPO rollout) allocation-free for layers of up to 512
+// units; a batch of 32 or 64 is a single chunk.
+constexpr Index kChunk = 64;
 }  // namespace
 
 template <typename Scalar>
@@ -50,7 +56,12 @@ void denseForward(ConstView<Scalar> w, const Scalar* b, ConstView<Scalar> x, Vie
 #endif
   MMap<Scalar> out = eig(y);
   out.colwise() = Eigen::Map<const Vector<Scalar>>(b, w.rows);
-  out.noalias() += eig(w) * eig(x);
+  const CMap<Scalar> weights = eig(w);
+  for (Index j = 0; j < x.cols; j += kChunk)
+  {
+    const Index n = std::min(kChunk, x.cols - j);
+    out.middleCols(j, n).noalias() += weights * eig(x).middleCols(j, n);
+  }
   switch (act)
   {
     case Activation::Identity:
@@ -93,28 +104,42 @@ void denseParamGrads(ConstView<Scalar> delta, ConstView<Scalar> x, View<Scalar> 
     avx512::weightGrad(delta, x, dw);
   else
 #endif
-    eig(dw).noalias() += d * eig(x).transpose();
+    for (Index j = 0; j < d.cols(); j += kChunk)
+    {
+      const Index n = std::min(kChunk, d.cols() - j);
+      eig(dw).noalias() += d.middleCols(j, n) * eig(x).middleCols(j, n).transpose();
+    }
   Eigen::Map<Vector<Scalar>>(db, delta.rows) += d.rowwise().sum();
 }
 
 template <typename Scalar>
-void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> dx)
+void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> dx, Activation act, ConstView<Scalar> y)
 {
 #if SNAKE_RL_NN_HAVE_AVX512
   if constexpr (kUseAvx512<Scalar>)
   {
-    avx512::denseInputGrad(w, delta, dx);
+    avx512::denseInputGrad(w, delta, dx, act, y);
     return;
   }
 #endif
-  eig(dx).noalias() = eig(w).transpose() * eig(delta);
+  for (Index j = 0; j < delta.cols; j += kChunk)
+  {
+    const Index n = std::min(kChunk, delta.cols - j);
+    eig(dx).middleCols(j, n).noalias() = eig(w).transpose() * eig(delta).middleCols(j, n);
+  }
+  if (act != Activation::Identity)
+  {
+    const View<Scalar> top{dx.data, y.rows, dx.cols, dx.ld};
+    outputDelta<Scalar>(act, y, top, top);
+  }
 }
 
 #define SNAKE_RL_NN_KERNELS(Scalar)                                                                                  \
   template void denseForward<Scalar>(ConstView<Scalar>, const Scalar*, ConstView<Scalar>, View<Scalar>, Activation); \
   template void outputDelta<Scalar>(Activation, ConstView<Scalar>, ConstView<Scalar>, View<Scalar>);                 \
   template void denseParamGrads<Scalar>(ConstView<Scalar>, ConstView<Scalar>, View<Scalar>, Scalar*);                \
-  template void denseInputGrad<Scalar>(ConstView<Scalar>, ConstView<Scalar>, View<Scalar>);
+  template void denseInputGrad<Scalar>(ConstView<Scalar>, ConstView<Scalar>, View<Scalar>, Activation,               \
+                                       ConstView<Scalar>);
 SNAKE_RL_NN_KERNELS(float)
 SNAKE_RL_NN_KERNELS(double)
 #undef SNAKE_RL_NN_KERNELS

@@ -45,9 +45,13 @@ void outputDelta(Activation act, ConstView<Scalar> y, ConstView<Scalar> grad_out
 template <typename Scalar>
 void denseParamGrads(ConstView<Scalar> delta, ConstView<Scalar> x, View<Scalar> dw, Scalar* db);
 
-/// dx = w^T delta.   w (out x in), delta (out x batch), dx (in x batch); dx must not overlap delta or w.
+/// dx = w^T delta, then dx(r, :) *= act'(y(r, :)) for the first y.rows rows: the previous layer's delta in one
+/// pass (y is that layer's output; the rows below it, a side input's, keep the plain gradient). With
+/// Activation::Identity, y is ignored.   w (out x in), delta (out x batch), dx (in x batch), y (<= in x batch);
+/// dx must not overlap delta or w.
 template <typename Scalar>
-void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> dx);
+void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> dx,
+                    Activation act = Activation::Identity, ConstView<Scalar> y = {nullptr, 0, 0, 0});
 
 }  // namespace detail
 }  // namespace nn

@@ -1,10 +1,12 @@
 // Hand-written AVX-512 float kernels for the dense layers at the sizes this package trains (hidden widths of
 // 20 to a few hundred, batches of 1 to a few hundred). At these sizes Eigen's general GEMM spends much of
-// its time packing operands and reaches about half of the FMA peak; these kernels skip packing and keep a
-// (48 x 8) or (32 x 12) block of the result in 24 zmm registers while streaming one operand column by
-// column and broadcasting the other, which reaches about 90%. Everything else (bias, activation, the
-// transposed store of dX) is fused into the same pass. Built only when the compiler targets AVX-512
-// (-march=native on such a CPU); kernels.cpp falls back to Eigen otherwise.
+// its time packing operands and reaches about 55% of the FMA peak (200 x 200 x 32, measured); these kernels
+// skip packing and keep a (48 x 8) or (32 x 12) block of the result in 24 zmm registers while streaming one
+// operand column by column and broadcasting the other, which reaches about 90%. The rest rides along in the
+// same pass: bias and activation in the forward store, and in dX's store the register transpose back to
+// (in x batch) and the previous layer's activation derivative. dW accumulates (+=) like every gradient.
+// Built only when the compiler targets AVX-512 (-march=native on such a CPU); kernels.cpp falls back to
+// Eigen otherwise.
 // GCC 12 reports the _mm512_undefined_* placeholders inside its own intrinsics as uninitialized when they
 // are inlined here (GCC bug 105593); the warning says nothing about this file. Before any include, because
 // the warning is attributed to the intrinsics' header lines.
@@ -107,19 +109,45 @@ inline void transpose16(__m512 r[16])
   }
 }
 
+// Where a block of C goes and what happens on the way. `c`, `bias` and `y` point at the block's first element
+// (the caller offsets them); `y` is laid out like the destination (same element positions, its own ld).
+struct Out
+{
+  float* c;
+  Index ldc;
+  const float* bias;  // Overwrite: one per row of C, or nullptr for none
+  const float* y;     // Derivative epilogue: the activations whose derivative scales the result
+  Index ldy;
+  Index scaled;  // Derivative epilogue: how many destination rows, counted from this block's first, are scaled
+};
+
+// g * act'(y) where `apply` is set, g elsewhere (the side-input rows of a layer have no activation).
+template <Activation Act>
+inline __m512 timesDerivative(__m512 g, __m512 y, __mmask16 apply)
+{
+  if constexpr (Act == Activation::Relu)
+    return _mm512_maskz_mov_ps(static_cast<__mmask16>(~apply | _mm512_cmp_ps_mask(y, _mm512_setzero_ps(), _CMP_GT_OQ)),
+                               g);
+  else if constexpr (Act == Activation::Tanh)
+    return _mm512_mask_mul_ps(g, apply, g, _mm512_fnmadd_ps(y, y, _mm512_set1_ps(1.0f)));
+  else
+    return g;
+}
+
 // One register block of C: rows [0, 16 MV) (the last vector masked by `mask`), columns [0, NR).
 //   C(m, n) (+)= sum_k A(m, k) B(k, n),  A column-major (lda),  B(k, n) = b[k * bsk + n * bsn].
-template <int MV, int NR, Store S, Activation Act>
-inline void tile(Index depth, const float* a, Index lda, const float* b, Index bsk, Index bsn, const float* bias,
-                 float* c, Index ldc, __mmask16 mask)
+// Deriv = false: Overwrite stores act(C + bias); Deriv = true: Overwrite and Transposed store C * act'(y).
+template <int MV, int NR, Store S, Activation Act, bool Deriv>
+inline void tile(Index depth, const float* a, Index lda, const float* b, Index bsk, Index bsn, const Out& out,
+                 __mmask16 mask)
 {
   __m512 acc[MV][NR];
   SNAKE_RL_UNROLL
   for (int v = 0; v < MV; ++v)
   {
     __m512 init = _mm512_setzero_ps();
-    if (S == Store::Overwrite && bias != nullptr)
-      init = v == MV - 1 ? _mm512_maskz_loadu_ps(mask, bias + 16 * v) : _mm512_loadu_ps(bias + 16 * v);
+    if (S == Store::Overwrite && out.bias != nullptr)
+      init = v == MV - 1 ? _mm512_maskz_loadu_ps(mask, out.bias + 16 * v) : _mm512_loadu_ps(out.bias + 16 * v);
     SNAKE_RL_UNROLL
     for (int j = 0; j < NR; ++j)
       acc[v][j] = init;
@@ -143,6 +171,9 @@ inline void tile(Index depth, const float* a, Index lda, const float* b, Index b
   }
   if constexpr (isTransposed(S))
   {
+    const __mmask16 cols = maskOf(NR);
+    // Destination rows are this block's columns: the first `scaled` of them get the derivative.
+    const __mmask16 apply = out.scaled <= 0 ? __mmask16(0) : maskOf(std::min<Index>(out.scaled, NR));
     SNAKE_RL_UNROLL
     for (int v = 0; v < MV; ++v)
     {
@@ -152,9 +183,13 @@ inline void tile(Index depth, const float* a, Index lda, const float* b, Index b
         r[j] = j < NR ? acc[v][j] : _mm512_setzero_ps();
       transpose16(r);  // r[l] = row 16 v + l of the block, columns 0..15 (NR valid)
       const int rows = v == MV - 1 ? __builtin_popcount(mask) : 16;
-      const __mmask16 cols = maskOf(NR);
       for (int l = 0; l < rows; ++l)
-        _mm512_mask_storeu_ps(c + (16 * v + l) * ldc, cols, r[l]);
+      {
+        __m512 value = r[l];
+        if constexpr (Deriv)
+          value = timesDerivative<Act>(value, _mm512_maskz_loadu_ps(apply, out.y + (16 * v + l) * out.ldy), apply);
+        _mm512_mask_storeu_ps(out.c + (16 * v + l) * out.ldc, cols, value);
+      }
     }
   }
   else
@@ -165,58 +200,109 @@ inline void tile(Index depth, const float* a, Index lda, const float* b, Index b
       SNAKE_RL_UNROLL
       for (int v = 0; v < MV; ++v)
       {
-        float* cp = c + j * ldc + 16 * v;
+        float* cp = out.c + j * out.ldc + 16 * v;
         const __mmask16 mm = v == MV - 1 ? mask : __mmask16(0xFFFF);
         if constexpr (S == Store::Accumulate)
+        {
           _mm512_mask_storeu_ps(cp, mm, _mm512_add_ps(_mm512_maskz_loadu_ps(mm, cp), acc[v][j]));
+        }
+        else if constexpr (Deriv)
+        {
+          const Index left = out.scaled - 16 * v;  // destination rows of this vector that get the derivative
+          const __mmask16 apply = left <= 0 ? __mmask16(0) : static_cast<__mmask16>(maskOf(left) & mm);
+          const __m512 y = _mm512_maskz_loadu_ps(apply, out.y + j * out.ldy + 16 * v);
+          _mm512_mask_storeu_ps(cp, mm, timesDerivative<Act>(acc[v][j], y, apply));
+        }
         else
+        {
           _mm512_mask_storeu_ps(cp, mm, applyActivation<Act>(acc[v][j]));
+        }
       }
     }
   }
 }
 
-// All columns of one row panel: blocks of NR columns, then the remainder (< NR) in 4-, 2- and 1-column blocks.
-template <int MV, int NR, Store S, Activation Act>
-void rowPanel(Index cols, Index depth, const float* a, Index lda, const float* b, Index bsk, Index bsn,
-              const float* bias, float* c, Index ldc, __mmask16 mask)
+// `out` moved to column block j of C (row panel offsets are applied by gemm).
+template <Store S>
+inline Out atColumn(const Out& out, Index j)
 {
-  // Where column j of the block starts in C: column j for the normal stores, row j for the transposed one.
-  const Index c_step = isTransposed(S) ? 1 : ldc;
+  Out o = out;
+  if constexpr (isTransposed(S))
+  {
+    o.c += j;  // column j of C is row j of the destination
+    if (o.y != nullptr)
+      o.y += j;
+    o.scaled -= j;
+  }
+  else
+  {
+    o.c += j * out.ldc;
+    if (o.y != nullptr)
+      o.y += j * out.ldy;
+  }
+  return o;
+}
+
+// All columns of one row panel: blocks of NR columns, then the remainder (< NR) in 4-, 2- and 1-column blocks.
+template <int MV, int NR, Store S, Activation Act, bool Deriv>
+void rowPanel(Index cols, Index depth, const float* a, Index lda, const float* b, Index bsk, Index bsn, const Out& out,
+              __mmask16 mask)
+{
   Index j = 0;
   for (; j + NR <= cols; j += NR)
-    tile<MV, NR, S, Act>(depth, a, lda, b + j * bsn, bsk, bsn, bias, c + j * c_step, ldc, mask);
+    tile<MV, NR, S, Act, Deriv>(depth, a, lda, b + j * bsn, bsk, bsn, atColumn<S>(out, j), mask);
   for (; NR > 4 && j + 4 <= cols; j += 4)
-    tile<MV, 4, S, Act>(depth, a, lda, b + j * bsn, bsk, bsn, bias, c + j * c_step, ldc, mask);
+    tile<MV, 4, S, Act, Deriv>(depth, a, lda, b + j * bsn, bsk, bsn, atColumn<S>(out, j), mask);
   if (j + 2 <= cols)
   {
-    tile<MV, 2, S, Act>(depth, a, lda, b + j * bsn, bsk, bsn, bias, c + j * c_step, ldc, mask);
+    tile<MV, 2, S, Act, Deriv>(depth, a, lda, b + j * bsn, bsk, bsn, atColumn<S>(out, j), mask);
     j += 2;
   }
   if (j < cols)
-    tile<MV, 1, S, Act>(depth, a, lda, b + j * bsn, bsk, bsn, bias, c + j * c_step, ldc, mask);
+    tile<MV, 1, S, Act, Deriv>(depth, a, lda, b + j * bsn, bsk, bsn, atColumn<S>(out, j), mask);
+}
+
+// `out` moved to row panel i of C.
+template <Store S>
+inline Out atRow(const Out& out, Index i)
+{
+  Out o = out;
+  if (o.bias != nullptr)
+    o.bias += i;
+  if constexpr (isTransposed(S))
+  {
+    o.c += i * out.ldc;  // row i of C is column i of the destination
+    if (o.y != nullptr)
+      o.y += i * out.ldy;
+  }
+  else
+  {
+    o.c += i;
+    if (o.y != nullptr)
+      o.y += i;
+    o.scaled -= i;
+  }
+  return o;
 }
 
 // C (rows x cols) over row panels of 48, then a 32-, 16- or masked remainder panel. Each panel's A block
 // (48 x depth) stays in L1 while all column blocks pass over it.
-template <Store S, Activation Act>
+template <Store S, Activation Act, bool Deriv = false>
 void gemm(Index rows, Index cols, Index depth, const float* a, Index lda, const float* b, Index bsk, Index bsn,
-          const float* bias, float* c, Index ldc)
+          const Out& out)
 {
   if (rows <= 0 || cols <= 0)
     return;
-  const Index c_step = isTransposed(S) ? ldc : 1;  // where row i of C starts
-  auto bias_at = [bias](Index i) { return bias != nullptr ? bias + i : nullptr; };
   Index i = 0;
   for (; i + 48 <= rows; i += 48)
-    rowPanel<3, 8, S, Act>(cols, depth, a + i, lda, b, bsk, bsn, bias_at(i), c + i * c_step, ldc, 0xFFFF);
+    rowPanel<3, 8, S, Act, Deriv>(cols, depth, a + i, lda, b, bsk, bsn, atRow<S>(out, i), 0xFFFF);
   const Index rest = rows - i;
   if (rest > 32)
-    rowPanel<3, 8, S, Act>(cols, depth, a + i, lda, b, bsk, bsn, bias_at(i), c + i * c_step, ldc, maskOf(rest - 32));
+    rowPanel<3, 8, S, Act, Deriv>(cols, depth, a + i, lda, b, bsk, bsn, atRow<S>(out, i), maskOf(rest - 32));
   else if (rest > 16)
-    rowPanel<2, 12, S, Act>(cols, depth, a + i, lda, b, bsk, bsn, bias_at(i), c + i * c_step, ldc, maskOf(rest - 16));
+    rowPanel<2, 12, S, Act, Deriv>(cols, depth, a + i, lda, b, bsk, bsn, atRow<S>(out, i), maskOf(rest - 16));
   else if (rest > 0)
-    rowPanel<1, 12, S, Act>(cols, depth, a + i, lda, b, bsk, bsn, bias_at(i), c + i * c_step, ldc, maskOf(rest));
+    rowPanel<1, 12, S, Act, Deriv>(cols, depth, a + i, lda, b, bsk, bsn, atRow<S>(out, i), maskOf(rest));
 }
 
 // dst (cols x rows, ldd) = src^T, src (rows x cols, lds), through 16 x 16 register blocks with masked edges.
@@ -245,17 +331,17 @@ void transpose(const float* src, Index rows, Index cols, Index lds, float* dst, 
 void denseForward(ConstView<float> w, const float* b, ConstView<float> x, View<float> y, Activation act)
 {
   // y (out x batch) = act(b + w x): A = w (out x in), B(k, n) = x[k + n * ldx].
+  const Out out{y.data, y.ld, b, nullptr, 0, 0};
   switch (act)
   {
     case Activation::Identity:
-      gemm<Store::Overwrite, Activation::Identity>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, b, y.data,
-                                                   y.ld);
+      gemm<Store::Overwrite, Activation::Identity>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, out);
       break;
     case Activation::Relu:
-      gemm<Store::Overwrite, Activation::Relu>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, b, y.data, y.ld);
+      gemm<Store::Overwrite, Activation::Relu>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, out);
       break;
     case Activation::Tanh:
-      gemm<Store::Overwrite, Activation::Tanh>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, b, y.data, y.ld);
+      gemm<Store::Overwrite, Activation::Tanh>(w.rows, x.cols, w.cols, w.data, w.ld, x.data, 1, x.ld, out);
       break;
   }
 }
@@ -266,7 +352,7 @@ void weightGrad(ConstView<float> delta, ConstView<float> x, View<float> dw)
   {
     // dw (out x in) += delta x^T: A = delta (out x batch), B(k = sample, n = input) = x[n + k * ldx].
     gemm<Store::Accumulate, Activation::Identity>(delta.rows, x.rows, delta.cols, delta.data, delta.ld, x.data, x.ld, 1,
-                                                  nullptr, dw.data, dw.ld);
+                                                  Out{dw.data, dw.ld, nullptr, nullptr, 0, 0});
     return;
   }
   // A narrow output layer would fill a fraction of each vector; vectorize over the inputs instead:
@@ -276,23 +362,27 @@ void weightGrad(ConstView<float> delta, ConstView<float> x, View<float> dw)
   const Index out = delta.rows;
   if (out == 1)
   {
-    gemm<Store::Accumulate, Activation::Identity>(in, 1, delta.cols, x.data, x.ld, delta.data, delta.ld, 1, nullptr,
-                                                  dw.data, in);
+    gemm<Store::Accumulate, Activation::Identity>(in, 1, delta.cols, x.data, x.ld, delta.data, delta.ld, 1,
+                                                  Out{dw.data, in, nullptr, nullptr, 0, 0});
     return;
   }
   static thread_local std::vector<float> scratch;  // (in x out); grows to the largest layer seen, then stays
   if (scratch.size() < static_cast<size_t>(in * out))
     scratch.resize(static_cast<size_t>(in * out));
-  gemm<Store::Overwrite, Activation::Identity>(in, out, delta.cols, x.data, x.ld, delta.data, delta.ld, 1, nullptr,
-                                               scratch.data(), in);
+  gemm<Store::Overwrite, Activation::Identity>(in, out, delta.cols, x.data, x.ld, delta.data, delta.ld, 1,
+                                               Out{scratch.data(), in, nullptr, nullptr, 0, 0});
   // At most 15 x in scalar adds; the register transpose would stall here on overlapping narrow masked stores.
   for (Index i = 0; i < in; ++i)
     for (Index o = 0; o < out; ++o)
       dw.data[o + i * dw.ld] += scratch[i + o * in];
 }
 
-void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx)
+namespace
 {
+template <Activation Act>
+void inputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx, ConstView<float> y)
+{
+  constexpr bool kDeriv = Act != Activation::Identity;
   const Index batch = delta.cols;
   const Index out = delta.rows;
   static thread_local std::vector<float> scratch;  // grows to the largest layer seen, then stays
@@ -303,8 +393,8 @@ void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx)
     if (scratch.size() < static_cast<size_t>(w.cols * out))
       scratch.resize(static_cast<size_t>(w.cols * out));
     transpose(w.data, out, w.cols, w.ld, scratch.data(), w.cols);
-    gemm<Store::Overwrite, Activation::Identity>(w.cols, batch, out, scratch.data(), w.cols, delta.data, 1, delta.ld,
-                                                 nullptr, dx.data, dx.ld);
+    gemm<Store::Overwrite, Act, kDeriv>(w.cols, batch, out, scratch.data(), w.cols, delta.data, 1, delta.ld,
+                                        Out{dx.data, dx.ld, nullptr, y.data, y.ld, y.rows});
     return;
   }
   // dx = w^T delta, computed as dx^T (batch x in) = delta^T w so the kernel again streams contiguous
@@ -313,8 +403,25 @@ void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx)
     scratch.resize(static_cast<size_t>(batch * out));
   transpose(delta.data, out, batch, delta.ld, scratch.data(), batch);
   // A = delta^T (batch x out, lda = batch), B(k = output, n = input) = w[k + n * ldw].
-  gemm<Store::Transposed, Activation::Identity>(batch, w.cols, out, scratch.data(), batch, w.data, 1, w.ld, nullptr,
-                                                dx.data, dx.ld);
+  gemm<Store::Transposed, Act, kDeriv>(batch, w.cols, out, scratch.data(), batch, w.data, 1, w.ld,
+                                       Out{dx.data, dx.ld, nullptr, y.data, y.ld, y.rows});
+}
+}  // namespace
+
+void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx, Activation act, ConstView<float> y)
+{
+  switch (act)
+  {
+    case Activation::Identity:
+      inputGrad<Activation::Identity>(w, delta, dx, y);
+      break;
+    case Activation::Relu:
+      inputGrad<Activation::Relu>(w, delta, dx, y);
+      break;
+    case Activation::Tanh:
+      inputGrad<Activation::Tanh>(w, delta, dx, y);
+      break;
+  }
 }
 
 }  // namespace avx512

@@ -22,7 +22,8 @@ namespace avx512
 void denseForward(ConstView<float> w, const float* b, ConstView<float> x, View<float> y, Activation act);
 /// dw += delta x^T (the bias gradient is left to the caller).
 void weightGrad(ConstView<float> delta, ConstView<float> x, View<float> dw);
-void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx);
+/// dx = w^T delta, then the first y.rows rows of dx times act'(y).
+void denseInputGrad(ConstView<float> w, ConstView<float> delta, View<float> dx, Activation act, ConstView<float> y);
 }  // namespace avx512
 }  // namespace detail
 }  // namespace nn

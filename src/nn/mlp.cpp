@@ -135,6 +135,20 @@ MlpConfig readHeader(BinaryReader& in)
   {
     in.fail(std::string("corrupt network architecture: ") + e.what());
   }
+  // Check the size before allocating: a corrupt size list must not ask for gigabytes. In double, so absurd
+  // sizes cannot overflow.
+  double count = 0.0;
+  for (Index k = 0; k < c.numLayers(); ++k)
+  {
+    const double side = c.side_input_dim > 0 && k == c.side_input_layer ? static_cast<double>(c.side_input_dim) : 0.0;
+    const double out = static_cast<double>(c.sizes[k + 1]) + (c.head == Head::Dueling && k + 1 == c.numLayers());
+    count += out * (static_cast<double>(c.sizes[k]) + side + 1.0);
+  }
+  if (c.head == Head::Gaussian)
+    count += static_cast<double>(c.sizes.back());
+  if (count * sizeof(Scalar) > static_cast<double>(in.remaining()))
+    in.fail("a " + c.describe() + " network needs " + std::to_string(static_cast<uint64_t>(count)) +
+            " parameters, more than the " + std::to_string(in.remaining()) + " bytes left");
   return c;
 }
 }  // namespace
@@ -388,14 +402,17 @@ ConstMatrixMap<Scalar> Mlp<Scalar>::backward(const MatrixCRef<Scalar>& grad_outp
     if (k == 0 && what == Grads::Params)
       break;
     const detail::View<Scalar> dx = detail::live(input_grads_[k], batch);
-    detail::denseInputGrad<Scalar>({layer.weight().data(), layer.outDim(), layer.inDim(), layer.outDim()}, delta, dx);
-    if (k > 0)
+    const detail::ConstView<Scalar> w{layer.weight().data(), layer.outDim(), layer.inDim(), layer.outDim()};
+    if (k == 0)
     {
-      // Layer k-1's delta overwrites the top rows of dx in place; the side rows below stay dL/dside.
-      const detail::View<Scalar> below{dx.data, config_.sizes[k], batch, dx.ld};
-      detail::outputDelta<Scalar>(layers_[k - 1].activation(), {x.data, config_.sizes[k], batch, x.ld}, below, below);
-      delta = below;
+      detail::denseInputGrad<Scalar>(w, delta, dx);
+      break;
     }
+    // dx's top rows come out as layer k-1's delta (dL/dx times the derivative of layer k-1's activation, taken
+    // from its output, the top rows of x); the side rows below stay dL/dside.
+    const detail::ConstView<Scalar> y_prev{x.data, config_.sizes[k], batch, x.ld};
+    detail::denseInputGrad<Scalar>(w, delta, dx, layers_[k - 1].activation(), y_prev);
+    delta = {dx.data, config_.sizes[k], batch, dx.ld};
   }
   if (config_.side_input_dim > 0)
   {

@@ -211,11 +211,12 @@ TEST(Mlp, FloatKernelsAgreeWithADoubleReferenceOnAwkwardShapes)
     Index side;
   };
   // Row counts around the kernels' 16-row vectors and 48-row panels, column counts around their 8- and
-  // 12-column blocks, batches from 1 to 100, narrow output layers and side inputs.
+  // 12-column blocks, batches from 1 to 100, narrow output layers and side inputs (also into a narrow layer).
   const std::vector<Case> cases = {{{37, 53, 19, 5}, 7, 0},    {{200, 200, 200, 3}, 32, 0}, {{1, 1, 1}, 1, 0},
                                    {{20, 20, 20, 2}, 20, 0},   {{100, 100, 100, 1}, 64, 0}, {{8, 200, 200, 1}, 32, 2},
                                    {{17, 33, 65, 129}, 31, 3}, {{3, 16, 48, 2}, 49, 0},     {{16, 15, 49, 16}, 16, 0},
-                                   {{5, 47, 17, 48}, 3, 1},    {{2, 64, 2}, 100, 0},        {{12, 96, 14}, 13, 0}};
+                                   {{5, 47, 17, 48}, 3, 1},    {{2, 64, 2}, 100, 0},        {{12, 96, 14}, 13, 0},
+                                   {{5, 20, 3}, 9, 2},         {{6, 40, 5}, 17, 3}};
   for (const Case& c : cases)
   {
     for (const Activation act : {Activation::Relu, Activation::Tanh})

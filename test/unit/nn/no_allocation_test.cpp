@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstddef>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "snake_rl/nn/adam.h"
 #include "snake_rl/nn/loss.h"
@@ -53,17 +56,18 @@ struct Workload
   Mlp<float> net;
   Mlp<float> target;
   Adam<float> adam;
-  Eigen::MatrixXf x32, side32, x1, side1, grad32, grad1;
+  Eigen::MatrixXf xb, sideb, x1, side1, gradb, grad1;
 
-  explicit Workload(const MlpConfig& config, Rng& rng)
+  // `batch` is the learning batch (32 for the agents, 1024 for a PPO-sized epoch); acting uses batch 1.
+  Workload(const MlpConfig& config, Rng& rng, Index batch)
     : net(config, InitConfig(), rng),
       target(net),
       adam(net.numParams()),
-      x32(Eigen::MatrixXf::Random(net.inputDim(), 32)),
-      side32(Eigen::MatrixXf::Random(config.side_input_dim, 32)),
+      xb(Eigen::MatrixXf::Random(net.inputDim(), batch)),
+      sideb(Eigen::MatrixXf::Random(config.side_input_dim, batch)),
       x1(Eigen::MatrixXf::Random(net.inputDim(), 1)),
       side1(Eigen::MatrixXf::Random(config.side_input_dim, 1)),
-      grad32(Eigen::MatrixXf::Random(net.outputDim(), 32)),
+      gradb(Eigen::MatrixXf::Random(net.outputDim(), batch)),
       grad1(Eigen::MatrixXf::Random(net.outputDim(), 1))
   {
   }
@@ -74,9 +78,9 @@ struct Workload
     side ? net.forward(x1, side1) : net.forward(x1);  // acting
     net.backward(grad1, Grads::Input);                // DDPG's dQ/da
     net.zeroGrad();
-    side ? net.forward(x32, side32) : net.forward(x32);
-    net.backward(grad32, Grads::Params);
-    net.backward(grad32, Grads::All);
+    side ? net.forward(xb, sideb) : net.forward(xb);
+    net.backward(gradb, Grads::Params);
+    net.backward(gradb, Grads::All);
     if (side)
       net.sideInputGrad();
     clipGradNorm(net.grads(), 0.5f);
@@ -91,17 +95,19 @@ TEST(NoAllocation, ForwardBackwardAndUpdatesAfterWarmUp)
   Rng rng(1);
   MlpConfig critic{{8, 200, 200, 1}, Activation::Relu};
   critic.side_input_dim = 2;
-  const std::vector<MlpConfig> configs = {
-      critic,
-      MlpConfig{{8, 200, 200, 2}, Activation::Relu, Activation::Tanh},
-      MlpConfig{{4, 20, 20, 2}, Activation::Relu, Activation::Identity, Head::Dueling},
-      MlpConfig{{8, 100, 100, 2}, Activation::Tanh, Activation::Identity, Head::Gaussian},
+  const std::vector<std::pair<MlpConfig, Index>> configs = {
+      {critic, 32},
+      {MlpConfig{{8, 200, 200, 2}, Activation::Relu, Activation::Tanh}, 32},
+      {MlpConfig{{4, 20, 20, 2}, Activation::Relu, Activation::Identity, Head::Dueling}, 32},
+      {MlpConfig{{8, 100, 100, 2}, Activation::Tanh, Activation::Identity, Head::Gaussian}, 32},
+      {MlpConfig{{8, 100, 100, 2}, Activation::Tanh, Activation::Identity, Head::Gaussian}, 1024},
+      {MlpConfig{{8, 100, 100, 1}, Activation::Tanh}, 1024},
   };
-  for (const MlpConfig& config : configs)
+  for (const auto& [config, batch] : configs)
   {
-    SCOPED_TRACE(config.describe());
-    Workload w(config, rng);
-    w.run();  // warm-up: workspaces grow to batch 32 and 1
+    SCOPED_TRACE(config.describe() + " batch " + std::to_string(batch));
+    Workload w(config, rng, batch);
+    w.run();  // warm-up: workspaces grow to the learning batch and to 1
     g_allocations = 0;
     g_counting = true;
     for (int i = 0; i < 3; ++i)

@@ -140,3 +140,42 @@ TEST(MlpSerialization, CorruptOrTruncatedFileIsRejected)
   std::remove(path.c_str());
   EXPECT_THROW(target.loadFile(path), IoError);
 }
+
+TEST(MlpSerialization, CorruptSizesInABufferFailBeforeAllocating)
+{
+  // A buffer has no checksum: a size list damaged into 10^6 x 10^6 must be rejected by size, not by bad_alloc.
+  Rng rng(5);
+  Mlp<float> net(MlpConfig{{4, 20, 2}}, InitConfig(), rng);
+  auto craft = [&](int64_t in, int64_t hidden, int64_t out)
+  {
+    BinaryWriter w;  // the layout save() writes
+    w.writeTag("snake_rl.nn.Mlp");
+    w.write<uint8_t>(sizeof(float));
+    w.write<uint64_t>(3);
+    w.write<int64_t>(in);
+    w.write<int64_t>(hidden);
+    w.write<int64_t>(out);
+    w.write<uint8_t>(1);  // relu
+    w.write<uint8_t>(0);  // identity
+    w.write<uint8_t>(0);  // plain
+    w.write<int64_t>(0);  // no side input
+    w.write<int64_t>(1);
+    w.writeMatrix(net.params());
+    return w.release();
+  };
+  const std::string valid = craft(4, 20, 2);
+  BinaryReader ok(valid, "buffer");
+  EXPECT_TRUE((Mlp<float>::fromReader(ok).params().array() == net.params().array()).all());
+
+  const std::string corrupt = craft(4, 1000000, 1000000);
+  BinaryReader bad(corrupt, "buffer");
+  try
+  {
+    Mlp<float>::fromReader(bad);
+    FAIL() << "no throw";
+  }
+  catch (const SerializationError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("4-1000000-1000000"), std::string::npos) << e.what();
+  }
+}

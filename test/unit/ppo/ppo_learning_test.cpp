@@ -76,6 +76,8 @@ TEST(PpoLearning, SwimmerBeatsTheRandomPolicyClearly)
   // 100k steps of config/ppo_swimmer.yaml on seeds 1..5: 202, 214, 297, 227, 231 (5 deterministic episodes);
   // the random policy scores about 0 to 15, the gait PPO with lambda 0.95 settles in about 150.
   const double learned = trainAndEvaluate(run, 100000, 5, 1);
+  RecordProperty("random_return", std::to_string(random_return));
+  RecordProperty("learned_return", std::to_string(learned));
   EXPECT_GT(learned, 120.0) << "random policy: " << random_return;
 }
 
@@ -86,6 +88,8 @@ TEST(PpoLearning, PendulumImprovesMarkedly)
   EXPECT_LT(random_return, -900.0);
   // 50k steps on seeds 1..5: -218 to -318 (20 deterministic episodes).
   const double learned = trainAndEvaluate(run, 50000, 20, 1);
+  RecordProperty("random_return", std::to_string(random_return));
+  RecordProperty("learned_return", std::to_string(learned));
   EXPECT_GT(learned, -500.0) << "random policy: " << random_return;
 }
 
