@@ -44,8 +44,9 @@ snake_rl_build() {
   # ROS's tools are Python 3 programs of Debian's interpreter; a pyenv or venv python3 lacks their modules.
   export PATH="/usr/bin:/bin:$PATH"
   snake_rl_log "configuring and building in $SNAKE_RL_BUILD"
-  cmake -S "$SNAKE_RL_ROOT" -B "$SNAKE_RL_BUILD" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release >"$SNAKE_RL_BUILD.cmake.log" 2>&1 \
-    || { cat "$SNAKE_RL_BUILD.cmake.log"; return 1; }
+  mkdir -p "$SNAKE_RL_BUILD"
+  cmake -S "$SNAKE_RL_ROOT" -B "$SNAKE_RL_BUILD" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release >"$SNAKE_RL_BUILD/configure.log" 2>&1 \
+    || { cat "$SNAKE_RL_BUILD/configure.log"; return 1; }
   cmake --build "$SNAKE_RL_BUILD" -j"$(nproc)" "$@"
 }
 

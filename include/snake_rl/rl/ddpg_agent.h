@@ -36,7 +36,7 @@ struct DdpgConfig
   double final_layer_init = 3e-3;            // the last layers start in U(-x, x) (the paper: 3e-3), so early
                                              // actions are near 0 and early Q near 0
   // ---- optimization ----
-  double actor_lr = 1e-4;            // Adam step size of the actor
+  double actor_lr = 1e-4;            // Adam step size of the actor (the paper; 1e-3 saturates the tanh early)
   double critic_lr = 1e-3;           // Adam step size of the critic
   double gamma = 0.99;               // discount factor
   double tau = 0.005;                // soft target update rate after each gradient step
