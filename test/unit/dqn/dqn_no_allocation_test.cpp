@@ -11,36 +11,7 @@
 #include "snake_rl/rl/dqn_agent.h"
 
 #if defined(__GLIBC__)
-extern "C" void* __libc_malloc(size_t size);
-extern "C" void* __libc_calloc(size_t count, size_t size);
-extern "C" void* __libc_realloc(void* ptr, size_t size);
-
-namespace
-{
-bool g_counting = false;
-long g_allocations = 0;
-}  // namespace
-
-extern "C" void* malloc(size_t size)
-{
-  if (g_counting)
-    ++g_allocations;
-  return __libc_malloc(size);
-}
-
-extern "C" void* calloc(size_t count, size_t size)
-{
-  if (g_counting)
-    ++g_allocations;
-  return __libc_calloc(count, size);
-}
-
-extern "C" void* realloc(void* ptr, size_t size)
-{
-  if (g_counting)
-    ++g_allocations;
-  return __libc_realloc(ptr, size);
-}
+#include "../malloc_counter.h"
 
 using namespace snake_rl;
 using namespace snake_rl::rl;
