@@ -4,6 +4,7 @@
 #include <iostream>
 #include <string>
 
+#include "cli_args.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/train/session.h"
 
@@ -13,12 +14,7 @@ const char* const kUsage =
     "usage: evaluate --checkpoint FILE --episodes N [--seed S] [--env ENV] [--stochastic] [--per-episode]\n"
     "Deterministic (mean / greedy) actions unless --stochastic. Episode k uses seed S + k (default S = 0).\n";
 
-uint64_t parseCount(const std::string& flag, const std::string& text)
-{
-  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
-    throw snake_rl::InvalidArgument(flag + " expects a non-negative integer, got '" + text + "'");
-  return std::stoull(text);
-}
+using snake_rl::tools::parseCount;
 }  // namespace
 
 int main(int argc, char** argv)

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <string>
 
+#include "cli_args.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/train/session.h"
 
@@ -28,19 +29,7 @@ const char* const kUsage =
     "             [--resume CKPT] [--force] [--quiet]\n"
     "Without --config the package's config/<algorithm>_<env>.yaml is used when it exists.\n";
 
-uint64_t parseCount(const std::string& flag, const std::string& text)
-{
-  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
-    throw snake_rl::InvalidArgument(flag + " expects a non-negative integer, got '" + text + "'");
-  try
-  {
-    return std::stoull(text);
-  }
-  catch (const std::exception&)
-  {
-    throw snake_rl::InvalidArgument(flag + ": '" + text + "' is out of range");
-  }
-}
+using snake_rl::tools::parseCount;
 }  // namespace
 
 int main(int argc, char** argv)
