@@ -21,7 +21,7 @@ namespace snake_rl::rl
 namespace
 {
 constexpr char kTag[] = "ppo";
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: parallel envs
 constexpr double kNormEpsilon = 1e-8;                   // VecNormalize's epsilon under the square root
 constexpr double kAdvantageEpsilon = 1e-8;              // SB3's advantage normalization epsilon
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 log(2 pi)
@@ -323,28 +323,57 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
     obs_mean_(Eigen::VectorXd::Zero(obs_dim_)),
     obs_var_(Eigen::VectorXd::Ones(obs_dim_)),
     obs_count_(kStatsPrior),
-    ret_count_(kStatsPrior)
+    ret_count_(kStatsPrior),
+    buffer_seed_(streamSeed(seed, 2))
 {
   if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
     throw InvalidArgument("PpoAgent: the action space's bounds do not match its dimension");
-  // Until the first episodeStart() a sampled mode explores with the centre of its distribution.
-  if (std_mode_ == StdMode::Uniform)
-    traj_log_std_ = static_cast<float>(std::log(0.5 * (config_.uniform_std_low + config_.uniform_std_high)));
-  else if (std_mode_ == StdMode::Normal)
-    traj_log_std_ = static_cast<float>(std::log(std::max(config_.normal_std_mean, config_.normal_std_min)));
-
-  pending_obs_.setZero(obs_dim_);
-  pending_norm_.setZero(obs_dim_, 1);
-  pending_sample_.setZero(act_dim_, 1);
-  pending_log_std_.setZero(act_dim_);
-  last_next_obs_.setZero(obs_dim_);
+  resizeEnvState();
   obs_col_.setZero(obs_dim_, 1);
   eval_col_.setZero(obs_dim_, 1);
   log_prob1_.setZero(1);
-  for (auto& v : step_vectors_)
-    v.setZero(1);
   perm_.reserve(static_cast<size_t>(config_.n_steps));
   mb_indices_.reserve(static_cast<size_t>(config_.minibatch_size));
+}
+
+void PpoAgent::resizeEnvState()
+{
+  const int n = parallel_envs_;
+  // Until an env's first episode start a sampled mode explores with the centre of its distribution.
+  float centre = 0.0f;
+  if (std_mode_ == StdMode::Uniform)
+    centre = static_cast<float>(std::log(0.5 * (config_.uniform_std_low + config_.uniform_std_high)));
+  else if (std_mode_ == StdMode::Normal)
+    centre = static_cast<float>(std::log(std::max(config_.normal_std_mean, config_.normal_std_min)));
+  traj_log_std_.setConstant(n, centre);
+  ret_.setZero(n);
+  pending_obs_.setZero(obs_dim_, n);
+  pending_norm_.setZero(obs_dim_, n);
+  pending_sample_.setZero(act_dim_, n);
+  pending_log_std_.setZero(act_dim_, n);
+  pending_value_.setZero(n);
+  pending_log_prob_.setZero(n);
+  last_next_obs_.setZero(obs_dim_, n);
+  last_done_.assign(static_cast<size_t>(n), 1);
+  for (auto& v : step_vectors_)
+    v.setZero(n);
+  last_values_.setZero(n);
+  action_out_.setZero(act_dim_, n);
+}
+
+void PpoAgent::setParallelEnvs(int n)
+{
+  if (n == parallel_envs_)
+    return;
+  if (pending_ || steps_ > 0 || buffer_.steps() > 0)
+    throw ConfigError("trainer.num_envs: the ppo agent's number of envs is fixed once it has seen a transition");
+  if (n >= 1 && config_.n_steps % n != 0)
+    bad("n_steps", "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " +
+                       std::to_string(config_.n_steps));
+  Agent::setParallelEnvs(n);
+  buffer_ = RolloutBuffer(static_cast<size_t>(config_.n_steps / n), obs_dim_, act_dim_, buffer_seed_,
+                          static_cast<size_t>(n));
+  resizeEnvState();
 }
 
 // ---- acting ----
@@ -352,35 +381,42 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
 void PpoAgent::normalizeInto(const Eigen::VectorXd& obs, Eigen::MatrixXf& out) const
 {
   out.resize(obs_dim_, 1);
+  normalizeColumn(obs, out.col(0));
+}
+
+void PpoAgent::normalizeColumn(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out) const
+{
   if (!config_.normalize_observations)
   {
-    out.col(0) = obs.cast<float>();
+    out = obs.cast<float>();
     return;
   }
   for (int i = 0; i < obs_dim_; ++i)
   {
     const double z = (obs[i] - obs_mean_[i]) / std::sqrt(obs_var_[i] + kNormEpsilon);
-    out(i, 0) = static_cast<float>(std::clamp(z, -config_.obs_clip, config_.obs_clip));
+    out(i) = static_cast<float>(std::clamp(z, -config_.obs_clip, config_.obs_clip));
   }
 }
 
-void PpoAgent::updateObsStats(const Eigen::VectorXd& obs)
+void PpoAgent::updateObsStats(const Eigen::Ref<const Eigen::VectorXd>& obs)
 {
   for (int i = 0; i < obs_dim_; ++i)
     mergeSample(obs[i], obs_mean_[i], obs_var_[i], obs_count_);
   obs_count_ += 1.0;
 }
 
-float PpoAgent::scaleReward(double reward, bool done)
+float PpoAgent::scaleReward(int env, double reward, bool done)
 {
-  // VecNormalize(norm_reward): divide by the std of the running discounted return, which resets at episode ends.
-  ret_ = ret_ * config_.gamma + reward;
-  mergeSample(ret_, ret_mean_, ret_var_, ret_count_);
+  // VecNormalize(norm_reward): divide by the std of the running discounted return (one per env, one shared
+  // statistic), which resets at episode ends.
+  double& ret = ret_[env];
+  ret = ret * config_.gamma + reward;
+  mergeSample(ret, ret_mean_, ret_var_, ret_count_);
   ret_count_ += 1.0;
   const double scaled =
       std::clamp(reward / std::sqrt(ret_var_ + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
   if (done)
-    ret_ = 0.0;
+    ret = 0.0;
   return static_cast<float>(scaled);
 }
 
@@ -405,50 +441,89 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
       action[i] = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
     return action;
   }
-
-  pending_obs_ = obs;
-  normalizeInto(obs, pending_norm_);
-  if (sampledMode(std_mode_))
-    pending_log_std_.setConstant(traj_log_std_);
-  else
-    pending_log_std_ = actor_.gaussianHead().logStd();
-  const auto mean = actor_.forward(pending_norm_);
-  // The same draws as GaussianHead::sample, with the std of the current mode.
-  for (int i = 0; i < act_dim_; ++i)
-    pending_sample_(i, 0) = mean(i, 0) + std::exp(pending_log_std_[i]) * static_cast<float>(normal(rng_));
-  nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
-  pending_log_prob_ = log_prob1_(0);
-  pending_value_ = static_cast<float>(criticValue(pending_norm_));
-  pending_ = true;
-  for (int i = 0; i < act_dim_; ++i)
-    action[i] = std::clamp(static_cast<double>(pending_sample_(i, 0)), act_low_[i], act_high_[i]);
+  if (parallel_envs_ != 1)
+    throw InvalidArgument("PpoAgent::act: the agent runs " + std::to_string(parallel_envs_) +
+                          " envs; explore through actParallel");
+  pending_obs_.col(0) = obs;
+  actPending();
+  action = action_out_.col(0);
   return action;
+}
+
+Eigen::MatrixXd PpoAgent::actParallel(const Eigen::MatrixXd& obs)
+{
+  if (obs.rows() != obs_dim_ || obs.cols() != parallel_envs_)
+    throw ShapeError("PpoAgent::actParallel: observations are " + std::to_string(obs.rows()) + "x" +
+                     std::to_string(obs.cols()) + ", expected " + std::to_string(obs_dim_) + "x" +
+                     std::to_string(parallel_envs_));
+  if (!obs.allFinite())
+    throw InvalidArgument("PpoAgent::actParallel: an observation is not finite");
+  pending_obs_ = obs;
+  actPending();
+  return action_out_;
+}
+
+void PpoAgent::actPending()
+{
+  const int n = parallel_envs_;
+  for (int e = 0; e < n; ++e)
+  {
+    normalizeColumn(pending_obs_.col(e), pending_norm_.col(e));
+    if (sampledMode(std_mode_))
+      pending_log_std_.col(e).setConstant(traj_log_std_[e]);
+    else
+      pending_log_std_.col(e) = actor_.gaussianHead().logStd();
+  }
+  const auto mean = actor_.forward(pending_norm_);
+  // The same draws as GaussianHead::sample, with the std of the current mode; env by env.
+  for (int e = 0; e < n; ++e)
+    for (int i = 0; i < act_dim_; ++i)
+      pending_sample_(i, e) = mean(i, e) + std::exp(pending_log_std_(i, e)) * static_cast<float>(normal(rng_));
+  nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
+  pending_log_prob_ = log_prob1_.transpose();
+  pending_value_ = critic_.forward(pending_norm_).row(0).transpose();
+  pending_ = true;
+  for (int e = 0; e < n; ++e)
+    for (int i = 0; i < act_dim_; ++i)
+      action_out_(i, e) = std::clamp(static_cast<double>(pending_sample_(i, e)), act_low_[i], act_high_[i]);
 }
 
 void PpoAgent::episodeStart()
 {
-  sampleTrajectoryStd();
+  sampleTrajectoryStd(0);
 }
 
-void PpoAgent::sampleTrajectoryStd()
+void PpoAgent::envEpisodeStart(int env)
+{
+  if (env < 0 || env >= parallel_envs_)
+    throw InvalidArgument("PpoAgent::envEpisodeStart: env " + std::to_string(env) + " of " +
+                          std::to_string(parallel_envs_));
+  sampleTrajectoryStd(env);
+}
+
+void PpoAgent::sampleTrajectoryStd(int env)
 {
   if (std_mode_ == StdMode::Uniform)
   {
-    traj_log_std_ = static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
+    traj_log_std_[env] =
+        static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
   }
   else if (std_mode_ == StdMode::Normal)
   {
     const double s = normal(rng_, config_.normal_std_mean, config_.normal_std_stddev);
-    traj_log_std_ = static_cast<float>(std::log(std::max(s, config_.normal_std_min)));
+    traj_log_std_[env] = static_cast<float>(std::log(std::max(s, config_.normal_std_min)));
   }
 }
 
 void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
                        const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
 {
+  if (parallel_envs_ != 1)
+    throw InvalidArgument("PpoAgent::observe: the agent runs " + std::to_string(parallel_envs_) +
+                          " envs; use observeParallel");
   if (!pending_)
     throw InvalidArgument("PpoAgent::observe: no act(obs, explore=true) preceded this transition");
-  if (obs.size() != obs_dim_ || obs != pending_obs_)
+  if (obs.size() != obs_dim_ || obs != pending_obs_.col(0))
     throw InvalidArgument("PpoAgent::observe: obs is not the observation of the last act(obs, explore=true)");
   if (action.size() != act_dim_)
     throw ShapeError("PpoAgent::observe: action has " + std::to_string(action.size()) + " entries, expected " +
@@ -460,37 +535,84 @@ void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action
     throw InvalidArgument("PpoAgent::observe: next_obs is not finite");
   if (!std::isfinite(reward))
     throw InvalidArgument("PpoAgent::observe: reward is not finite");
-  pending_ = false;
+  recordEnv(0, reward, next_obs, terminated, truncated, false);
+  commitStep();
+}
 
-  const bool done = terminated || truncated;
-  if (config_.normalize_observations)
-    updateObsStats(obs);
-  const float r = config_.normalize_reward ? scaleReward(reward, done) : static_cast<float>(reward);
-  float truncation_value = 0.0f;
-  if (truncated && !terminated)
+void PpoAgent::observeParallel(const ParallelStep& step)
+{
+  const int n = parallel_envs_;
+  if (!pending_)
+    throw InvalidArgument("PpoAgent::observeParallel: no actParallel preceded this step");
+  if (step.obs.rows() != obs_dim_ || step.obs.cols() != n || step.obs != pending_obs_)
+    throw InvalidArgument("PpoAgent::observeParallel: obs are not the observations of the last actParallel");
+  if (step.actions.rows() != act_dim_ || step.actions.cols() != n || step.rewards.size() != n ||
+      step.next_obs.rows() != obs_dim_ || step.next_obs.cols() != n || static_cast<int>(step.terminated.size()) != n ||
+      static_cast<int>(step.truncated.size()) != n || static_cast<int>(step.interrupted.size()) != n)
+    throw ShapeError("PpoAgent::observeParallel: the step's shapes do not match " + std::to_string(n) + " envs");
+  for (int e = 0; e < n; ++e)
   {
-    // The cut episode's future still counts: bootstrap with V of its final observation.
-    normalizeInto(next_obs, obs_col_);
-    truncation_value = static_cast<float>(criticValue(obs_col_));
-    last_truncation_value_ = truncation_value;
+    if (step.interrupted[static_cast<size_t>(e)])
+      continue;
+    if (!step.next_obs.col(e).allFinite() || !std::isfinite(step.rewards[e]))
+      throw InvalidArgument("PpoAgent::observeParallel: env " + std::to_string(e) +
+                            "'s next_obs or reward is not finite");
   }
-  // The unclipped sample is stored: its log-prob is what the ratio compares against.
-  // The n_envs form with preallocated 1-vectors: RolloutBuffer's single-env add() converts its arguments
-  // through temporaries that allocate on every call.
-  step_vectors_[0](0) = r;
-  step_vectors_[1](0) = pending_value_;
-  step_vectors_[2](0) = pending_log_prob_;
-  step_vectors_[3](0) = terminated ? 1.0f : 0.0f;
-  step_vectors_[4](0) = truncated ? 1.0f : 0.0f;
-  step_vectors_[5](0) = truncation_value;
+  for (int e = 0; e < n; ++e)
+    recordEnv(e, step.rewards[e], step.next_obs.col(e), step.terminated[static_cast<size_t>(e)] != 0,
+              step.truncated[static_cast<size_t>(e)] != 0, step.interrupted[static_cast<size_t>(e)] != 0);
+  commitStep();
+}
+
+void PpoAgent::recordEnv(int env, double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                         bool truncated, bool interrupted)
+{
+  float r = 0.0f;
+  float truncation_value = 0.0f;
+  if (interrupted)
+  {
+    // The env broke: end its trajectory at the last real state, worth what the critic says it is.
+    terminated = false;
+    truncated = true;
+    truncation_value = pending_value_[env];
+    ret_[env] = 0.0;
+    last_next_obs_.col(env) = pending_obs_.col(env);
+  }
+  else
+  {
+    const bool done = terminated || truncated;
+    if (config_.normalize_observations)
+      updateObsStats(pending_obs_.col(env));
+    r = config_.normalize_reward ? scaleReward(env, reward, done) : static_cast<float>(reward);
+    if (truncated && !terminated)
+    {
+      // The cut episode's future still counts: bootstrap with V of its final observation.
+      normalizeColumn(next_obs, obs_col_.col(0));
+      truncation_value = static_cast<float>(criticValue(obs_col_));
+      last_truncation_value_ = truncation_value;
+    }
+    last_next_obs_.col(env) = next_obs;
+    ++steps_;
+    if (done)
+      ++rollout_episodes_done_;
+  }
+  step_vectors_[0][env] = r;
+  step_vectors_[1][env] = pending_value_[env];
+  step_vectors_[2][env] = pending_log_prob_[env];
+  step_vectors_[3][env] = terminated ? 1.0f : 0.0f;
+  step_vectors_[4][env] = truncated ? 1.0f : 0.0f;
+  step_vectors_[5][env] = truncation_value;
+  last_done_[static_cast<size_t>(env)] = (terminated || truncated) ? 1 : 0;
+}
+
+void PpoAgent::commitStep()
+{
+  pending_ = false;
+  // The unclipped samples are stored: their log-probs are what the ratio compares against.
   buffer_.add(pending_norm_, pending_sample_, step_vectors_[0], step_vectors_[1], step_vectors_[2], step_vectors_[3],
               step_vectors_[4], step_vectors_[5]);
-  sample_log_std_.col(static_cast<Eigen::Index>(buffer_.steps()) - 1) = pending_log_std_;
-  last_next_obs_ = next_obs;
-  last_done_ = done;
-  ++steps_;
-  if (done)
-    ++rollout_episodes_done_;
+  const auto n = static_cast<Eigen::Index>(parallel_envs_);
+  sample_log_std_.middleCols((static_cast<Eigen::Index>(buffer_.steps()) - 1) * n, n) = pending_log_std_;
   if (buffer_.full() || (config_.rollout_episodes > 0 && rollout_episodes_done_ >= config_.rollout_episodes))
     update();
 }
@@ -611,14 +733,17 @@ void PpoAgent::update()
 {
   if (buffer_.steps() == 0)
     return;
-  float last_value = 0.0f;
-  if (!last_done_)
+  for (int e = 0; e < parallel_envs_; ++e)
   {
-    normalizeInto(last_next_obs_, obs_col_);
-    last_value = static_cast<float>(criticValue(obs_col_));
+    last_values_[e] = 0.0f;
+    if (!last_done_[static_cast<size_t>(e)])
+    {
+      normalizeColumn(last_next_obs_.col(e), obs_col_.col(0));
+      last_values_[e] = static_cast<float>(criticValue(obs_col_));
+    }
   }
-  last_bootstrap_value_ = last_value;
-  buffer_.computeReturnsAndAdvantage(last_value, config_.gamma, config_.gae_lambda);
+  last_bootstrap_value_ = last_values_[0];
+  buffer_.computeReturnsAndAdvantage(last_values_, config_.gamma, config_.gae_lambda);
   applyLearningRate();
 
   const size_t n = buffer_.size();
@@ -693,7 +818,7 @@ double PpoAgent::stdSummary() const
   {
     const auto n = static_cast<Eigen::Index>(buffer_.size());
     if (n == 0)
-      return std::exp(static_cast<double>(traj_log_std_));
+      return traj_log_std_.cast<double>().array().exp().mean();
     return sample_log_std_.leftCols(n).cast<double>().array().exp().mean();
   }
   return actor_.gaussianHead().logStd().cast<double>().array().exp().mean();
@@ -727,7 +852,7 @@ Eigen::VectorXd PpoAgent::policyMean(const Eigen::VectorXd& obs)
 Eigen::VectorXd PpoAgent::currentStd() const
 {
   if (sampledMode(std_mode_))
-    return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(traj_log_std_)));
+    return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(traj_log_std_[0])));
   return actor_.gaussianHead().logStd().cast<double>().array().exp().matrix();
 }
 
@@ -747,6 +872,7 @@ void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
   out.write<int32_t>(act_dim_);
   out.write<int32_t>(static_cast<int32_t>(std_mode_));
   out.write<int32_t>(config_.n_steps);
+  out.write<int32_t>(parallel_envs_);
   out.write<uint8_t>(config_.normalize_observations ? 1 : 0);
   out.write<uint8_t>(config_.normalize_reward ? 1 : 0);
   actor_.save(out);
@@ -759,20 +885,20 @@ void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
   out.writeMatrix(obs_mean_);
   out.writeMatrix(obs_var_);
   out.write<double>(obs_count_);
-  out.write<double>(ret_);
+  out.writeMatrix(ret_);
   out.write<double>(ret_mean_);
   out.write<double>(ret_var_);
   out.write<double>(ret_count_);
-  out.write<float>(traj_log_std_);
+  out.writeMatrix(traj_log_std_);
   out.write<uint8_t>(pending_ ? 1 : 0);
   out.writeMatrix(pending_obs_);
   out.writeMatrix(pending_norm_);
   out.writeMatrix(pending_sample_);
   out.writeMatrix(pending_log_std_);
-  out.write<float>(pending_value_);
-  out.write<float>(pending_log_prob_);
+  out.writeMatrix(pending_value_);
+  out.writeMatrix(pending_log_prob_);
   out.writeMatrix(last_next_obs_);
-  out.write<uint8_t>(last_done_ ? 1 : 0);
+  out.writeVector(last_done_);
   out.write<uint64_t>(steps_);
   out.write<uint64_t>(updates_);
   out.write<int32_t>(rollout_episodes_done_);
@@ -802,6 +928,8 @@ void PpoAgent::load(BinaryReader& in)
   expect("act_dim", in.read<int32_t>(), act_dim_);
   expect("std_mode", in.read<int32_t>(), static_cast<int32_t>(std_mode_));
   expect("n_steps", in.read<int32_t>(), config_.n_steps);
+  expect("n_envs", in.read<int32_t>(), parallel_envs_);
+  const int n = parallel_envs_;
   expect("normalize_observations", in.read<uint8_t>(), config_.normalize_observations ? 1 : 0);
   expect("normalize_reward", in.read<uint8_t>(), config_.normalize_reward ? 1 : 0);
 
@@ -827,24 +955,28 @@ void PpoAgent::load(BinaryReader& in)
   in.readMatrix(obs_mean);
   in.readMatrix(obs_var);
   const auto obs_count = in.read<double>();
-  const auto ret = in.read<double>();
+  Eigen::VectorXd ret(n);
+  in.readMatrix(ret);
   const auto ret_mean = in.read<double>();
   const auto ret_var = in.read<double>();
   const auto ret_count = in.read<double>();
-  const auto traj_log_std = in.read<float>();
+  Eigen::VectorXf traj_log_std(n);
+  in.readMatrix(traj_log_std);
   const bool pending = in.read<uint8_t>() != 0;
-  Eigen::VectorXd pending_obs(obs_dim_);
-  Eigen::MatrixXf pending_norm(obs_dim_, 1), pending_sample(act_dim_, 1);
-  Eigen::VectorXf pending_log_std(act_dim_);
+  Eigen::MatrixXd pending_obs(obs_dim_, n);
+  Eigen::MatrixXf pending_norm(obs_dim_, n), pending_sample(act_dim_, n), pending_log_std(act_dim_, n);
+  Eigen::VectorXf pending_value(n), pending_log_prob(n);
   in.readMatrix(pending_obs);
   in.readMatrix(pending_norm);
   in.readMatrix(pending_sample);
   in.readMatrix(pending_log_std);
-  const auto pending_value = in.read<float>();
-  const auto pending_log_prob = in.read<float>();
-  Eigen::VectorXd last_next_obs(obs_dim_);
+  in.readMatrix(pending_value);
+  in.readMatrix(pending_log_prob);
+  Eigen::MatrixXd last_next_obs(obs_dim_, n);
   in.readMatrix(last_next_obs);
-  const bool last_done = in.read<uint8_t>() != 0;
+  const std::vector<uint8_t> last_done = in.readVector<uint8_t>();
+  if (static_cast<int>(last_done.size()) != n)
+    in.fail("ppo agent has " + std::to_string(last_done.size()) + " episode-end flags, expected " + std::to_string(n));
   const auto steps = in.read<uint64_t>();
   const auto updates = in.read<uint64_t>();
   const auto rollout_episodes_done = in.read<int32_t>();

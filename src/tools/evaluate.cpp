@@ -12,7 +12,10 @@ namespace
 {
 const char* const kUsage =
     "usage: evaluate --checkpoint FILE --episodes N [--seed S] [--env ENV] [--stochastic] [--per-episode]\n"
-    "Deterministic (mean / greedy) actions unless --stochastic. Episode k uses seed S + k (default S = 0).\n";
+    "                [--threads T]\n"
+    "Deterministic (mean / greedy) actions unless --stochastic. Episode k uses seed S + k (default S = 0).\n"
+    "--threads: deterministic episodes run T at a time (default: the checkpoint's trainer.threads); the\n"
+    "numbers do not depend on it.\n";
 
 using snake_rl::tools::parseCount;
 }  // namespace
@@ -25,6 +28,7 @@ int main(int argc, char** argv)
   uint64_t seed = 0;
   bool stochastic = false;
   bool per_episode = false;
+  uint64_t threads = 0;
   try
   {
     for (int i = 1; i < argc; ++i)
@@ -53,6 +57,12 @@ int main(int argc, char** argv)
         stochastic = true;
       else if (a == "--per-episode")
         per_episode = true;
+      else if (a == "--threads")
+      {
+        threads = parseCount(a, value());
+        if (threads == 0 || threads > 256)
+          throw snake_rl::InvalidArgument("--threads must lie in [1, 256]");
+      }
       else
         throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
     }
@@ -69,7 +79,7 @@ int main(int argc, char** argv)
   try
   {
     snake_rl::train::RunSpec spec;
-    auto trainer = snake_rl::train::loadTrainerForEvaluation(checkpoint, env, seed, &spec);
+    auto trainer = snake_rl::train::loadTrainerForEvaluation(checkpoint, env, seed, &spec, static_cast<int>(threads));
     const auto result = trainer->evaluate(static_cast<int>(episodes), !stochastic);
     std::cout << "algorithm: " << spec.algorithm << "\n"
               << "env: " << (env.empty() ? spec.env : env) << "\n"

@@ -101,6 +101,7 @@ Session::Session(const SessionOptions& options)
   spec_.algorithm = config_.algorithm;
   spec_.env = config_.env;
   spec_.seed = options.resume.empty() ? options.seed : resumed.seed;
+  env_factory_ = options.env_factory;
 
   // Build once to learn the dims and the agent's effective config, then write the run directory.
   {
@@ -125,13 +126,37 @@ Session::Session(const SessionOptions& options)
   attachHooks();
 }
 
+TrainerEnvs makeTrainerEnvs(const RunConfig& config, const RunConfig& eval_config, uint64_t seed, uint64_t eval_seed,
+                            bool interleaved_evaluation, const std::function<env::EnvPtr(const RunConfig&, int)>& factory)
+{
+  if (config.trainer.num_envs < 1 || config.trainer.num_envs > rl::kMaxParallelEnvs)
+    throw ConfigError("trainer.num_envs: must lie in [1, " + std::to_string(rl::kMaxParallelEnvs) + "], got " +
+                      std::to_string(config.trainer.num_envs));
+  if (config.trainer.threads < 0)
+    throw ConfigError("trainer.threads: must be >= 0 (0: one per env), got " + std::to_string(config.trainer.threads));
+  TrainerEnvs envs;
+  for (int i = 0; i < config.trainer.num_envs; ++i)
+  {
+    env::EnvPtr e = factory ? factory(config, i) : makeEnv(config, seed + static_cast<uint64_t>(i));
+    if (!e)
+      throw InvalidArgument("the env factory returned no env for env " + std::to_string(i));
+    envs.train.push_back(std::move(e));
+  }
+  const int eval_count = interleaved_evaluation ? resolvedThreads(config.trainer) : 1;
+  for (int j = 0; j < eval_count; ++j)
+    envs.eval.push_back(makeEnv(eval_config, eval_seed + static_cast<uint64_t>(j)));
+  return envs;
+}
+
 std::unique_ptr<Trainer> Session::buildTrainer() const
 {
-  env::EnvPtr env = makeEnv(config_, spec_.seed);
-  env::EnvPtr eval_env = makeEnv(config_, spec_.seed + kEvalSeedOffset);
-  rl::AgentPtr agent = makeAgent(config_, env->observationSpace(), env->actionSpace(), spec_.seed);
-  return std::make_unique<Trainer>(std::move(env), std::move(eval_env), std::move(agent), config_.trainer, spec_.seed,
-                                   spec_.seed + kEvalSeedOffset);
+  // The agent first: whether its evaluation episodes may interleave decides how many evaluation envs to build.
+  const env::EnvPtr probe = makeEnv(config_, spec_.seed);
+  rl::AgentPtr agent = makeAgent(config_, probe->observationSpace(), probe->actionSpace(), spec_.seed);
+  TrainerEnvs envs = makeTrainerEnvs(config_, config_, spec_.seed, spec_.seed + kEvalSeedOffset,
+                                     agent->interleavedEvaluation(), env_factory_);
+  return std::make_unique<Trainer>(std::move(envs.train), std::move(envs.eval), std::move(agent), config_.trainer,
+                                   spec_.seed, spec_.seed + kEvalSeedOffset);
 }
 
 void Session::attachHooks()
@@ -174,23 +199,26 @@ EvalResult Session::finish()
 }
 
 std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
-                                                  uint64_t eval_seed, RunSpec* spec_out)
+                                                  uint64_t eval_seed, RunSpec* spec_out, int threads)
 {
   std::string payload;
   const RunSpec spec = readCheckpointSpec(checkpoint, &payload);
   RunConfig config = parseRunConfig(parseYaml(spec.config_yaml, checkpoint + " (config)"), checkpoint);
-  env::EnvPtr env = makeEnv(config, spec.seed);
+  if (threads > 0)
+    config.trainer.threads = threads;
+  const env::EnvPtr probe = makeEnv(config, spec.seed);
   RunConfig eval_config = config;
   if (!env_override.empty())
     eval_config.env = env_override;
-  env::EnvPtr eval_env = makeEnv(eval_config, eval_seed);
-  if (eval_env->observationSpace().dim() != env->observationSpace().dim() ||
-      eval_env->actionSpace().dim() != env->actionSpace().dim())
+  rl::AgentPtr agent = makeAgent(config, probe->observationSpace(), probe->actionSpace(), spec.seed);
+  TrainerEnvs envs = makeTrainerEnvs(config, eval_config, spec.seed, eval_seed, agent->interleavedEvaluation());
+  const env::Env& eval_env = *envs.eval.front();
+  if (eval_env.observationSpace().dim() != probe->observationSpace().dim() ||
+      eval_env.actionSpace().dim() != probe->actionSpace().dim())
     throw InvalidArgument("env '" + env_override + "' has other dimensions than the checkpoint's env '" + spec.env +
                           "'");
-  rl::AgentPtr agent = makeAgent(config, env->observationSpace(), env->actionSpace(), spec.seed);
-  auto trainer = std::make_unique<Trainer>(std::move(env), std::move(eval_env), std::move(agent), config.trainer,
-                                           spec.seed, eval_seed);
+  auto trainer = std::make_unique<Trainer>(std::move(envs.train), std::move(envs.eval), std::move(agent),
+                                           config.trainer, spec.seed, eval_seed);
   loadCheckpointInto(payload, checkpoint, *trainer);
   trainer->setEvalSeed(eval_seed);
   if (spec_out)

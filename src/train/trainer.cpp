@@ -1,8 +1,10 @@
-// The training loop state machine.
+// The training loop state machine over one or more parallel envs.
 #include "snake_rl/train/trainer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <thread>
 
 #include "snake_rl/common/serialization.h"
 
@@ -11,22 +13,87 @@ namespace snake_rl::train
 namespace
 {
 constexpr size_t kRecentWindow = 100;
+
+/// Whether a step counter that went from `before` to `after` passed a multiple of `every`.
+bool crossed(uint64_t before, uint64_t after, uint64_t every)
+{
+  return every > 0 && before / every != after / every;
+}
+
+std::vector<env::EnvPtr> single(env::EnvPtr env)
+{
+  std::vector<env::EnvPtr> v;
+  v.push_back(std::move(env));
+  return v;
+}
+
+bool sameSpace(const env::Space& a, const env::Space& b)
+{
+  return a.kind == b.kind && a.n == b.n && a.low.size() == b.low.size() &&
+         (a.low.array() == b.low.array()).all() && (a.high.array() == b.high.array()).all();
+}
+}  // namespace
+
+int resolvedThreads(const TrainerConfig& config)
+{
+  if (config.threads > 0)
+    return config.threads;
+  const int hw = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  return std::max(1, std::min(config.num_envs, hw));
 }
 
 Trainer::Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
                  uint64_t eval_seed)
-  : env_(std::move(env)),
-    eval_env_(std::move(eval_env)),
+  : Trainer(single(std::move(env)), single(std::move(eval_env)), std::move(agent), std::move(config), seed, eval_seed)
+{
+}
+
+Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_envs, rl::AgentPtr agent,
+                 TrainerConfig config, uint64_t seed, uint64_t eval_seed)
+  : envs_(std::move(envs)),
+    eval_envs_(std::move(eval_envs)),
     agent_(std::move(agent)),
     config_(std::move(config)),
     seed_(seed),
     eval_seed_(eval_seed)
 {
-  if (!env_ || !eval_env_ || !agent_)
+  if (envs_.empty() || eval_envs_.empty() || !agent_ ||
+      std::any_of(envs_.begin(), envs_.end(), [](const env::EnvPtr& e) { return !e; }) ||
+      std::any_of(eval_envs_.begin(), eval_envs_.end(), [](const env::EnvPtr& e) { return !e; }))
     throw InvalidArgument("Trainer: env, eval env and agent must all be given");
   if (config_.eval_episodes < 0)
     throw InvalidArgument("Trainer: eval_episodes must be >= 0");
+  if (config_.num_envs < 1 || config_.num_envs > rl::kMaxParallelEnvs)
+    throw ConfigError("trainer.num_envs: must lie in [1, " + std::to_string(rl::kMaxParallelEnvs) + "], got " +
+                      std::to_string(config_.num_envs));
+  if (config_.threads < 0)
+    throw ConfigError("trainer.threads: must be >= 0 (0: one per env), got " + std::to_string(config_.threads));
+  if (static_cast<int>(envs_.size()) != config_.num_envs)
+    throw InvalidArgument("Trainer: " + std::to_string(envs_.size()) + " training envs for trainer.num_envs " +
+                          std::to_string(config_.num_envs));
+  for (const auto& group : {&envs_, &eval_envs_})
+    for (const auto& e : *group)
+      if (!sameSpace(e->observationSpace(), envs_.front()->observationSpace()) ||
+          !sameSpace(e->actionSpace(), envs_.front()->actionSpace()))
+        throw InvalidArgument("Trainer: env '" + e->name() + "' has other spaces than '" + envs_.front()->name() + "'");
+  agent_->setParallelEnvs(config_.num_envs);
+  state_.envs.resize(envs_.size());
+  const int threads = resolvedThreads(config_);
+  if (threads > 1)
+    pool_ = std::make_unique<WorkerPool>(threads);
+
+  const auto n = static_cast<Eigen::Index>(envs_.size());
+  const int obs_dim = envs_.front()->observationSpace().dim();
+  batch_.obs.setZero(obs_dim, n);
+  batch_.next_obs.setZero(obs_dim, n);
+  batch_.rewards.setZero(n);
+  batch_.terminated.assign(envs_.size(), 0);
+  batch_.truncated.assign(envs_.size(), 0);
+  batch_.interrupted.assign(envs_.size(), 0);
+  results_.resize(envs_.size());
 }
+
+Trainer::~Trainer() = default;
 
 bool Trainer::done() const
 {
@@ -37,37 +104,92 @@ bool Trainer::done() const
   return config_.total_steps == 0 && config_.total_episodes == 0;
 }
 
+void Trainer::stepEnv(size_t i)
+{
+  const Eigen::VectorXd action = actions_.col(static_cast<Eigen::Index>(i));
+  try
+  {
+    results_[i] = envs_[i]->step(action);
+  }
+  catch (const EnvUnavailable&)
+  {
+    results_[i] = env::StepResult{};
+    results_[i].interrupted = true;
+  }
+}
+
 bool Trainer::step()
 {
   if (done())
     return false;
-  if (state_.need_reset)
+  const size_t n = envs_.size();
+  // Resets come first and one by one: an env that cannot reset (EnvUnavailable) leaves every later one and the
+  // agent untouched, so the caller may simply call step() again.
+  for (size_t i = 0; i < n; ++i)
   {
-    state_.obs = state_.seeded ? env_->reset() : env_->reset(seed_);
-    state_.seeded = true;
-    state_.need_reset = false;
-    state_.episode_return = 0.0;
-    state_.episode_length = 0;
-    agent_->episodeStart();
+    EnvSlot& slot = state_.envs[i];
+    if (!slot.need_reset)
+      continue;
+    slot.obs = slot.seeded ? envs_[i]->reset() : envs_[i]->reset(seed_ + i);
+    slot.seeded = true;
+    slot.need_reset = false;
+    slot.episode_return = 0.0;
+    slot.episode_length = 0;
+    agent_->envEpisodeStart(static_cast<int>(i));
   }
-  const Eigen::VectorXd action = agent_->act(state_.obs, true);
-  env::StepResult r = env_->step(action);
-  agent_->observe(state_.obs, action, r.reward, r.observation, r.terminated, r.truncated);
-  state_.obs = std::move(r.observation);
-  state_.episode_return += r.reward;
-  ++state_.episode_length;
-  ++state_.step;
-  if (r.terminated || r.truncated)
-    finishEpisode(r.terminated, r.truncated);
+  for (size_t i = 0; i < n; ++i)
+    batch_.obs.col(static_cast<Eigen::Index>(i)) = state_.envs[i].obs;
+  actions_ = agent_->actParallel(batch_.obs);
+  if (pool_ && n > 1)
+    pool_->run(n, [this](size_t i) { stepEnv(i); });
+  else
+    for (size_t i = 0; i < n; ++i)
+      stepEnv(i);
 
-  if (config_.eval_every > 0 && state_.step % config_.eval_every == 0 && config_.eval_episodes > 0)
+  batch_.actions = actions_;
+  for (size_t i = 0; i < n; ++i)
+  {
+    const env::StepResult& r = results_[i];
+    const auto c = static_cast<Eigen::Index>(i);
+    batch_.interrupted[i] = r.interrupted ? 1 : 0;
+    batch_.terminated[i] = !r.interrupted && r.terminated ? 1 : 0;
+    batch_.truncated[i] = !r.interrupted && r.truncated ? 1 : 0;
+    batch_.rewards[c] = r.interrupted ? 0.0 : r.reward;
+    if (r.interrupted)
+      batch_.next_obs.col(c) = state_.envs[i].obs;
+    else
+      batch_.next_obs.col(c) = r.observation;
+  }
+  agent_->observeParallel(batch_);
+
+  const uint64_t before = state_.step;
+  for (size_t i = 0; i < n; ++i)
+  {
+    EnvSlot& slot = state_.envs[i];
+    env::StepResult& r = results_[i];
+    if (r.interrupted)
+    {
+      // The episode in flight is broken: not logged, not counted; the env starts afresh.
+      ++state_.interrupted_episodes;
+      slot.need_reset = true;
+      continue;
+    }
+    slot.obs = std::move(r.observation);
+    slot.episode_return += r.reward;
+    ++slot.episode_length;
+    ++state_.step;
+    if (r.terminated || r.truncated)
+      finishEpisode(slot, r.terminated, r.truncated);
+  }
+
+  if (crossed(before, state_.step, config_.eval_every) && config_.eval_episodes > 0)
   {
     const EvalResult result = evaluate(config_.eval_episodes, true);
     ++state_.evaluations;
     if (on_evaluation)
       on_evaluation(result);
   }
-  if (config_.checkpoint_every > 0 && state_.step % config_.checkpoint_every == 0 && on_checkpoint_due)
+  if (crossed(before, state_.step, config_.checkpoint_every) && on_checkpoint_due)
     on_checkpoint_due(state_.step);
   return !done();
 }
@@ -82,20 +204,20 @@ void Trainer::run(const std::function<bool()>& should_stop)
   }
 }
 
-void Trainer::finishEpisode(bool terminated, bool truncated)
+void Trainer::finishEpisode(EnvSlot& slot, bool terminated, bool truncated)
 {
   ++state_.episode;
-  state_.recent_returns.push_back(state_.episode_return);
+  state_.recent_returns.push_back(slot.episode_return);
   if (state_.recent_returns.size() > kRecentWindow)
     state_.recent_returns.pop_front();
-  state_.need_reset = true;
+  slot.need_reset = true;
   if (on_episode)
   {
     EpisodeRecord rec;
     rec.episode = state_.episode;
     rec.step = state_.step;
-    rec.episode_return = state_.episode_return;
-    rec.length = state_.episode_length;
+    rec.episode_return = slot.episode_return;
+    rec.length = slot.episode_length;
     rec.terminated = terminated;
     rec.truncated = truncated;
     on_episode(rec);
@@ -116,24 +238,60 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
     throw InvalidArgument("evaluate: episodes must be positive, got " + std::to_string(episodes));
   EvalResult result;
   result.step = state_.step;
-  for (int k = 0; k < episodes; ++k)
+  result.returns.assign(static_cast<size_t>(episodes), 0.0);
+  result.lengths.assign(static_cast<size_t>(episodes), 0);
+
+  // Several episodes at once only where that cannot change a number: deterministic actions that are a pure
+  // function of the observation. The agent acts on this thread; the envs step on the pool.
+  size_t m = 1;
+  if (deterministic && agent_->interleavedEvaluation() && pool_)
+    m = std::min({eval_envs_.size(), static_cast<size_t>(episodes), static_cast<size_t>(pool_->threads())});
+  std::vector<int> current(m, -1);  // the episode each evaluation env runs, -1: none
+  std::vector<Eigen::VectorXd> obs(m);
+  std::vector<Eigen::VectorXd> actions(m);
+  std::vector<env::StepResult> results(m);
+  int next = 0;
+  const auto start = [&](size_t j)
   {
-    Eigen::VectorXd obs = eval_env_->reset(eval_seed_ + static_cast<uint64_t>(k));
-    agent_->evaluationEpisodeStart();
-    double ret = 0.0;
-    uint64_t len = 0;
-    for (;;)
+    current[j] = next < episodes ? next++ : -1;
+    if (current[j] >= 0)
     {
-      const Eigen::VectorXd action = agent_->act(obs, !deterministic);
-      env::StepResult r = eval_env_->step(action);
-      ret += r.reward;
-      ++len;
-      obs = std::move(r.observation);
-      if (r.terminated || r.truncated)
-        break;
+      obs[j] = eval_envs_[j]->reset(eval_seed_ + static_cast<uint64_t>(current[j]));
+      agent_->evaluationEpisodeStart();
     }
-    result.returns.push_back(ret);
-    result.lengths.push_back(len);
+  };
+  for (size_t j = 0; j < m; ++j)
+    start(j);
+  std::vector<size_t> active;
+  for (;;)
+  {
+    active.clear();
+    for (size_t j = 0; j < m; ++j)
+      if (current[j] >= 0)
+        active.push_back(j);
+    if (active.empty())
+      break;
+    for (size_t j : active)
+      actions[j] = agent_->act(obs[j], !deterministic);
+    const auto step_one = [&](size_t k)
+    {
+      const size_t j = active[k];
+      results[j] = eval_envs_[j]->step(actions[j]);
+    };
+    if (active.size() > 1)
+      pool_->run(active.size(), step_one);
+    else
+      step_one(0);
+    for (size_t j : active)
+    {
+      const env::StepResult& r = results[j];
+      const auto k = static_cast<size_t>(current[j]);
+      result.returns[k] += r.reward;
+      ++result.lengths[k];
+      obs[j] = r.observation;
+      if (r.terminated || r.truncated || r.interrupted)
+        start(j);
+    }
   }
   const double n = static_cast<double>(result.returns.size());
   result.mean_return = std::accumulate(result.returns.begin(), result.returns.end(), 0.0) / n;
@@ -152,14 +310,20 @@ void Trainer::save(BinaryWriter& out) const
   out.write<uint64_t>(state_.step);
   out.write<uint64_t>(state_.episode);
   out.write<uint64_t>(state_.evaluations);
-  out.write<uint8_t>(state_.need_reset);
-  out.write<uint8_t>(state_.seeded);
-  out.writeMatrix(state_.obs);
-  out.write<double>(state_.episode_return);
-  out.write<uint64_t>(state_.episode_length);
+  out.write<uint64_t>(state_.interrupted_episodes);
   out.writeVector(std::vector<double>(state_.recent_returns.begin(), state_.recent_returns.end()));
-  out.writeTag("env");
-  env_->saveState(out);
+  out.write<uint32_t>(static_cast<uint32_t>(envs_.size()));
+  for (size_t i = 0; i < envs_.size(); ++i)
+  {
+    const EnvSlot& slot = state_.envs[i];
+    out.writeTag("env");
+    out.write<uint8_t>(slot.need_reset);
+    out.write<uint8_t>(slot.seeded);
+    out.writeMatrix(slot.obs);
+    out.write<double>(slot.episode_return);
+    out.write<uint64_t>(slot.episode_length);
+    envs_[i]->saveState(out);
+  }
   out.writeTag("agent");
   agent_->save(out, rl::SaveOptions{config_.save_replay});
 }
@@ -173,18 +337,28 @@ void Trainer::load(BinaryReader& in)
   s.step = in.read<uint64_t>();
   s.episode = in.read<uint64_t>();
   s.evaluations = in.read<uint64_t>();
-  s.need_reset = in.read<uint8_t>() != 0;
-  s.seeded = in.read<uint8_t>() != 0;
-  in.readMatrix(s.obs, true);
-  s.episode_return = in.read<double>();
-  s.episode_length = in.read<uint64_t>();
+  s.interrupted_episodes = in.read<uint64_t>();
   const auto recent = in.readVector<double>();
   s.recent_returns.assign(recent.begin(), recent.end());
-  if (!s.need_reset && s.obs.size() != env_->observationSpace().dim())
-    in.fail("observation has " + std::to_string(s.obs.size()) + " entries, the env has " +
-            std::to_string(env_->observationSpace().dim()));
-  in.expectTag("env");
-  env_->loadState(in);
+  const auto n = in.read<uint32_t>();
+  if (n != envs_.size())
+    in.fail("the checkpoint has " + std::to_string(n) + " training envs, this run " + std::to_string(envs_.size()) +
+            " (trainer.num_envs)");
+  s.envs.resize(n);
+  for (size_t i = 0; i < n; ++i)
+  {
+    EnvSlot& slot = s.envs[i];
+    in.expectTag("env");
+    slot.need_reset = in.read<uint8_t>() != 0;
+    slot.seeded = in.read<uint8_t>() != 0;
+    in.readMatrix(slot.obs, true);
+    slot.episode_return = in.read<double>();
+    slot.episode_length = in.read<uint64_t>();
+    if (!slot.need_reset && slot.obs.size() != envs_[i]->observationSpace().dim())
+      in.fail("env " + std::to_string(i) + "'s observation has " + std::to_string(slot.obs.size()) +
+              " entries, the env has " + std::to_string(envs_[i]->observationSpace().dim()));
+    envs_[i]->loadState(in);
+  }
   in.expectTag("agent");
   agent_->load(in);
   seed_ = seed;

@@ -56,4 +56,21 @@ public:
   using Error::Error;
 };
 
+/// An env whose backend is gone for now (a ROS simulator that died and has not come back yet). Thrown by
+/// Env::reset or Env::step; the trainer drops the episode in flight and tries again later.
+class EnvUnavailable : public Error
+{
+public:
+  using Error::Error;
+};
+
+/// The ROS env's simulator cannot be reached: none answered within the timeout, the owner stopped the wait for a
+/// lost one (RosSwimmerEnvOptions::should_abort), or it refuses to step (paused). Names the sim and what was waited
+/// for. An EnvUnavailable, so the trainer handles it like any backend that is gone for now.
+class SimUnavailable : public EnvUnavailable
+{
+public:
+  using EnvUnavailable::EnvUnavailable;
+};
+
 }  // namespace snake_rl

@@ -50,6 +50,10 @@ struct StepResult
   double reward = 0.0;
   bool terminated = false;
   bool truncated = false;
+  /// The env lost its backend mid-episode (a ROS simulator that died and came back): the action was not
+  /// applied, `observation` is the env's new initial state, and the episode in flight is broken. The trainer
+  /// drops it (not logged, not learned from past its last real transition) and starts the next one.
+  bool interrupted = false;
 };
 
 class Env

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "snake_rl/env/env.h"
 
@@ -22,6 +23,25 @@ namespace rl
 /// "losses/value_loss", "losses/policy_loss", "losses/entropy", "losses/approx_kl", "losses/clip_fraction",
 /// "losses/q_loss", "losses/actor_loss", "charts/epsilon", "charts/param_noise_stddev", "charts/learning_rate".
 using Metrics = std::map<std::string, double>;
+
+/// The most parallel envs any agent accepts (a sanity bound on trainer.num_envs).
+constexpr int kMaxParallelEnvs = 256;
+
+/// One control step of n parallel envs, one column (or entry) per env, as the trainer hands it to
+/// Agent::observeParallel. Storage is reused from step to step.
+struct ParallelStep
+{
+  Eigen::MatrixXd obs;       // (obs_dim x n) what actParallel saw
+  Eigen::MatrixXd actions;   // (act_dim x n) what it returned (discrete: 1 x n indices)
+  Eigen::VectorXd rewards;   // (n)
+  Eigen::MatrixXd next_obs;  // (obs_dim x n) the observation after the step (an ended episode's final one)
+  std::vector<uint8_t> terminated;   // (n) 0/1
+  std::vector<uint8_t> truncated;    // (n) 0/1
+  std::vector<uint8_t> interrupted;  // (n) 1: the env failed in this step (see env::StepResult::interrupted);
+                                     // the action was not applied and that column's reward and next_obs mean nothing
+
+  int size() const { return static_cast<int>(obs.cols()); }
+};
 
 struct SaveOptions
 {
@@ -55,6 +75,30 @@ public:
   /// Called by the trainer before each evaluation episode (an open-loop gait restarts its clock).
   virtual void evaluationEpisodeStart() {}
 
+  // ---- parallel envs ----
+  // The trainer always drives an agent through this API (n = 1 included): setParallelEnvs(n) once before the
+  // first step, then per step actParallel on one observation column per env and observeParallel with what the
+  // envs returned, and envEpisodeStart(i) when env i starts an episode. The defaults run act/observe column by
+  // column (skipping interrupted columns) and episodeStart(), which is exact for agents whose act() records
+  // nothing between act and observe (DQN, DDPG, random): their transitions are independent. PPO overrides
+  // all of them and keeps one trajectory per env.
+
+  /// The most envs this agent learns from at once (1: only a single env).
+  virtual int maxParallelEnvs() const { return 1; }
+  /// Throws ConfigError if n < 1 or n > maxParallelEnvs(), or when the agent cannot change it now.
+  virtual void setParallelEnvs(int n);
+  int parallelEnvs() const { return parallel_envs_; }
+  /// Exploring actions for the envs' observations (obs_dim x n): one column each.
+  virtual Eigen::MatrixXd actParallel(const Eigen::MatrixXd& obs);
+  /// The transitions that followed the last actParallel.
+  virtual void observeParallel(const ParallelStep& step);
+  /// Env `env` (0-based) starts a training episode.
+  virtual void envEpisodeStart(int env);
+  /// Whether deterministic act(obs, false) calls for different evaluation episodes may interleave (false for
+  /// an open-loop gait, whose action depends on a per-episode clock): the trainer then evaluates on several
+  /// envs at once.
+  virtual bool interleavedEvaluation() const { return true; }
+
   /// Latest losses and schedules; empty until the first update.
   virtual Metrics metrics() const = 0;
 
@@ -68,6 +112,9 @@ public:
   /// Restores what save() wrote. Throws SerializationError on any mismatch; callers that must keep a running
   /// agent intact on failure load into a fresh agent and swap (train::Checkpoint does).
   virtual void load(BinaryReader& in) = 0;
+
+protected:
+  int parallel_envs_ = 1;  // set by setParallelEnvs
 };
 
 using AgentPtr = std::unique_ptr<Agent>;

@@ -127,6 +127,8 @@ public:
   void episodeStart() override;
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_observed_; }
+  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
+  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   /// All-or-nothing: on a SerializationError the agent is left as it was.
   void load(BinaryReader& in) override;

@@ -116,6 +116,8 @@ public:
   /// "losses/q_loss", "losses/q_values", "charts/epsilon", "charts/beta" (prioritized), "charts/updates".
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_; }
+  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
+  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
 
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;

@@ -173,6 +173,18 @@ public:
                const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
   /// Sampled std modes draw the std of the new trajectory here.
   void episodeStart() override;
+
+  // Parallel envs: one trajectory per env in a time-major rollout (n_steps / n steps of n envs), one obs and
+  // reward normalizer over all of them, per-env reward-scaler returns and per-env sampled stds. With n = 1 the
+  // numbers are those of act/observe.
+  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
+  /// Before the first transition only; n must divide agent.n_steps (ConfigError otherwise).
+  void setParallelEnvs(int n) override;
+  Eigen::MatrixXd actParallel(const Eigen::MatrixXd& obs) override;
+  /// An interrupted column is stored as a truncation at its observation (reward 0, bootstrapped with V(obs)),
+  /// so the env's trajectory ends at its last real state; it touches no normalizer.
+  void observeParallel(const ParallelStep& step) override;
+  void envEpisodeStart(int env) override;
   /// The required losses and charts of the last update (see agent.h), plus "charts/updates".
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_; }
@@ -224,12 +236,21 @@ public:
 private:
   /// obs (raw) -> normalized float column, with the current statistics.
   void normalizeInto(const Eigen::VectorXd& obs, Eigen::MatrixXf& out) const;
-  void updateObsStats(const Eigen::VectorXd& obs);
-  float scaleReward(double reward, bool done);
-  void sampleTrajectoryStd();
+  void normalizeColumn(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out) const;
+  void updateObsStats(const Eigen::Ref<const Eigen::VectorXd>& obs);
+  float scaleReward(int env, double reward, bool done);
+  void sampleTrajectoryStd(int env);
   double stdSummary() const;
   double criticValue(const Eigen::MatrixXf& obs_col);
   void applyLearningRate();
+  /// Samples actions for pending_obs_ (all envs) and fills the pending transition.
+  void actPending();
+  /// Env `env`'s part of the pending step: normalizers, reward scaling, truncation value.
+  void recordEnv(int env, double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                 bool truncated, bool interrupted);
+  /// Stores the recorded step of every env and updates when the rollout is complete.
+  void commitStep();
+  void resizeEnvState();
 
   PpoConfig config_;
   StdMode std_mode_;
@@ -250,24 +271,25 @@ private:
   Eigen::VectorXd obs_mean_;  // (obs_dim)
   Eigen::VectorXd obs_var_;   // (obs_dim)
   double obs_count_ = 1e-4;
-  double ret_ = 0.0;  // running discounted return of the reward scaler
   double ret_mean_ = 0.0;
   double ret_var_ = 1.0;
   double ret_count_ = 1e-4;
 
-  float traj_log_std_ = 0.0f;  // sampled modes: log std of the current trajectory
+  Eigen::VectorXf traj_log_std_;  // (n_envs) sampled modes: log std of each env's current trajectory
+  Eigen::VectorXd ret_;            // (n_envs) running discounted return of the reward scaler, per env
+  uint64_t buffer_seed_ = 0;       // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
 
-  // The transition in flight between act(explore) and observe().
+  // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
   bool pending_ = false;
-  Eigen::VectorXd pending_obs_;      // (obs_dim) raw
-  Eigen::MatrixXf pending_norm_;     // (obs_dim x 1) what the networks saw
-  Eigen::MatrixXf pending_sample_;   // (act_dim x 1) unclipped sample
-  Eigen::VectorXf pending_log_std_;  // (act_dim)
-  float pending_value_ = 0.0f;
-  float pending_log_prob_ = 0.0f;
+  Eigen::MatrixXd pending_obs_;      // (obs_dim x n_envs) raw
+  Eigen::MatrixXf pending_norm_;     // (obs_dim x n_envs) what the networks saw
+  Eigen::MatrixXf pending_sample_;   // (act_dim x n_envs) unclipped samples
+  Eigen::MatrixXf pending_log_std_;  // (act_dim x n_envs)
+  Eigen::VectorXf pending_value_;    // (n_envs)
+  Eigen::VectorXf pending_log_prob_; // (n_envs)
 
-  Eigen::VectorXd last_next_obs_;  // (obs_dim) raw next_obs of the last stored transition
-  bool last_done_ = true;          // it ended an episode: no bootstrap at the update
+  Eigen::MatrixXd last_next_obs_;  // (obs_dim x n_envs) raw next_obs of each env's last stored transition
+  std::vector<uint8_t> last_done_; // (n_envs) it ended an episode: no bootstrap at the update
 
   uint64_t steps_ = 0;
   uint64_t updates_ = 0;
@@ -278,10 +300,12 @@ private:
 
   // Reused workspaces.
   Eigen::MatrixXf obs_col_;       // (obs_dim x 1)
+  Eigen::MatrixXd action_out_;    // (act_dim x n_envs) clipped actions of actParallel
   Eigen::MatrixXf eval_col_;      // (obs_dim x 1) deterministic act(), kept apart from the pending transition
   Eigen::RowVectorXf log_prob1_;  // (1)
-  // (1) each: reward, value, log-prob, terminated, truncated, truncation value for RolloutBuffer::add
+  // (n_envs) each: reward, value, log-prob, terminated, truncated, truncation value for RolloutBuffer::add
   std::array<Eigen::VectorXf, 6> step_vectors_;
+  Eigen::VectorXf last_values_;  // (n_envs) bootstrap values at an update
   RolloutBatch batch_;
   std::vector<size_t> perm_;
   std::vector<size_t> mb_indices_;

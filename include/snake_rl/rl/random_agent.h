@@ -21,6 +21,8 @@ public:
                const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
   Metrics metrics() const override { return {}; }
   uint64_t stepsObserved() const override { return steps_; }
+  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
+  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;
 

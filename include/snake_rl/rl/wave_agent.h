@@ -56,6 +56,8 @@ public:
   void evaluationEpisodeStart() override { eval_step_ = 0; }
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_; }
+  /// One gait clock per episode: a single env, and evaluation episodes one after another.
+  bool interleavedEvaluation() const override { return false; }
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;
 

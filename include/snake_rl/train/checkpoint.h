@@ -10,7 +10,7 @@ namespace snake_rl::train
 {
 class Trainer;
 
-constexpr uint32_t kCheckpointVersion = 1;
+constexpr uint32_t kCheckpointVersion = 2;  // 2: parallel envs (per-env trainer state)
 
 /// What a run is: enough to rebuild its env, agent and trainer from nothing.
 struct RunSpec

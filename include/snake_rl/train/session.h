@@ -4,6 +4,7 @@
 // trainer and swaps it in only when the whole file loaded, so a bad file leaves the running one untouched.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,6 +31,9 @@ struct SessionOptions
   std::string out;     // run directory
   bool force = false;  // allow a non-empty run directory
   std::string resume;  // checkpoint to continue from
+  /// Builds training env `index` (0 .. trainer.num_envs - 1) instead of makeEnv, e.g. a ROS env driving a
+  /// simulator node. Its spaces must equal the in-process env's (the evaluation envs stay in-process).
+  std::function<env::EnvPtr(const RunConfig& config, int index)> env_factory;
 };
 
 class Session
@@ -62,13 +66,27 @@ private:
 
   RunConfig config_;
   RunSpec spec_;
+  std::function<env::EnvPtr(const RunConfig&, int)> env_factory_;
   std::unique_ptr<RunDirectory> dir_;
   std::unique_ptr<Trainer> trainer_;
 };
 
 /// Builds a trainer for a checkpoint's spec (optionally on another env of the same dimensions) and loads
-/// it; for evaluation without a run directory. `eval_seed` seeds the evaluation episodes.
+/// it; for evaluation without a run directory. `eval_seed` seeds the evaluation episodes; `threads` > 0
+/// overrides the checkpoint's trainer.threads (how many evaluation episodes run at once; no effect on results).
 std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
-                                                  uint64_t eval_seed, RunSpec* spec_out = nullptr);
+                                                  uint64_t eval_seed, RunSpec* spec_out = nullptr, int threads = 0);
+
+/// The envs of a trainer: config.trainer.num_envs training envs (env i from `factory` if given, else makeEnv
+/// with seed + i) and the evaluation envs (as many as the trainer's threads when the agent's evaluation
+/// episodes may interleave, else one), from `eval_config`.
+struct TrainerEnvs
+{
+  std::vector<env::EnvPtr> train;
+  std::vector<env::EnvPtr> eval;
+};
+TrainerEnvs makeTrainerEnvs(const RunConfig& config, const RunConfig& eval_config, uint64_t seed, uint64_t eval_seed,
+                            bool interleaved_evaluation,
+                            const std::function<env::EnvPtr(const RunConfig&, int)>& factory = {});
 
 }  // namespace snake_rl::train

@@ -8,10 +8,12 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "snake_rl/common/worker_pool.h"
 #include "snake_rl/env/env.h"
 #include "snake_rl/rl/agent.h"
 
@@ -19,13 +21,17 @@ namespace snake_rl::train
 {
 struct TrainerConfig
 {
-  uint64_t total_steps = 1000000;   // stop after this many training env steps (0: no step limit)
+  uint64_t total_steps = 1000000;   // stop after this many training env steps, summed over the envs (0: no step
+                                    // limit); with num_envs > 1 the last step may overshoot by num_envs - 1
   uint64_t total_episodes = 0;      // stop after this many training episodes (0: no episode limit)
   uint64_t eval_every = 50000;      // steps between deterministic evaluations (0: only at the end)
   int eval_episodes = 10;           // episodes per periodic evaluation
   uint64_t checkpoint_every = 0;    // steps between checkpoints in OUT/checkpoints (0: only final)
   bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
   double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
+  int num_envs = 1;                 // training envs stepped together (the agent sees one column per env)
+  int threads = 0;                  // threads stepping them and the evaluation episodes (0: one per env, at most
+                                    // the hardware threads); never changes the results, only the wall time
 
   template <class V>
   void visit(V& v)
@@ -37,8 +43,13 @@ struct TrainerConfig
     v("checkpoint_every", checkpoint_every, "steps between checkpoints (0: only the final one)");
     v("save_replay", save_replay, "include the replay buffer in off-policy checkpoints");
     v("progress_interval", progress_interval, "seconds between progress-line refreshes");
+    v("num_envs", num_envs, "training envs stepped together (env i's first reset uses seed + i)");
+    v("threads", threads, "threads for env steps and evaluation (0: one per env up to the cores; no effect on results)");
   }
 };
+
+/// The threads a trainer with this config uses: `threads`, or one per env up to the hardware threads.
+int resolvedThreads(const TrainerConfig& config);
 
 struct EpisodeRecord
 {
@@ -59,29 +70,46 @@ struct EvalResult
   std::vector<uint64_t> lengths;
 };
 
-/// Counters and the in-flight episode: the part of a run that is neither env nor agent.
-struct TrainerState
+/// One training env's episode in flight.
+struct EnvSlot
 {
-  uint64_t step = 0;
-  uint64_t episode = 0;
-  uint64_t evaluations = 0;
   bool need_reset = true;
-  bool seeded = false;  // the first reset uses the run seed, later resets continue the env's stream
+  bool seeded = false;  // the first reset uses the run seed (+ env index), later resets continue its stream
   Eigen::VectorXd obs;
   double episode_return = 0.0;
   uint64_t episode_length = 0;
+};
+
+/// Counters and the in-flight episodes: the part of a run that is neither env nor agent.
+struct TrainerState
+{
+  uint64_t step = 0;  // training transitions, summed over the envs
+  uint64_t episode = 0;
+  uint64_t evaluations = 0;
+  uint64_t interrupted_episodes = 0;  // episodes dropped because their env failed (a simulator restart)
+  std::vector<EnvSlot> envs;
   std::deque<double> recent_returns;  // last 100 training episode returns
 };
 
 class Trainer
 {
 public:
-  /// `seed` seeds the training env's first reset; evaluation episode k uses seed `eval_seed + k` at every
-  /// evaluation (common random numbers, so evaluations are comparable and need no saved state).
+  /// `seed` seeds the first reset of training env i with `seed + i`; evaluation episode k uses seed
+  /// `eval_seed + k` at every evaluation (common random numbers, so evaluations are comparable and need no
+  /// saved state). `envs` holds config.num_envs training envs with equal spaces; `eval_envs` at least one
+  /// evaluation env (several run evaluation episodes at once on the threads). Episode k's result must not
+  /// depend on which evaluation env runs it: reset(seed) must fix the episode (true for every core env).
+  Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_envs, rl::AgentPtr agent,
+          TrainerConfig config, uint64_t seed, uint64_t eval_seed);
+  /// One training env and one evaluation env.
   Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
           uint64_t eval_seed);
+  ~Trainer();
 
-  /// One training env step (resetting first when an episode ended). Returns false once the budget is spent.
+  /// One step of every training env (resetting first those whose episode ended). Returns false once the
+  /// budget is spent. An env that throws EnvUnavailable while stepping drops its episode (counted in
+  /// state().interrupted_episodes); one that throws it while resetting makes step() rethrow it before anything
+  /// changed, so the owner can wait and call step() again.
   bool step();
 
   /// Steps until done() or until `should_stop` returns true (checked every step).
@@ -104,7 +132,8 @@ public:
   double meanRecentReturn() const;
   rl::Agent& agent() { return *agent_; }
   const rl::Agent& agent() const { return *agent_; }
-  env::Env& env() { return *env_; }
+  env::Env& env() { return *envs_.front(); }
+  int numEnvs() const { return static_cast<int>(envs_.size()); }
   uint64_t seed() const { return seed_; }
   void setEvalSeed(uint64_t eval_seed) { eval_seed_ = eval_seed; }
 
@@ -118,15 +147,23 @@ public:
   void swapAgent(rl::AgentPtr agent) { agent_ = std::move(agent); }
 
 private:
-  void finishEpisode(bool terminated, bool truncated);
+  void finishEpisode(EnvSlot& slot, bool terminated, bool truncated);
+  void stepEnv(size_t i);
+  void evaluateEpisode(size_t env, int episode, bool deterministic);
 
-  env::EnvPtr env_;
-  env::EnvPtr eval_env_;
+  std::vector<env::EnvPtr> envs_;
+  std::vector<env::EnvPtr> eval_envs_;
   rl::AgentPtr agent_;
   TrainerConfig config_;
   uint64_t seed_;
   uint64_t eval_seed_;
   TrainerState state_;
+  std::unique_ptr<WorkerPool> pool_;
+
+  // Per-step workspaces.
+  rl::ParallelStep batch_;
+  std::vector<env::StepResult> results_;
+  Eigen::MatrixXd actions_;
 };
 
 }  // namespace snake_rl::train

@@ -79,7 +79,7 @@ TEST(Trainer, CountsStepsAndEpisodesAndStopsAtTheBudget)
   EXPECT_EQ(t.state().step, 1000u);
   EXPECT_EQ(t.state().episode, episodes);
   EXPECT_GT(episodes, 10u);  // a random CartPole policy lasts ~20 steps
-  EXPECT_EQ(steps_in_episodes + (t.state().need_reset ? 0 : t.state().episode_length), 1000u);
+  EXPECT_EQ(steps_in_episodes + (t.state().envs[0].need_reset ? 0 : t.state().envs[0].episode_length), 1000u);
   EXPECT_FALSE(t.step());
 }
 
@@ -101,7 +101,7 @@ TEST(Trainer, EvaluationUsesFixedSeedsAndLeavesTrainingUntouched)
   a.run();
   b.run();
   EXPECT_EQ(a.state().episode, b.state().episode) << "evaluating must not disturb the training streams";
-  EXPECT_EQ(a.state().episode_return, b.state().episode_return);
+  EXPECT_EQ(a.state().envs[0].episode_return, b.state().envs[0].episode_return);
   EXPECT_THROW(a.evaluate(0), InvalidArgument);
 }
 
