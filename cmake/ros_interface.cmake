@@ -19,5 +19,7 @@ add_service_files(
   SaveCheckpoint.srv
   LoadCheckpoint.srv
   GetStatus.srv
+  SaveState.srv
+  LoadState.srv
 )
 generate_messages(DEPENDENCIES std_msgs sensor_msgs nav_msgs geometry_msgs)

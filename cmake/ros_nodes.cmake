@@ -85,3 +85,45 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(snake_rl_test_policy_services snake_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(snake_rl_test_policy_services snake_policy)
 endif()
+
+# ---- the ROS env (RosSwimmerEnv, in snake_rl_ros) against running sims ----
+if(CATKIN_ENABLE_TESTING)
+  # ros_env: three lockstep sims; the env against the in-process swimmer (hence snake_rl_train's makeEnv).
+  # sim_respawn: a sim with respawn="true" killed mid-episode.
+  add_rostest_gtest(snake_rl_test_ros_env test/ros/ros_env.test test/ros/ros_env_test.cpp)
+  add_rostest_gtest(snake_rl_test_sim_respawn test/ros/sim_respawn.test test/ros/sim_respawn_test.cpp)
+  foreach(t snake_rl_test_ros_env snake_rl_test_sim_respawn)
+    target_compile_options(${t} PRIVATE ${SNAKE_RL_WARNINGS})
+    target_compile_definitions(${t} PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    target_link_libraries(${t} snake_rl_ros snake_rl_train ${GTEST_LIBRARIES})
+    add_dependencies(${t} swimmer_sim)
+  endforeach()
+endif()
+
+# ---- deploy: snake_policy in ~mode deploy driving a realtime sim ----
+if(CATKIN_ENABLE_TESTING)
+  # The gtest trains its own checkpoint with the train tool, then starts snake_policy on it (both by path).
+  add_rostest_gtest(snake_rl_test_deploy test/ros/deploy.test test/ros/deploy_test.cpp)
+  target_compile_options(snake_rl_test_deploy PRIVATE ${SNAKE_RL_WARNINGS})
+  target_compile_definitions(snake_rl_test_deploy PRIVATE TRAIN_BIN="$<TARGET_FILE:train>"
+    SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>")
+  target_link_libraries(snake_rl_test_deploy snake_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(snake_rl_test_deploy swimmer_sim snake_policy train)
+endif()
+
+# ---- training through ROS: snake_policy with ~env ros on two sims, one of them killed mid-run ----
+if(CATKIN_ENABLE_TESTING)
+  # The gtest also trains the same run in-process (snake_rl_train) to compare the episodes.
+  add_rostest_gtest(snake_rl_test_ros_training test/ros/ros_training.test test/ros/ros_training_test.cpp)
+  target_compile_options(snake_rl_test_ros_training PRIVATE ${SNAKE_RL_WARNINGS})
+  target_link_libraries(snake_rl_test_ros_training snake_rl_ros snake_rl_train ${GTEST_LIBRARIES})
+  add_dependencies(snake_rl_test_ros_training swimmer_sim snake_policy)
+endif()
+
+# ---- benchmark: ros_lockstep (bench/ros_lockstep.cpp) ----
+# Here, not in the benchmark block of CMakeLists.txt: it needs snake_rl_ros, which exists only from this file on.
+# It spawns swimmer_sim from its own directory (and rosmaster from PATH), so it depends on swimmer_sim.
+if(SNAKE_RL_BUILD_BENCHMARKS AND EXISTS ${PROJECT_SOURCE_DIR}/bench/ros_lockstep.cpp)
+  snake_rl_tool(ros_lockstep bench/ros_lockstep.cpp snake_rl_ros snake_rl_train)
+  add_dependencies(ros_lockstep swimmer_sim)
+endif()

@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
-<!-- Training: the swimmer sim (sim.launch: swimmer_sim, robot_state_publisher, RViz on request) and the
-     learner snake_policy. With autostart the run starts at launch; with exit_when_done the learner logs the
+<!-- Training: the swimmer sim (sim.launch: swimmer_sim in lockstep, robot_state_publisher, RViz on request) and
+     the learner snake_policy, which drives the sim over its topics (env ros; waits for it if it dies and is
+     respawned). With autostart the run starts at launch; with exit_when_done the learner logs the
      final evaluation, the run dir and the checkpoint, and exits, which ends the whole launch (required).
      roslaunch snake_rl train.launch total_steps:=1000000 exit_when_done:=true
      Params, services and topics: docs/ROS_API.md. -->
@@ -9,7 +10,8 @@
   <arg name="config" default="" doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml"/>
   <arg name="total_steps" default="0" doc="training env steps; 0: the config's trainer.total_steps"/>
   <arg name="seed" default="0" doc="run seed"/>
-  <arg name="env" default="inprocess" doc="inprocess (the swimmer in the learner's process; ros is not yet)"/>
+  <arg name="env" default="ros" doc="ros (the learner drives swimmer_sim over its topics, lockstep) | inprocess (the
+       swimmer in the learner's process; the sim then only shows the start pose)"/>
   <arg name="autostart" default="true" doc="start training at launch (else call ~start)"/>
   <arg name="exit_when_done" default="false" doc="end the launch once the run is done"/>
   <arg name="run_dir" default="" doc="runs go to RUN_DIR/RUN_ID; empty: $ROS_HOME/snake_rl/runs (~/.ros/snake_rl/runs)"/>

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <utility>
 
+#include "snake_rl/common/error.h"
 #include "snake_rl/train/run_directory.h"
 
 namespace snake_rl::ros
@@ -83,10 +84,10 @@ ControlResult PolicyController::start(const StartRequest& request)
 {
   if (state_ != PolicyState::Idle && state_ != PolicyState::Done && state_ != PolicyState::Error)
     return refuse("start");
-  if (options_.env == "ros")
-    return {false, "env 'ros' (driving swimmer_sim over topics) is not implemented yet; use env 'inprocess'"};
-  if (options_.env != "inprocess")
-    return {false, "unknown env '" + options_.env + "' (known: inprocess)"};
+  if (options_.env != "inprocess" && options_.env != "ros")
+    return {false, "unknown env '" + options_.env + "' (known: inprocess, ros)"};
+  if (options_.env == "ros" && !options_.env_factory)
+    return {false, "env 'ros' needs an env factory (the policy node provides it)"};
   if (!request.resume_checkpoint.empty() && !fs::is_regular_file(request.resume_checkpoint))
     return {false, "resume_checkpoint '" + request.resume_checkpoint + "' is not an existing file"};
 
@@ -101,6 +102,10 @@ ControlResult PolicyController::start(const StartRequest& request)
   const int64_t seed = request.seed >= 0 ? request.seed : options_.seed;
   o.seed = static_cast<uint64_t>(seed < 0 ? 0 : seed);
   o.resume = request.resume_checkpoint;
+  if (options_.num_envs > 0)
+    o.overrides.push_back("trainer.num_envs=" + std::to_string(options_.num_envs));
+  if (options_.env == "ros")
+    o.env_factory = options_.env_factory;
   if (!o.resume.empty())
     o.algorithm = request.algorithm;  // empty: whatever the checkpoint holds
   const std::string id = makeRunId(o.algorithm.empty() ? "resumed" : o.algorithm, o.seed);
@@ -136,7 +141,7 @@ ControlResult PolicyController::start(const StartRequest& request)
 
 ControlResult PolicyController::pause()
 {
-  if (state_ != PolicyState::Training)
+  if (state_ != PolicyState::Training && state_ != PolicyState::WaitingForSim)
     return refuse("pause");
   state_ = PolicyState::Paused;
   return {true, "paused at step " + std::to_string(session_->trainer().state().step)};
@@ -155,7 +160,7 @@ ControlResult PolicyController::stop()
   if (!hasRun() || state_ == PolicyState::Evaluating)
     return refuse("stop");
   std::string message = "stopped run " + run_id_;
-  if (state_ == PolicyState::Training || state_ == PolicyState::Paused)
+  if (state_ == PolicyState::Training || state_ == PolicyState::Paused || state_ == PolicyState::WaitingForSim)
   {
     try
     {
@@ -174,7 +179,8 @@ ControlResult PolicyController::stop()
 
 ControlResult PolicyController::saveCheckpoint(const std::string& name, std::string* path)
 {
-  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done)
+  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done &&
+      state_ != PolicyState::WaitingForSim)
     return refuse("save a checkpoint");
   if (!train::isSafeName(name))
     return {false,
@@ -219,7 +225,8 @@ ControlResult PolicyController::loadCheckpoint(const std::string& path)
 
 ControlResult PolicyController::evaluate(int episodes, bool deterministic, train::EvalResult* result)
 {
-  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done)
+  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done &&
+      state_ != PolicyState::WaitingForSim)
     return refuse("evaluate");
   if (episodes < 0 || episodes > 10000)
     return {false, "episodes must be in [0, 10000] (0: the config's eval_episodes), got " + std::to_string(episodes)};
@@ -247,21 +254,36 @@ ControlResult PolicyController::evaluate(int episodes, bool deterministic, train
 
 ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
 {
-  if (state_ != PolicyState::Training)
+  if (state_ != PolicyState::Training && state_ != PolicyState::WaitingForSim)
     return refuse("train");
   train::Trainer& trainer = session_->trainer();
   const Clock::time_point t0 = Clock::now();
   const uint64_t step0 = trainer.state().step;
+  const uint64_t interrupted0 = trainer.state().interrupted_episodes;
   try
   {
     for (uint64_t k = 0; k < max_steps && !trainer.done(); ++k)
     {
       trainer.step();
+      if (state_ == PolicyState::WaitingForSim && trainer.state().step > step0)
+        state_ = PolicyState::Training;
       // The clock is cheap next to an env step + agent update, but a slice of several hundred steps only
       // needs a look every few of them.
       if ((k & 15) == 15 && std::chrono::duration<double>(Clock::now() - t0).count() >= max_seconds)
         break;
+      // A step that lost an env (its episode dropped) ends the slice: the owner looks around before more waits.
+      if (trainer.state().interrupted_episodes != interrupted0)
+        break;
     }
+  }
+  catch (const EnvUnavailable& e)
+  {
+    // An env could not start its next episode: nothing changed, try again in the next slice.
+    training_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
+    trained_steps_ += trainer.state().step - step0;
+    state_ = PolicyState::WaitingForSim;
+    waiting_reason_ = e.what();
+    return {true, std::string("waiting for the simulator: ") + e.what()};
   }
   catch (const std::exception& e)
   {

@@ -3,12 +3,15 @@
 
 #include <std_msgs/Float64MultiArray.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/ros/conversions.h"
+#include "snake_rl/ros/ros_swimmer_env.h"
 
 namespace snake_rl::ros
 {
@@ -74,11 +77,22 @@ PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
   readParam(pnh, "exit_when_done", c.exit_when_done, "a boolean");
   readParam(pnh, "slice", c.slice, "a number");
   readParam(pnh, "sim_ns", c.sim_ns, "a string");
+  readParam(pnh, "sim_connect_timeout", c.sim_connect_timeout, "a number (s)");
+  readParam(pnh, "sim_step_timeout", c.sim_step_timeout, "a number (s)");
+  // env ros drives as many sims as were launched: one unless ~num_envs says otherwise, whatever the config says.
+  int num_envs = o.env == "ros" ? 1 : 0;
+  readParam(pnh, "num_envs", num_envs, "an integer");
+  if (num_envs < 0 || num_envs > 256)
+    throw ConfigError("~num_envs must be in [0, 256] (0: the config's trainer.num_envs), got " +
+                      std::to_string(num_envs));
+  o.num_envs = num_envs;
 
   if (o.env != "inprocess" && o.env != "ros")
     throw ConfigError("~env must be inprocess or ros, got '" + o.env + "'");
-  if (o.env == "ros" && c.mode == "train")
-    throw ConfigError("~env ros (driving swimmer_sim over topics) is not implemented yet; use inprocess");
+  if (o.env == "ros" && o.num_envs == 0)
+    throw ConfigError("~num_envs must be >= 1 with ~env ros (one per launched sim)");
+  if (!(c.sim_connect_timeout > 0.0) || !(c.sim_step_timeout > 0.0))
+    throw ConfigError("~sim_connect_timeout and ~sim_step_timeout must be positive");
   if (c.mode != "train" && c.mode != "deploy")
     throw ConfigError("~mode must be train or deploy, got '" + c.mode + "'");
   if (c.mode == "deploy" && !std::filesystem::is_regular_file(c.checkpoint))
@@ -120,6 +134,8 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
     episode_pub_.publish(m);
   };
   controller_.on_done = [this](const RunSummary& s) { onDone(s); };
+  if (config_.controller.env == "ros")
+    controller_.setEnvFactory([this](const train::RunConfig& c, int i) { return makeRosEnv(c, i); });
 
   services_.push_back(pnh_.advertiseService("start", &PolicyNode::startService, this));
   services_.push_back(pnh_.advertiseService("pause", &PolicyNode::pauseService, this));
@@ -147,6 +163,7 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
     r.algorithm = config_.checkpoint.empty() ? config_.controller.algorithm : "";
     r.config_text = config_.config_text;
     r.resume_checkpoint = config_.checkpoint;
+    allowSimWait(config_.sim_connect_timeout + 1.0);
     const ControlResult result = controller_.start(r);
     logResult("autostart", result);
     if (!result.success)
@@ -177,6 +194,7 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
   r.total_steps = req.total_steps;
   r.seed = req.seed;
   r.resume_checkpoint = req.resume_checkpoint;
+  allowSimWait(config_.sim_connect_timeout + 1.0);
   const ControlResult result = controller_.start(r);
   logResult("start", result);
   res.success = result.success;
@@ -256,17 +274,69 @@ bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Eva
 
 bool PolicyNode::getStatusService(snake_rl::GetStatus::Request&, snake_rl::GetStatus::Response& res)
 {
-  res.status = toMessage(controller_.status());
+  res.status = toMessage(currentStatus());
   return true;
 }
 
 void PolicyNode::trainTimerCallback(const ::ros::SteadyTimerEvent&)
 {
-  if (controller_.state() != PolicyState::Training)
+  const PolicyState before = controller_.state();
+  if (before != PolicyState::Training && before != PolicyState::WaitingForSim)
     return;
+  // A lost sim may hold a step or reset about this long before the env gives up and the spinner runs again.
+  allowSimWait(std::max(config_.slice, 0.25));
   const ControlResult result = controller_.stepFor(1000000, config_.slice);
   if (!result.success)
     ROS_ERROR_STREAM("snake_policy: " << result.message);
+  const PolicyState after = controller_.state();
+  if (after == PolicyState::WaitingForSim && before != PolicyState::WaitingForSim)
+    ROS_WARN_STREAM("snake_policy: " << result.message << "; the episode in flight is dropped, retrying");
+  else if (before == PolicyState::WaitingForSim && after == PolicyState::Training)
+    ROS_INFO_STREAM("snake_policy: the simulator is back, training resumes at step " << controller_.status().step);
+}
+
+void PolicyNode::allowSimWait(double seconds)
+{
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  sim_wait_deadline_ns_.store(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(deadline.time_since_epoch()).count());
+}
+
+env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
+{
+  const int n = config.trainer.num_envs;
+  const std::string ns = n == 1 ? config_.sim_ns : config_.sim_ns + "_" + std::to_string(index);
+  RosSwimmerEnvOptions o;
+  o.connect_timeout = config_.sim_connect_timeout;
+  o.step_timeout = config_.sim_step_timeout;
+  o.should_abort = [this]
+  {
+    const auto now = std::chrono::steady_clock::now().time_since_epoch();
+    return ::ros::isShuttingDown() ||
+           std::chrono::duration_cast<std::chrono::nanoseconds>(now).count() > sim_wait_deadline_ns_.load();
+  };
+  o.on_wait_for_sim = [ns](bool waiting)
+  {
+    if (waiting)
+      ROS_WARN_STREAM_THROTTLE(5.0, "snake_policy: waiting for the simulator " << ns);
+  };
+  auto env = std::make_unique<RosSwimmerEnv>(ns, o);
+  // Training runs on the sim's physics, evaluation on the run's in-process copy: they must be the same.
+  const SimDescription& d = env->description();
+  const env::SwimmerParams& p = config.env_options.swimmer;
+  const int max_steps = config.env_options.max_episode_steps < 0 ? p.max_episode_steps
+                                                                 : config.env_options.max_episode_steps;
+  if (d.timestep != p.timestep || d.frame_skip != p.frame_skip || d.viscosity != p.viscosity ||
+      d.density != p.density || d.max_episode_steps != max_steps)
+  {
+    std::ostringstream m;
+    m << "the sim " << ns << " runs timestep " << d.timestep << ", frame_skip " << d.frame_skip << ", viscosity "
+      << d.viscosity << ", density " << d.density << ", max_episode_steps " << d.max_episode_steps
+      << "; the run's config says " << p.timestep << ", " << p.frame_skip << ", " << p.viscosity << ", " << p.density
+      << ", " << max_steps << " (env_options): launch the sim with the run's physics";
+    throw ConfigError(m.str());
+  }
+  return env;
 }
 
 void PolicyNode::statusTimerCallback(const ::ros::SteadyTimerEvent&)

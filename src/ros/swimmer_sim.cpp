@@ -116,6 +116,8 @@ SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), p
   services_.push_back(pnh_.advertiseService("get_info", &SwimmerSim::getInfoService, this));
   services_.push_back(pnh_.advertiseService("set_fluid", &SwimmerSim::setFluidService, this));
   services_.push_back(pnh_.advertiseService("set_paused", &SwimmerSim::setPausedService, this));
+  services_.push_back(pnh_.advertiseService("save_state", &SwimmerSim::saveStateService, this));
+  services_.push_back(pnh_.advertiseService("load_state", &SwimmerSim::loadStateService, this));
 
   publishState(nullptr, "initial state", nullptr, nullptr, nullptr);
   if (!lockstep)
@@ -281,6 +283,40 @@ bool SwimmerSim::setPausedService(std_srvs::SetBool::Request& req, std_srvs::Set
   }
   res.success = true;
   res.message = std::string(req.data ? "paused" : "running") + (was_paused == req.data ? " (unchanged)" : "");
+  return true;
+}
+
+bool SwimmerSim::saveStateService(snake_rl::SaveState::Request& /*req*/, snake_rl::SaveState::Response& res)
+{
+  const std::string bytes = core_.saveState();
+  res.state.assign(bytes.begin(), bytes.end());
+  res.success = true;
+  res.message = std::to_string(bytes.size()) + " bytes";
+  res.episode = core_.episode();
+  res.episode_step = static_cast<uint32_t>(core_.swimmer().stepCount());
+  return true;
+}
+
+bool SwimmerSim::loadStateService(snake_rl::LoadState::Request& req, snake_rl::LoadState::Response& res)
+{
+  try
+  {
+    core_.loadState(std::string(req.state.begin(), req.state.end()));
+  }
+  catch (const Error& e)
+  {
+    res.success = false;
+    res.message = e.what();
+    return true;
+  }
+  res.success = true;
+  res.episode = core_.episode();
+  res.episode_step = static_cast<uint32_t>(core_.swimmer().stepCount());
+  res.message =
+      "state loaded as episode " + std::to_string(res.episode) + " at step " + std::to_string(res.episode_step);
+  sensor_msgs::JointState js;
+  publishState(nullptr, "load_state: " + res.message, &js, nullptr, &res.observation);
+  res.stamp = js.header.stamp;
   return true;
 }
 

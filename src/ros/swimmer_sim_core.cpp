@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "snake_rl/common/error.h"
+#include "snake_rl/common/serialization.h"
 
 namespace snake_rl::ros
 {
@@ -235,6 +236,30 @@ void SwimmerSimCore::setFluid(double viscosity, double density)
   swimmer_.setFluid(viscosity, density);
   config_.swimmer.viscosity = viscosity;
   config_.swimmer.density = density;
+}
+
+std::string SwimmerSimCore::saveState() const
+{
+  BinaryWriter out;
+  swimmer_.saveState(out);
+  return out.release();
+}
+
+void SwimmerSimCore::loadState(const std::string& bytes)
+{
+  BinaryReader in(bytes, "swimmer_sim ~load_state");
+  // Swimmer::loadState reads everything before it changes anything; bytes left over mean foreign data, so the
+  // state before is put back.
+  const std::string before = saveState();
+  swimmer_.loadState(in);
+  if (!in.atEnd())
+  {
+    BinaryReader undo(before, "swimmer_sim ~load_state (undo)");
+    swimmer_.loadState(undo);
+    in.fail(std::to_string(in.remaining()) + " bytes left over after the state");
+  }
+  ++episode_;
+  ++clock_periods_;
 }
 
 SimState SwimmerSimCore::state() const

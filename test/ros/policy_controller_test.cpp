@@ -8,7 +8,10 @@
 #include <fstream>
 #include <string>
 
+#include "snake_rl/common/error.h"
+#include "snake_rl/env/wrapper.h"
 #include "snake_rl/ros/policy_controller.h"
+#include "snake_rl/train/run_config.h"
 
 namespace snake_rl::ros
 {
@@ -18,7 +21,7 @@ namespace fs = std::filesystem;
 
 // Small networks, short rollouts and 100-step episodes keep a run well under a second of CPU.
 const char* const kSmallPpo =
-    "trainer: {eval_every: 0, eval_episodes: 2}\n"
+    "trainer: {eval_every: 0, eval_episodes: 2, num_envs: 1}\n"
     "env_options: {max_episode_steps: 100}\n"
     "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 2, actor_hidden_sizes: [16, 16], "
     "critic_hidden_sizes: [16, 16]}\n";
@@ -103,7 +106,7 @@ TEST_F(PolicyControllerTest, BadStartLeavesIdleAndNoDirectory)
   EXPECT_TRUE(fs::is_empty(root_));
 }
 
-TEST_F(PolicyControllerTest, RosEnvIsRefusedForNow)
+TEST_F(PolicyControllerTest, RosEnvWithoutAFactoryIsRefused)
 {
   ControllerOptions o;
   o.run_dir_root = root_.string();
@@ -111,8 +114,88 @@ TEST_F(PolicyControllerTest, RosEnvIsRefusedForNow)
   PolicyController c(o);
   const ControlResult r = c.start(smallRun());
   EXPECT_FALSE(r.success);
-  EXPECT_NE(r.message.find("not implemented"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("env factory"), std::string::npos) << r.message;
   EXPECT_EQ(c.state(), PolicyState::Idle);
+}
+
+namespace
+{
+/// A backend that dies at its `fail_step`-th step and refuses `down_resets` resets before it is back, as a
+/// RosSwimmerEnv does when its sim is killed and respawned.
+class FlakyEnv : public env::Wrapper
+{
+public:
+  FlakyEnv(env::EnvPtr inner, uint64_t fail_step, int down_resets)
+    : Wrapper(std::move(inner)), fail_step_(fail_step), down_resets_(down_resets)
+  {
+  }
+  Eigen::VectorXd reset(std::optional<uint64_t> seed) override
+  {
+    if (down_ && down_resets_-- > 0)
+      throw EnvUnavailable("flaky: the sim is not back yet");
+    down_ = false;
+    return inner_->reset(seed);
+  }
+  env::StepResult step(const Eigen::VectorXd& action) override
+  {
+    if (++steps_ == fail_step_)
+    {
+      down_ = true;
+      throw EnvUnavailable("flaky: lost the sim");
+    }
+    return inner_->step(action);
+  }
+
+private:
+  uint64_t fail_step_;
+  int down_resets_;
+  uint64_t steps_ = 0;
+  bool down_ = false;
+};
+}  // namespace
+
+TEST_F(PolicyControllerTest, ALostEnvMeansWaitingForSimUntilItIsBack)
+{
+  ControllerOptions o;
+  o.run_dir_root = root_.string();
+  o.env = "ros";
+  o.num_envs = 2;
+  o.env_factory = [](const train::RunConfig& config, int i) -> env::EnvPtr
+  {
+    env::EnvPtr e = train::makeEnv(config, static_cast<uint64_t>(10 + i));
+    if (i == 1)
+      return std::make_unique<FlakyEnv>(std::move(e), 150, 3);  // dies 50 steps into its second episode
+    return e;
+  };
+  PolicyController c(o);
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  std::vector<std::string> states;
+  for (int k = 0; k < 1000 && c.state() != PolicyState::Done; ++k)
+  {
+    const ControlResult r = c.stepFor(20, 1.0);
+    ASSERT_TRUE(r.success) << r.message;
+    if (states.empty() || states.back() != toString(c.state()))
+      states.push_back(toString(c.state()));
+    if (c.state() == PolicyState::WaitingForSim)
+    {
+      EXPECT_NE(r.message.find("waiting for the simulator"), std::string::npos) << r.message;
+      EXPECT_TRUE(c.saveCheckpoint("while_waiting").success);
+      EXPECT_FALSE(c.resume().success);
+    }
+  }
+  ASSERT_EQ(c.state(), PolicyState::Done);
+  EXPECT_EQ(states, (std::vector<std::string>{"training", "waiting_for_sim", "training", "done"}));
+  // Every logged episode is a whole one: the broken episode of env 1 is not among them.
+  std::ifstream in(fs::path(c.runDir()) / "episodes.csv");
+  std::string line;
+  std::getline(in, line);
+  int rows = 0;
+  while (std::getline(in, line))
+  {
+    ++rows;
+    EXPECT_NE(line.find(",100,"), std::string::npos) << line;
+  }
+  EXPECT_EQ(rows, 5);  // 600 steps of 100-step episodes, less the broken one
 }
 
 TEST_F(PolicyControllerTest, LifecycleRefusalsWhileTrainingAndPaused)

@@ -1,5 +1,5 @@
-// The policy node's training lifecycle as a ROS-free state machine (idle, training, paused, evaluating, done,
-// error; waiting_for_sim and deploying are reserved for the ROS env and deploy mode). The node's services only
+// The policy node's training lifecycle as a ROS-free state machine (idle, training, waiting_for_sim, paused,
+// evaluating, done, error; deploying is the node's deploy mode). The node's services only
 // convert messages and call these methods; its timer calls stepFor() so training advances in short slices and
 // a single-threaded spinner stays responsive. Every call that does not fit the state is refused with the reason
 // and changes nothing. Unit-tested without a master (test/ros/policy_controller_test.cpp).
@@ -19,7 +19,7 @@ namespace snake_rl::ros
 enum class PolicyState
 {
   Idle,           // no run
-  WaitingForSim,  // the ROS env lost its sim (reserved)
+  WaitingForSim,  // a training env is unavailable (the ROS env lost its sim): stepFor() keeps trying
   Training,       // stepFor() advances the run
   Paused,         // the run exists, stepFor() does nothing
   Evaluating,     // inside evaluate()
@@ -42,8 +42,12 @@ struct ControlResult
 struct ControllerOptions
 {
   std::string run_dir_root;       // runs go to run_dir_root/<run_id>
-  std::string env = "inprocess";  // inprocess (the core swimmer in this process) | ros (not yet)
-  std::string task = "swimmer";   // the core env the inprocess path builds (an env name or a URDF path)
+  std::string env = "inprocess";  // inprocess (the core env in this process) | ros (env_factory's, e.g. swimmer_sim)
+  std::string task = "swimmer";   // the core env (an env name or a URDF path); with ros the evaluation env, and
+                                  // the model the sims must run
+  int num_envs = 0;               // training envs (trainer.num_envs); 0: the config's
+  /// env "ros": builds training env i (the node connects RosSwimmerEnv to the i-th sim). Keeps this class ROS-free.
+  std::function<env::EnvPtr(const train::RunConfig& config, int index)> env_factory;
   std::string algorithm = "ppo";  // used when a start request leaves it empty
   std::string config_path;        // YAML file; empty: config/<algorithm>_<task>.yaml if it exists
   uint64_t total_steps = 0;       // used when a start request gives 0; 0 too: the config's
@@ -110,9 +114,17 @@ public:
   /// training, paused or done: `episodes` (0: the config's eval_episodes) on the separate evaluation env;
   /// training is paused meanwhile and resumes after.
   ControlResult evaluate(int episodes, bool deterministic, train::EvalResult* result = nullptr);
-  /// training only: up to `max_steps` env steps or `max_seconds` of wall time, whichever comes first. When the
-  /// budget is spent it runs the final evaluation, writes checkpoints/final.ckpt and goes to done.
+  /// training or waiting_for_sim: up to `max_steps` trainer steps or `max_seconds` of wall time, whichever comes
+  /// first. When the budget is spent it runs the final evaluation, writes checkpoints/final.ckpt and goes to done.
+  /// A training env that is unavailable (EnvUnavailable: its episode is dropped) moves to waiting_for_sim, and the
+  /// next call tries again; the first step that works moves back to training.
   ControlResult stepFor(uint64_t max_steps, double max_seconds);
+
+  /// Sets ControllerOptions::env_factory after construction (the node's factory refers to the node).
+  void setEnvFactory(std::function<env::EnvPtr(const train::RunConfig&, int)> factory)
+  {
+    options_.env_factory = std::move(factory);
+  }
 
   PolicyStatus status() const;
   PolicyState state() const { return state_; }
@@ -140,6 +152,7 @@ private:
   std::string run_dir_;
   std::string algorithm_;
   std::string error_;
+  std::string waiting_reason_;  // why the last step found an env unavailable
   RunSummary summary_;
   double last_return_ = 0.0;
   Clock::time_point run_start_;

@@ -8,6 +8,7 @@
 #include <sensor_msgs/JointState.h>
 #include <std_srvs/Trigger.h>
 
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,7 +37,10 @@ struct PolicyNodeConfig
   bool autostart = false;
   bool exit_when_done = false;     // shut the node down once the run is done (with required="true": the launch)
   double slice = 0.05;             // s of training per timer callback: the longest a service call waits
-  std::string sim_ns = "swimmer";  // deploy: the robot namespace of swimmer_sim's topics
+  std::string sim_ns = "swimmer";  // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
+                                   // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
+  double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
+  double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost
 };
 
 class PolicyNode
@@ -73,8 +77,16 @@ private:
   /// Logs a lifecycle call's outcome (info on success, warn on refusal).
   void logResult(const std::string& what, const ControlResult& result) const;
 
+  /// env ros: training env `index` as a RosSwimmerEnv on its sim, checked against the run's physics.
+  env::EnvPtr makeRosEnv(const train::RunConfig& config, int index);
+  /// Lets a blocked sim wait (connect, step, reset) run for `seconds` from now before it gives up.
+  void allowSimWait(double seconds);
+
   ::ros::NodeHandle pnh_;
   PolicyNodeConfig config_;
+  // env ros: a blocked sim wait gives up (SimUnavailable) after this steady-clock time, so a lost sim costs
+  // one slice of the single-threaded spinner, not the node's responsiveness.
+  std::atomic<int64_t> sim_wait_deadline_ns_{0};
   PolicyController controller_;
   ::ros::Publisher status_pub_;
   ::ros::Publisher episode_pub_;

@@ -13,7 +13,9 @@
 #include <vector>
 
 #include "snake_rl/GetInfo.h"
+#include "snake_rl/LoadState.h"
 #include "snake_rl/Reset.h"
+#include "snake_rl/SaveState.h"
 #include "snake_rl/SetFluid.h"
 #include "snake_rl/Step.h"
 #include "snake_rl/StepInfo.h"
@@ -49,6 +51,8 @@ private:
   bool getInfoService(snake_rl::GetInfo::Request& req, snake_rl::GetInfo::Response& res);
   bool setFluidService(snake_rl::SetFluid::Request& req, snake_rl::SetFluid::Response& res);
   bool setPausedService(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res);
+  bool saveStateService(snake_rl::SaveState::Request& req, snake_rl::SaveState::Response& res);
+  bool loadStateService(snake_rl::LoadState::Request& req, snake_rl::LoadState::Response& res);
 
   /// Publishes the current state (joint_states, odom, tf, /clock) and its StepInfo; returns the messages so a
   /// service reply carries exactly what was published. `outcome` is null for a reset.

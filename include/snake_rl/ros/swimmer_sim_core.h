@@ -127,6 +127,13 @@ public:
   /// Throws InvalidArgument unless both are finite and >= 0; nothing changes then.
   void setFluid(double viscosity, double density);
 
+  /// The swimmer's state (env::Swimmer::saveState: physics, step counter, RNG) as bytes, for ~save_state.
+  std::string saveState() const;
+  /// Puts the swimmer into a state saveState returned; counts as a new episode (episode and clock advance as
+  /// for reset, the step counter and the RNG are the saved ones). Throws SerializationError for a state of
+  /// another model or a corrupt one; nothing changes then.
+  void loadState(const std::string& bytes);
+
   void setPaused(bool paused) { paused_ = paused; }
   bool paused() const { return paused_; }
 

@@ -1,0 +1,223 @@
+// rostest (ros_training.test): PPO trained by snake_policy through two swimmer_sim nodes (~env ros,
+// ~num_envs 2). The run must (1) improve the return, (2) give exactly the episodes of the same run with
+// in-process envs (the sims run the same core code, and the doubles travel unrounded), and (3) survive a sim
+// killed mid-training: the learner goes to waiting_for_sim, roslaunch respawns the sim, the broken episode is
+// dropped and the run finishes with only whole episodes logged.
+#include <gtest/gtest.h>
+#include <ros/network.h>
+#include <ros/ros.h>
+#include <xmlrpcpp/XmlRpcClient.h>
+
+#include <signal.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "snake_rl/GetStatus.h"
+#include "snake_rl/StartTraining.h"
+#include "snake_rl/train/session.h"
+
+namespace fs = std::filesystem;
+
+namespace
+{
+// Small and quick, with 250-step episodes as the sims in ros_training.test run them.
+const char* const kConfig =
+    "trainer: {eval_every: 0, eval_episodes: 4}\n"
+    "env_options: {max_episode_steps: 250}\n"
+    "agent: {n_steps: 1000, minibatch_size: 100, n_epochs: 5, actor_hidden_sizes: [32, 32], "
+    "critic_hidden_sizes: [32, 32]}\n";
+
+struct Row
+{
+  std::string text;  // without wall_s
+  uint64_t length = 0;
+  double episode_return = 0.0;
+};
+
+std::vector<Row> episodes(const std::string& csv)
+{
+  std::ifstream in(csv);
+  std::vector<Row> rows;
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line))
+  {
+    Row r;
+    r.text = line.substr(0, line.rfind(','));
+    std::stringstream ss(line);
+    std::string field;
+    std::getline(ss, field, ',');  // episode
+    std::getline(ss, field, ',');  // step
+    std::getline(ss, field, ',');
+    r.episode_return = std::stod(field);
+    std::getline(ss, field, ',');
+    r.length = std::stoull(field);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+/// The final evaluation's mean: the last row of evaluations.csv.
+double finalEvaluation(const std::string& csv)
+{
+  std::ifstream in(csv);
+  std::string line, last;
+  while (std::getline(in, line))
+    last = line;
+  std::stringstream ss(last);
+  std::string step, mean;
+  std::getline(ss, step, ',');
+  std::getline(ss, mean, ',');
+  return std::stod(mean);
+}
+
+snake_rl::TrainingStatus status()
+{
+  snake_rl::GetStatus srv;
+  EXPECT_TRUE(ros::service::call("/snake_policy/get_status", srv));
+  return srv.response.status;
+}
+
+std::string start(uint64_t steps, int64_t seed)
+{
+  snake_rl::StartTraining srv;
+  srv.request.algorithm = "ppo";
+  srv.request.config = kConfig;
+  srv.request.total_steps = steps;
+  srv.request.seed = seed;
+  EXPECT_TRUE(ros::service::call("/snake_policy/start", srv));
+  EXPECT_TRUE(srv.response.success) << srv.response.message;
+  return srv.response.run_dir;
+}
+
+/// Polls get_status until `done`; records every state seen.
+bool waitUntilDone(double timeout, std::vector<std::string>* seen = nullptr)
+{
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+  while (ros::WallTime::now() < end)
+  {
+    const std::string s = status().state;
+    if (seen && (seen->empty() || seen->back() != s))
+      seen->push_back(s);
+    if (s == "done")
+      return true;
+    if (s == "error")
+      return false;
+    ros::WallDuration(0.05).sleep();
+  }
+  return false;
+}
+
+int nodePid(const std::string& node)
+{
+  XmlRpc::XmlRpcValue args, result, payload;
+  args[0] = ros::this_node::getName();
+  args[1] = node;
+  if (!ros::master::execute("lookupNode", args, result, payload, false))
+    return -1;
+  std::string host;
+  uint32_t port = 0;
+  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port))
+    return -1;
+  XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
+  XmlRpc::XmlRpcValue pid_args, pid_result;
+  pid_args[0] = ros::this_node::getName();
+  if (!client.execute("getPid", pid_args, pid_result) || pid_result.getType() != XmlRpc::XmlRpcValue::TypeArray ||
+      static_cast<int>(pid_result[0]) != 1)
+    return -1;
+  return static_cast<int>(pid_result[2]);
+}
+
+class RosTrainingTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    for (const char* s : {"/snake_policy/start", "/snake_policy/get_status", "/swimmer_0/swimmer_sim/get_info",
+                          "/swimmer_1/swimmer_sim/get_info"})
+      ASSERT_TRUE(ros::service::waitForService(s, ros::Duration(60.0))) << s;
+  }
+};
+}  // namespace
+
+TEST_F(RosTrainingTest, TrainsThroughTwoSimsExactlyAsInProcessAndImproves)
+{
+  const uint64_t steps = 30000;
+  const std::string run_dir = start(steps, 3);
+  ASSERT_TRUE(waitUntilDone(200.0)) << "state " << status().state;
+  const auto ros_rows = episodes(run_dir + "/episodes.csv");
+  ASSERT_EQ(ros_rows.size(), steps / 250);
+
+  // The same run with in-process envs.
+  const std::string out = (fs::temp_directory_path() / ("snake_rl_ros_training_inproc_" + std::to_string(getpid()))).string();
+  fs::remove_all(out);
+  {
+    snake_rl::train::SessionOptions o;
+    o.algorithm = "ppo";
+    o.env = "swimmer";
+    o.config_text = kConfig;
+    o.overrides = {"trainer.num_envs=2"};
+    o.total_steps = steps;
+    o.seed = 3;
+    o.out = out;
+    snake_rl::train::Session s(o);
+    s.trainer().run();
+    s.finish();
+  }
+  const auto local_rows = episodes(out + "/episodes.csv");
+  ASSERT_EQ(local_rows.size(), ros_rows.size());
+  for (size_t k = 0; k < ros_rows.size(); ++k)
+    ASSERT_EQ(ros_rows[k].text, local_rows[k].text) << "episode " << k + 1;
+  EXPECT_EQ(finalEvaluation(run_dir + "/evaluations.csv"), finalEvaluation(out + "/evaluations.csv"));
+
+  // Learning: the first episodes swim nowhere (~0 to 5 in 250 steps); the trained policy clearly forward.
+  double first = 0.0;
+  for (size_t k = 0; k < 8; ++k)
+    first += ros_rows[k].episode_return / 8.0;
+  const double final_eval = finalEvaluation(run_dir + "/evaluations.csv");
+  EXPECT_GT(final_eval, first + 10.0) << "first episodes " << first << ", final evaluation " << final_eval;
+  fs::remove_all(out);
+}
+
+TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
+{
+  const uint64_t steps = 30000;
+  const std::string run_dir = start(steps, 4);
+  // Kill swimmer_1's sim (SIGKILL: a crash) a third into the run, mid-episode.
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(120.0);
+  while (status().step < 10100 && ros::WallTime::now() < end)
+    ros::WallDuration(0.01).sleep();
+  ASSERT_LT(status().step, steps) << "the run ended before the sim could be killed";
+  const int pid = nodePid("/swimmer_1/swimmer_sim");
+  ASSERT_GT(pid, 0);
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+
+  std::vector<std::string> seen;
+  ASSERT_TRUE(waitUntilDone(200.0, &seen)) << "state " << status().state;
+  EXPECT_NE(std::find(seen.begin(), seen.end(), "waiting_for_sim"), seen.end())
+      << "the learner never reported waiting_for_sim";
+  const int respawned = nodePid("/swimmer_1/swimmer_sim");
+  EXPECT_GT(respawned, 0);
+  EXPECT_NE(respawned, pid);
+
+  const snake_rl::TrainingStatus s = status();
+  EXPECT_GE(s.step, steps);
+  const auto rows = episodes(run_dir + "/episodes.csv");
+  for (const auto& r : rows)
+    EXPECT_EQ(r.length, 250u) << "a broken episode was logged: " << r.text;
+  // The broken episode is missing: fewer whole episodes than steps / 250.
+  EXPECT_LT(rows.size(), steps / 250);
+  EXPECT_GE(rows.size(), steps / 250 - 2);
+}
+
+int main(int argc, char** argv)
+{
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "ros_training_test");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}
