@@ -91,6 +91,7 @@ endif()
 if(EXISTS ${PROJECT_SOURCE_DIR}/src/train/agent_factory.cpp)
   snake_rl_tool(train src/tools/train.cpp snake_rl_train)
   snake_rl_tool(evaluate src/tools/evaluate.cpp snake_rl_train)
+  snake_rl_tool(rollout src/tools/rollout.cpp snake_rl_train)
 endif()
 
 # ---- benchmarks (not tests) ----
@@ -103,11 +104,17 @@ if(SNAKE_RL_BUILD_BENCHMARKS)
   endif()
   # The libtorch comparison only where Debian's libtorch-dev is installed (scripts/run_benchmarks.sh installs
   # it); the build and the tests never need it. Its TorchConfig.cmake is in /usr/lib/<arch>/cmake/Torch/.
+  # Not part of `all` (and not installed): libtorch's headers take minutes to compile, which a build for the
+  # tests should not pay because libtorch happens to be on the machine. `--target nn_vs_libtorch` builds it.
   if(EXISTS ${PROJECT_SOURCE_DIR}/bench/nn_vs_libtorch.cpp)
     find_package(Torch CONFIG QUIET)
     if(Torch_FOUND)
-      snake_rl_tool(nn_vs_libtorch bench/nn_vs_libtorch.cpp snake_rl_nn ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
-      message(STATUS "snake_rl: nn_vs_libtorch benchmark enabled (libtorch ${Torch_VERSION})")
+      add_executable(nn_vs_libtorch EXCLUDE_FROM_ALL bench/nn_vs_libtorch.cpp)
+      target_compile_options(nn_vs_libtorch PRIVATE ${SNAKE_RL_WARNINGS})
+      target_link_libraries(nn_vs_libtorch PRIVATE snake_rl_nn ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
+      set_target_properties(nn_vs_libtorch PROPERTIES
+        RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+      message(STATUS "snake_rl: nn_vs_libtorch benchmark available (libtorch ${Torch_VERSION}): --target nn_vs_libtorch")
     else()
       message(STATUS "snake_rl: libtorch not found (apt-get install libtorch-dev): no nn_vs_libtorch benchmark")
     endif()

@@ -6,6 +6,8 @@ trainer:
   total_steps: 1000000
   eval_every: 50000
   eval_episodes: 10
+  num_envs: 2            # two swimmers stepped together on two threads: both cores, the same numbers on one
+  threads: 0             # one per env, up to the cores (results do not depend on it)
 env_options: {}
 agent:
   actor_hidden_sizes: [64, 64]
@@ -13,7 +15,7 @@ agent:
   activation: tanh
   init: orthogonal
   log_std_init: 0.0
-  n_steps: 2048
+  n_steps: 2048          # the rollout over both envs: 1024 steps each
   rollout_episodes: 0
   lr_actor: 0.0003
   lr_critic: 0.0003

@@ -31,13 +31,18 @@ double trainAndEvaluate(const train::RunConfig& run, uint64_t steps, int episode
 {
   PpoConfig config;
   train::readFields(run.agent, config, "agent");
-  env::EnvPtr env = train::makeEnv(run, seed);
-  env::EnvPtr eval_env = train::makeEnv(run, seed + 1);
-  auto agent = std::make_unique<PpoAgent>(config, env->observationSpace(), env->actionSpace(), seed);
-  train::TrainerConfig tc;
+  // The config's parallel envs and threads, as `train` runs it.
+  train::TrainerConfig tc = run.trainer;
   tc.total_steps = steps;
+  tc.total_episodes = 0;
   tc.eval_every = 0;
-  train::Trainer trainer(std::move(env), std::move(eval_env), std::move(agent), tc, seed, 1000);
+  std::vector<env::EnvPtr> envs;
+  for (int i = 0; i < tc.num_envs; ++i)
+    envs.push_back(train::makeEnv(run, seed + static_cast<uint64_t>(i)));
+  std::vector<env::EnvPtr> eval_envs;
+  eval_envs.push_back(train::makeEnv(run, seed + 1000));
+  auto agent = std::make_unique<PpoAgent>(config, envs[0]->observationSpace(), envs[0]->actionSpace(), seed);
+  train::Trainer trainer(std::move(envs), std::move(eval_envs), std::move(agent), tc, seed, 1000);
   trainer.run();
   EXPECT_EQ(trainer.agent().stepsObserved(), steps);
   return trainer.evaluate(episodes, true).mean_return;
@@ -73,7 +78,8 @@ TEST(PpoLearning, SwimmerBeatsTheRandomPolicyClearly)
   const train::RunConfig run = shippedConfig("ppo_swimmer.yaml");
   const double random_return = randomPolicyReturn(run, 5);
   EXPECT_LT(random_return, 20.0);
-  // 100k steps of config/ppo_swimmer.yaml on seeds 1..5: 202, 214, 297, 227, 231 (5 deterministic episodes);
+  // 100k steps of config/ppo_swimmer.yaml (two envs) on seeds 1..5: 268, 275, 314, 218, 171 (5 deterministic
+  // episodes; with one env they were 202, 214, 297, 227, 231);
   // the random policy scores about 0 to 15, the gait PPO with lambda 0.95 settles in about 150.
   const double learned = trainAndEvaluate(run, 100000, 5, 1);
   RecordProperty("random_return", std::to_string(random_return));

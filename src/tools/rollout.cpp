@@ -1,0 +1,132 @@
+// `rollout`: one deterministic episode of a checkpoint's policy on its swimmer, written step by step as CSV
+// (time, head pose, joint angles, actions, reward), for gait pictures (scripts/plot_gait.py).
+//
+//   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E]
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <string>
+
+#include "cli_args.h"
+#include "snake_rl/common/error.h"
+#include "snake_rl/env/swimmer.h"
+#include "snake_rl/env/wrapper.h"
+#include "snake_rl/train/config.h"
+#include "snake_rl/train/session.h"
+
+namespace
+{
+const char* const kUsage =
+    "usage: rollout --checkpoint FILE --out CSV [--seed S] [--env ENV]\n"
+    "One deterministic episode (seed S, default 0) of the checkpoint's policy on its swimmer (or ENV, a swimmer\n"
+    "or URDF of the same dimensions); columns: step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward.\n";
+
+using snake_rl::tools::parseCount;
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  std::string checkpoint;
+  std::string out;
+  std::string env_name;
+  uint64_t seed = 0;
+  try
+  {
+    for (int i = 1; i < argc; ++i)
+    {
+      const std::string a = argv[i];
+      auto value = [&]() -> std::string
+      {
+        if (i + 1 >= argc)
+          throw snake_rl::InvalidArgument(a + " needs a value");
+        return argv[++i];
+      };
+      if (a == "--help" || a == "-h")
+      {
+        std::cout << kUsage;
+        return 0;
+      }
+      else if (a == "--checkpoint")
+        checkpoint = value();
+      else if (a == "--out")
+        out = value();
+      else if (a == "--seed")
+        seed = parseCount(a, value());
+      else if (a == "--env")
+        env_name = value();
+      else
+        throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
+    }
+    if (checkpoint.empty() || out.empty())
+      throw snake_rl::InvalidArgument("--checkpoint and --out are required");
+  }
+  catch (const snake_rl::Error& e)
+  {
+    std::cerr << "rollout: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+  try
+  {
+    using namespace snake_rl;
+    train::RunSpec spec;
+    auto trainer = train::loadTrainerForEvaluation(checkpoint, env_name, seed, &spec);
+    train::RunConfig config = train::parseRunConfig(train::parseYaml(spec.config_yaml, checkpoint), checkpoint);
+    if (!env_name.empty())
+      config.env = env_name;
+    env::EnvPtr e = train::makeEnv(config, seed);
+    env::Env* inner = e.get();
+    if (auto* w = dynamic_cast<env::Wrapper*>(inner))
+      inner = &w->unwrapped();
+    const auto* swimmer = dynamic_cast<const env::Swimmer*>(inner);
+    if (!swimmer)
+      throw InvalidArgument("rollout draws swimmers; the checkpoint's env is '" + config.env + "'");
+    rl::Agent& agent = trainer->agent();
+
+    std::ofstream csv(out);
+    if (!csv)
+      throw IoError("cannot write '" + out + "'");
+    const int n = swimmer->numJoints();
+    csv << "step,t,x,y,yaw";
+    for (int j = 0; j < n; ++j)
+      csv << ",q_" << j + 1;
+    for (int j = 0; j < n; ++j)
+      csv << ",a_" << j + 1;
+    csv << ",reward\n" << std::setprecision(10);
+    Eigen::VectorXd obs = e->reset(seed);
+    agent.evaluationEpisodeStart();
+    double total = 0.0;
+    const auto row = [&](int k, const Eigen::VectorXd& action, double reward)
+    {
+      const Eigen::Vector3d pose = swimmer->basePose();
+      const Eigen::VectorXd q = swimmer->jointPositions();
+      csv << k << "," << k * swimmer->controlPeriod() << "," << pose[0] << "," << pose[1] << "," << pose[2];
+      for (int j = 0; j < n; ++j)
+        csv << "," << q[j];
+      for (int j = 0; j < n; ++j)
+        csv << "," << (action.size() == n ? action[j] : 0.0);
+      csv << "," << reward << "\n";
+    };
+    row(0, Eigen::VectorXd(), 0.0);
+    for (int k = 1;; ++k)
+    {
+      const Eigen::VectorXd action = agent.act(obs, false);
+      const env::StepResult r = e->step(action);
+      total += r.reward;
+      obs = r.observation;
+      row(k, action, r.reward);
+      if (r.terminated || r.truncated)
+        break;
+    }
+    if (!csv)
+      throw IoError("writing '" + out + "' failed");
+    std::cout << "return: " << total << "\n"
+              << "head_x: " << swimmer->basePose()[0] << "\n"
+              << "trajectory: " << out << "\n";
+    return 0;
+  }
+  catch (const snake_rl::Error& e)
+  {
+    std::cerr << "rollout: error: " << e.what() << "\n";
+    return 1;
+  }
+}
