@@ -58,10 +58,16 @@ RunConfig resolveConfig(const SessionOptions& o, const RunSpec* resumed)
     applyOverride(root, s);
   for (const auto* key : {"algorithm", "env"})
   {
-    const std::string& cli = std::string(key) == "algorithm" ? o.algorithm : o.env;
+    const bool is_env = std::string(key) == "env";
+    const std::string& cli = is_env ? o.env : o.algorithm;
     if (cli.empty())
       continue;
-    if (root[key] && root[key].IsScalar() && root[key].Scalar() != cli)
+    // A swimmer config drives any snake URDF: the default config of a URDF env is the swimmer's, and an
+    // explicit swimmer config may be pointed at a URDF too.
+    const bool urdf_on_swimmer_config = is_env && root[key] && root[key].IsScalar() &&
+                                        root[key].Scalar() == "swimmer" && cli != "swimmer" &&
+                                        cli.size() > 5 && cli.compare(cli.size() - 5, 5, ".urdf") == 0;
+    if (root[key] && root[key].IsScalar() && root[key].Scalar() != cli && !urdf_on_swimmer_config)
       throw ConfigError(source + ": " + key + " is '" + root[key].Scalar() + "' but '" + cli + "' was asked for");
     root[key] = cli;
   }

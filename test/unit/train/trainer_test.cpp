@@ -250,3 +250,23 @@ TEST(Session, RefusesAnExistingOutputAndBadOptions)
   fs::remove_all(out + "_x");
   fs::remove_all(out + "_y");
 }
+
+TEST(Session, ASnakeUrdfRunsOnTheSwimmerConfigAndOtherMismatchesAreRefused)
+{
+  const std::string out = tempDir("urdf_env");
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/snake5.urdf";
+  o.total_steps = 10;
+  o.out = out;
+  {
+    Session s(o);  // config/ppo_swimmer.yaml says env: swimmer
+    EXPECT_EQ(s.spec().env, o.env);
+    EXPECT_EQ(s.spec().action_dim, 4);  // five links, four joints
+  }
+  fs::remove_all(out);
+  o.env = "pendulum";
+  o.config_path = std::string(SNAKE_RL_SOURCE_DIR) + "/config/ppo_swimmer.yaml";
+  EXPECT_THROW(Session{o}, ConfigError);
+  fs::remove_all(out);
+}
