@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs what is missing (the package's Debian packages plus libtorch-dev and libopenblas0-pthread, which
 # only the libtorch comparison needs: the build, the tests and CI never do), builds the benchmarks in the
-# standard build dir and runs them: env_throughput, train_throughput, nn_vs_libtorch (docs/BENCHMARKS.md says
-# what each measures). Exits non-zero if a benchmark fails to run or nn_vs_libtorch finds the two networks
-# disagree; a figure below its target is reported, not an error.
+# standard build dir and runs them: env_throughput, train_throughput, ros_lockstep (which starts its own
+# rosmaster on a free port and its own swimmer_sim processes: no roscore needed), nn_vs_libtorch
+# (docs/BENCHMARKS.md says what each measures). Exits non-zero if a benchmark fails to run or nn_vs_libtorch
+# finds the two networks disagree; a figure below its target is reported, not an error.
 #
 #   SNAKE_RL_TRAIN_STEPS=N   env steps per train_throughput measurement (default: the program's, 204800)
 set -euo pipefail
@@ -11,7 +12,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 # Debian's libtorch calls whatever libblas.so.3 is active; libopenblas0-pthread makes that OpenBLAS.
 snake_rl_install_deps libtorch-dev libopenblas0-pthread
-snake_rl_build --target env_throughput train_throughput nn_vs_libtorch
+snake_rl_build --target env_throughput train_throughput ros_lockstep swimmer_sim nn_vs_libtorch
 
 bin="$SNAKE_RL_BUILD/devel/lib/snake_rl"
 blas="$(readlink -f /etc/alternatives/libblas.so.3-x86_64-linux-gnu 2>/dev/null || echo unknown)"
@@ -37,6 +38,7 @@ if [ -n "${SNAKE_RL_TRAIN_STEPS:-}" ]; then
 else
   run train_throughput
 fi
+run ros_lockstep
 # OpenBLAS picks its kernels from the CPU id unless OPENBLAS_CORETYPE says otherwise; an inherited override
 # (Haswell's AVX2 kernels on an AVX-512 core, say) would handicap libtorch, so libtorch gets the detected ones.
 if [ -n "${OPENBLAS_CORETYPE:-}" ]; then
