@@ -4,9 +4,7 @@
 // killed mid-training: the learner goes to waiting_for_sim, roslaunch respawns the sim, the broken episode is
 // dropped and the run finishes with only whole episodes logged.
 #include <gtest/gtest.h>
-#include <ros/network.h>
 #include <ros/ros.h>
-#include <xmlrpcpp/XmlRpcClient.h>
 
 #include <signal.h>
 
@@ -18,6 +16,7 @@
 
 #include "snake_rl/GetStatus.h"
 #include "snake_rl/StartTraining.h"
+#include "node_pid.h"
 #include "snake_rl/train/session.h"
 
 namespace fs = std::filesystem;
@@ -112,26 +111,6 @@ bool waitUntilDone(double timeout, std::vector<std::string>* seen = nullptr)
   return false;
 }
 
-int nodePid(const std::string& node)
-{
-  XmlRpc::XmlRpcValue args, result, payload;
-  args[0] = ros::this_node::getName();
-  args[1] = node;
-  if (!ros::master::execute("lookupNode", args, result, payload, false))
-    return -1;
-  std::string host;
-  uint32_t port = 0;
-  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port))
-    return -1;
-  XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
-  XmlRpc::XmlRpcValue pid_args, pid_result;
-  pid_args[0] = ros::this_node::getName();
-  if (!client.execute("getPid", pid_args, pid_result) || pid_result.getType() != XmlRpc::XmlRpcValue::TypeArray ||
-      static_cast<int>(pid_result[0]) != 1)
-    return -1;
-  return static_cast<int>(pid_result[2]);
-}
-
 class RosTrainingTest : public ::testing::Test
 {
 protected:
@@ -192,7 +171,7 @@ TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
   while (status().step < 10100 && ros::WallTime::now() < end)
     ros::WallDuration(0.01).sleep();
   ASSERT_LT(status().step, steps) << "the run ended before the sim could be killed";
-  const int pid = nodePid("/swimmer_1/swimmer_sim");
+  const int pid = snake_rl_test::nodePid("/swimmer_1/swimmer_sim");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(kill(pid, SIGKILL), 0);
 
@@ -200,7 +179,7 @@ TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
   ASSERT_TRUE(waitUntilDone(200.0, &seen)) << "state " << status().state;
   EXPECT_NE(std::find(seen.begin(), seen.end(), "waiting_for_sim"), seen.end())
       << "the learner never reported waiting_for_sim";
-  const int respawned = nodePid("/swimmer_1/swimmer_sim");
+  const int respawned = snake_rl_test::nodePid("/swimmer_1/swimmer_sim");
   EXPECT_GT(respawned, 0);
   EXPECT_NE(respawned, pid);
 

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "node_pid.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
 
@@ -51,22 +52,7 @@ bool same(const Eigen::VectorXd& a, const Eigen::VectorXd& b)
 /// The sim's pid as its own XML-RPC server tells it (what rosnode info shows); -1 while no live node answers.
 int simPid()
 {
-  XmlRpc::XmlRpcValue args, result, payload;
-  args[0] = ros::this_node::getName();
-  args[1] = kSimNode;
-  if (!ros::master::execute("lookupNode", args, result, payload, false))
-    return -1;
-  std::string host;
-  uint32_t port = 0;
-  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port))
-    return -1;
-  XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
-  XmlRpc::XmlRpcValue pid_args, pid_result;
-  pid_args[0] = ros::this_node::getName();
-  if (!client.execute("getPid", pid_args, pid_result) || pid_result.getType() != XmlRpc::XmlRpcValue::TypeArray ||
-      static_cast<int>(pid_result[0]) != 1)
-    return -1;
-  return static_cast<int>(pid_result[2]);
+  return snake_rl_test::nodePid(kSimNode);
 }
 
 double simTime()
