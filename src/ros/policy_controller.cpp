@@ -282,7 +282,6 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
     training_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
     trained_steps_ += trainer.state().step - step0;
     state_ = PolicyState::WaitingForSim;
-    waiting_reason_ = e.what();
     return {true, std::string("waiting for the simulator: ") + e.what()};
   }
   catch (const std::exception& e)

@@ -106,7 +106,7 @@ bool Trainer::done() const
 
 void Trainer::stepEnv(size_t i)
 {
-  const Eigen::VectorXd action = actions_.col(static_cast<Eigen::Index>(i));
+  const Eigen::VectorXd action = batch_.actions.col(static_cast<Eigen::Index>(i));
   try
   {
     results_[i] = envs_[i]->step(action);
@@ -139,14 +139,13 @@ bool Trainer::step()
   }
   for (size_t i = 0; i < n; ++i)
     batch_.obs.col(static_cast<Eigen::Index>(i)) = state_.envs[i].obs;
-  actions_ = agent_->actParallel(batch_.obs);
+  batch_.actions = agent_->actParallel(batch_.obs);
   if (pool_ && n > 1)
     pool_->run(n, [this](size_t i) { stepEnv(i); });
   else
     for (size_t i = 0; i < n; ++i)
       stepEnv(i);
 
-  batch_.actions = actions_;
   for (size_t i = 0; i < n; ++i)
   {
     const env::StepResult& r = results_[i];

@@ -152,7 +152,6 @@ private:
   std::string run_dir_;
   std::string algorithm_;
   std::string error_;
-  std::string waiting_reason_;  // why the last step found an env unavailable
   RunSummary summary_;
   double last_return_ = 0.0;
   Clock::time_point run_start_;

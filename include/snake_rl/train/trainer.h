@@ -163,7 +163,6 @@ private:
   // Per-step workspaces.
   rl::ParallelStep batch_;
   std::vector<env::StepResult> results_;
-  Eigen::MatrixXd actions_;
 };
 
 }  // namespace snake_rl::train

@@ -14,19 +14,6 @@ std::string swimmerUrdf()
 {
   return std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/swimmer3.urdf";
 }
-
-double episodeReturn(env::Env& e, rl::WaveAgent& agent, const Eigen::Vector3d& params, uint64_t seed)
-{
-  e.reset(seed);
-  double ret = 0.0;
-  for (uint64_t k = 0;; ++k)
-  {
-    const auto r = e.step(agent.gait(params, k));
-    ret += r.reward;
-    if (r.terminated || r.truncated)
-      return ret;
-  }
-}
 }  // namespace
 
 TEST(WaveAgent, GaitIsTheTravellingWaveClippedToTheActionBounds)
