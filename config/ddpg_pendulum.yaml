@@ -26,6 +26,10 @@ agent:
   critic_weight_decay: 0.0
   max_grad_norm: 0.0
   reward_scale: 1.0
+  twin_critics: false       # TD3's fixes, off: plain DDPG solves the pendulum
+  policy_delay: 1
+  target_noise: 0.0
+  target_noise_clip: 0.5
   buffer_size: 1000000
   learning_starts: 1000
   batch_size: 128

@@ -25,6 +25,10 @@ agent:
   critic_weight_decay: 0.0
   max_grad_norm: 0.0
   reward_scale: 1.0
+  twin_critics: false
+  policy_delay: 1
+  target_noise: 0.0
+  target_noise_clip: 0.5
   buffer_size: 1000000
   learning_starts: 10000
   batch_size: 128

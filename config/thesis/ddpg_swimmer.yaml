@@ -21,6 +21,10 @@ agent:
   critic_weight_decay: 0.0  # assumed: off
   max_grad_norm: 0.0        # assumed: off
   reward_scale: 1.0         # assumed
+  twin_critics: false       # plain DDPG (the thesis)
+  policy_delay: 1
+  target_noise: 0.0
+  target_noise_clip: 0.5
   buffer_size: 1000000      # thesis
   learning_starts: 32       # assumed: one batch
   batch_size: 32            # thesis

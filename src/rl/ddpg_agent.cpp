@@ -1,5 +1,6 @@
 // DDPG: construction and initialization, acting with exploration, the replay-driven update (critic, actor,
-// soft targets), parameter-noise adaptation, and bit-exact (de)serialization.
+// soft targets, and TD3's twin critics, delayed actor and target smoothing as options), parameter-noise
+// adaptation, and bit-exact (de)serialization.
 #include "snake_rl/rl/ddpg_agent.h"
 
 #include <algorithm>
@@ -22,7 +23,7 @@ namespace rl
 namespace
 {
 constexpr char kTag[] = "snake_rl::rl::DdpgAgent";
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: TD3 options (twin critic, smoothing noise stream)
 constexpr double kNormEpsilon = 1e-8;  // added to the running variance before the square root
 
 std::string num(double x)
@@ -75,6 +76,7 @@ enum Stream : uint64_t
   kActionNoiseStream = 2,
   kParamNoiseStream = 3,
   kActStream = 4,
+  kTargetNoiseStream = 5,
 };
 
 nn::MlpConfig actorConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
@@ -157,6 +159,10 @@ void DdpgConfig::validate() const
     bad("batch_size", "must be positive, got " + std::to_string(batch_size));
   if (static_cast<uint64_t>(batch_size) > buffer_size)
     bad("batch_size", std::to_string(batch_size) + " exceeds buffer_size " + std::to_string(buffer_size));
+  if (policy_delay <= 0)
+    bad("policy_delay", "must be positive, got " + std::to_string(policy_delay));
+  checkNonNegative(target_noise, "target_noise");
+  checkNonNegative(target_noise_clip, "target_noise_clip");
   if (train_frequency <= 0)
     bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
   if (gradient_steps <= 0)
@@ -193,17 +199,21 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
     critic_(criticConfig(config_, obs_dim_, act_dim_, activation_)),
     actor_target_(actor_.config()),
     critic_target_(critic_.config()),
+    critic2_(critic_.config()),
+    critic2_target_(critic_.config()),
     perturbed_actor_(actor_.config()),
     adaptive_actor_(actor_.config()),
     actor_adam_(actor_.numParams(), nn::AdamConfig{config_.actor_lr}),
     critic_adam_(critic_.numParams(), nn::AdamConfig{config_.critic_lr}),
+    critic2_adam_(critic_.numParams(), nn::AdamConfig{config_.critic_lr}),
     replay_(static_cast<size_t>(config_.buffer_size), obs_dim_, act_dim_, streamSeed(seed, kReplayStream)),
     action_noise_(makeActionNoise(streamSeed(seed, kActionNoiseStream))),
     param_noise_(streamSeed(seed, kParamNoiseStream),
                  AdaptiveParamNoiseConfig{config_.param_noise_initial_stddev, config_.param_noise_target,
                                           config_.param_noise_adoption}),
     obs_rms_(obs_dim_),
-    rng_(streamSeed(seed, kActStream))
+    rng_(streamSeed(seed, kActStream)),
+    target_rng_(streamSeed(seed, kTargetNoiseStream))
 {
   const Eigen::VectorXd& low = action_space.low;
   const Eigen::VectorXd& high = action_space.high;
@@ -225,6 +235,8 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
   obs_n_.resize(obs_dim_, b);
   next_obs_n_.resize(obs_dim_, b);
   targets_.resize(1, b);
+  next_actions_.resize(act_dim_, b);
+  q_next_.resize(1, b);
   q_grad_.resize(1, b);
   dq_da_.resize(act_dim_, b);
   actions_a_.resize(act_dim_, b);
@@ -249,8 +261,15 @@ void DdpgAgent::buildNetworks(Rng& init_rng)
     net->initialize(init, init_rng);
     initFinalLayer(net->layer(net->numLayers() - 1), config_.final_layer_init, init_rng);
   }
+  // The twin is drawn after both, so plain DDPG's initial weights do not depend on the option.
+  if (config_.twin_critics)
+  {
+    critic2_.initialize(init, init_rng);
+    initFinalLayer(critic2_.layer(critic2_.numLayers() - 1), config_.final_layer_init, init_rng);
+  }
   actor_target_.copyFrom(actor_);
   critic_target_.copyFrom(critic_);
+  critic2_target_.copyFrom(critic2_);
   perturbed_actor_.copyFrom(actor_);
   adaptive_actor_.copyFrom(actor_);
 }
@@ -397,13 +416,52 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
                      std::to_string(batch.rewards.size()) + " rewards, " + std::to_string(batch.terminated.size()) +
                      " terminated flags");
   normalizeInto(batch.next_obs, next_obs_n_);
-  const auto q_next = critic_target_.forward(next_obs_n_, actor_target_.forward(next_obs_n_));  // (1 x B)
+  next_actions_ = actor_target_.forward(next_obs_n_);  // (act_dim x B) in [-1, 1]
+  if (config_.target_noise > 0.0)
+  {
+    // TD3's target policy smoothing: the target values a small neighbourhood of mu'(s'), not one point of a
+    // critic the actor may have learned to exploit.
+    const double clip = config_.target_noise_clip;
+    for (Eigen::Index j = 0; j < b; ++j)
+      for (Eigen::Index i = 0; i < act_dim_; ++i)
+      {
+        const double eps = std::clamp(config_.target_noise * normal(target_rng_), -clip, clip);
+        next_actions_(i, j) = static_cast<float>(std::clamp(static_cast<double>(next_actions_(i, j)) + eps, -1.0, 1.0));
+      }
+  }
+  q_next_ = critic_target_.forward(next_obs_n_, next_actions_);  // (1 x B)
+  if (config_.twin_critics)
+    q_next_ = q_next_.cwiseMin(critic2_target_.forward(next_obs_n_, next_actions_));  // clipped double Q
   targets.resize(1, b);
   const auto scale = static_cast<float>(config_.reward_scale);
   const auto gamma = static_cast<float>(config_.gamma);
   // Truncation still bootstraps: only a terminal state has no future value.
   for (Eigen::Index j = 0; j < b; ++j)
-    targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next(0, j);
+    targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(0, j);
+}
+
+double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q)
+{
+  // MSE to the targets, plus L2 on the weights
+  critic.zeroGrad();
+  const auto q = critic.forward(obs_n_, batch.actions);
+  if (mean_q != nullptr)
+    *mean_q = q.cast<double>().mean();
+  const double loss = nn::mseLoss<float>(q, targets_, q_grad_);
+  critic.backward(q_grad_, nn::Grads::Params);
+  if (config_.critic_weight_decay > 0.0)
+  {
+    const auto wd = static_cast<float>(config_.critic_weight_decay);
+    for (nn::Index k = 0; k < critic.numLayers(); ++k)
+    {
+      nn::Dense<float>& layer = critic.layer(k);
+      layer.weightGrad() += wd * layer.weight();
+    }
+  }
+  if (config_.max_grad_norm > 0.0)
+    nn::clipGradNorm(critic.grads(), static_cast<float>(config_.max_grad_norm));
+  adam.step(critic);
+  return loss;
 }
 
 double DdpgAgent::actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n)
@@ -431,26 +489,14 @@ void DdpgAgent::update(const Batch& batch)
   criticTargets(batch, targets_);
   normalizeInto(batch.obs, obs_n_);
 
-  // critic: MSE to the targets, plus L2 on its weights
-  critic_.zeroGrad();
-  const auto q = critic_.forward(obs_n_, batch.actions);
-  q_values_ = q.cast<double>().mean();
-  q_loss_ = nn::mseLoss<float>(q, targets_, q_grad_);
-  critic_.backward(q_grad_, nn::Grads::Params);
-  if (config_.critic_weight_decay > 0.0)
-  {
-    const auto wd = static_cast<float>(config_.critic_weight_decay);
-    for (nn::Index k = 0; k < critic_.numLayers(); ++k)
-    {
-      nn::Dense<float>& layer = critic_.layer(k);
-      layer.weightGrad() += wd * layer.weight();
-    }
-  }
-  if (config_.max_grad_norm > 0.0)
-    nn::clipGradNorm(critic_.grads(), static_cast<float>(config_.max_grad_norm));
-  critic_adam_.step(critic_);
+  q_loss_ = criticStep(critic_, critic_adam_, batch, &q_values_);
+  if (config_.twin_critics)
+    q2_loss_ = criticStep(critic2_, critic2_adam_, batch, nullptr);
+  ++updates_;
+  if (updates_ % static_cast<uint64_t>(config_.policy_delay) != 0)
+    return;
 
-  // actor: ascend Q(s, mu(s)) through the freshly updated critic
+  // actor: ascend Q_1(s, mu(s)) through the freshly updated critic
   actor_loss_ = actorLossAndGrad(obs_n_);
   if (config_.max_grad_norm > 0.0)
     nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
@@ -459,7 +505,8 @@ void DdpgAgent::update(const Batch& batch)
   const auto tau = static_cast<float>(config_.tau);
   actor_target_.softUpdateFrom(actor_, tau);
   critic_target_.softUpdateFrom(critic_, tau);
-  ++updates_;
+  if (config_.twin_critics)
+    critic2_target_.softUpdateFrom(critic2_, tau);
 }
 
 double DdpgAgent::actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad)
@@ -504,6 +551,8 @@ Metrics DdpgAgent::metrics() const
     m["losses/q_loss"] = q_loss_;
     m["losses/actor_loss"] = actor_loss_;
     m["losses/q_values"] = q_values_;
+    if (config_.twin_critics)
+      m["losses/q2_loss"] = q2_loss_;
   }
   if (use_param_noise_ && (updates_ > 0 || adaptations_ > 0))
   {
@@ -545,6 +594,16 @@ void DdpgAgent::save(BinaryWriter& out, const SaveOptions& options) const
   out.write<double>(actor_loss_);
   out.write<double>(q_values_);
   out.write<double>(param_noise_distance_);
+  // version 2: the twin critic and the smoothing noise
+  out.write<uint8_t>(config_.twin_critics ? 1 : 0);
+  if (config_.twin_critics)
+  {
+    critic2_.save(out);
+    critic2_target_.save(out);
+    critic2_adam_.save(out);
+    out.write<double>(q2_loss_);
+  }
+  out.writeRng(target_rng_);
   // Last: the replay buffer's own load is all-or-nothing, so it can be the final step of ours.
   replay_.save(out, options.include_replay);
 }
@@ -552,7 +611,12 @@ void DdpgAgent::save(BinaryWriter& out, const SaveOptions& options) const
 void DdpgAgent::load(BinaryReader& in)
 {
   in.expectTag(kTag);
-  detail::readVersion(in, "DdpgAgent", kVersion);
+  // Version 1 (before the TD3 options) reads as plain DDPG: no twin critic, no smoothing noise to continue.
+  const auto version = in.read<uint32_t>();
+  if (version != 1 && version != kVersion)
+    in.fail("DdpgAgent format version " + std::to_string(version) + ", expected 1 or " + std::to_string(kVersion));
+  if (version == 1 && (config_.twin_critics || config_.target_noise > 0.0))
+    in.fail("DdpgAgent format version 1 predates twin_critics and target_noise; this agent uses them");
   const std::string algo = in.readString();
   if (algo != algorithm())
     in.fail("checkpoint holds a '" + algo.substr(0, 64) + "' agent, this one is '" + algorithm() + "'");
@@ -595,6 +659,22 @@ void DdpgAgent::load(BinaryReader& in)
   const auto actor_loss = in.read<double>();
   const auto q_values = in.read<double>();
   const auto distance = in.read<double>();
+  nn::Mlp<float> critic2(critic_.config()), critic2_target(critic_.config());
+  nn::Adam<float> critic2_adam = critic2_adam_;
+  double q2_loss = 0.0;
+  Rng target_rng = target_rng_;
+  if (version >= 2)
+  {
+    detail::readExpected<uint8_t>(in, "DdpgAgent twin_critics", config_.twin_critics ? 1 : 0);
+    if (config_.twin_critics)
+    {
+      critic2.load(in);
+      critic2_target.load(in);
+      critic2_adam.load(in);
+      q2_loss = in.read<double>();
+    }
+    in.readRng(target_rng);
+  }
   replay_.load(in);
 
   // commit (nothing below throws)
@@ -606,6 +686,14 @@ void DdpgAgent::load(BinaryReader& in)
   critic_.copyFrom(critic);
   actor_target_.copyFrom(actor_target);
   critic_target_.copyFrom(critic_target);
+  if (config_.twin_critics)
+  {
+    critic2_.copyFrom(critic2);
+    critic2_target_.copyFrom(critic2_target);
+    critic2_adam_ = std::move(critic2_adam);
+    q2_loss_ = q2_loss;
+  }
+  target_rng_ = target_rng;
   perturbed_actor_.copyFrom(perturbed);
   actor_adam_ = std::move(actor_adam);
   critic_adam_ = std::move(critic_adam);

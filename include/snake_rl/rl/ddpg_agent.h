@@ -43,6 +43,11 @@ struct DdpgConfig
   double critic_weight_decay = 0.0;  // L2 penalty on the critic's weights (the paper: 1e-2), 0 for none
   double max_grad_norm = 0.0;        // global gradient-norm clip of each network, 0 for none
   double reward_scale = 1.0;         // rewards are multiplied by this in the critic target
+  // ---- TD3's three fixes (Fujimoto et al. 2018), each off by default (plain DDPG) ----
+  bool twin_critics = false;       // two critics; the target takes the smaller of the two target critics' values
+  int policy_delay = 1;            // critic steps per actor step; the targets move on the actor's steps only
+  double target_noise = 0.0;       // target policy smoothing: Gaussian stddev added to mu'(s') ([-1, 1] units)
+  double target_noise_clip = 0.5;  // the smoothing noise is clipped to +-this before it is added
   // ---- replay and schedule ----
   uint64_t buffer_size = 1000000;   // replay capacity (transitions), allocated up front
   uint64_t learning_starts = 1000;  // no gradient step before this many observed transitions
@@ -79,6 +84,10 @@ struct DdpgConfig
     v("critic_weight_decay", critic_weight_decay, "L2 weight decay of the critic (0: none)");
     v("max_grad_norm", max_grad_norm, "gradient-norm clip per network (0: none)");
     v("reward_scale", reward_scale, "reward multiplier in the critic target");
+    v("twin_critics", twin_critics, "clipped double Q: two critics, the target takes their minimum");
+    v("policy_delay", policy_delay, "critic steps per actor and target step");
+    v("target_noise", target_noise, "stddev of the noise on the target action (0: none)");
+    v("target_noise_clip", target_noise_clip, "clip of the target action noise");
     v("buffer_size", buffer_size, "replay capacity");
     v("learning_starts", learning_starts, "transitions before the first gradient step");
     v("batch_size", batch_size, "minibatch size");
@@ -139,6 +148,9 @@ public:
   const nn::Mlp<float>& critic() const { return critic_; }
   const nn::Mlp<float>& actorTarget() const { return actor_target_; }
   const nn::Mlp<float>& criticTarget() const { return critic_target_; }
+  /// The second critic and its target (twin_critics); untrained copies of the first's shape otherwise.
+  const nn::Mlp<float>& critic2() const { return critic2_; }
+  const nn::Mlp<float>& critic2Target() const { return critic2_target_; }
   const nn::Mlp<float>& perturbedActor() const { return perturbed_actor_; }
   const ReplayBuffer& replay() const { return replay_; }
   /// The OU or Gaussian process; null for param and none.
@@ -149,10 +161,13 @@ public:
   uint64_t updates() const { return updates_; }
 
   // ---- the update's pieces, exposed so tests can check each against hand-made data ----
-  /// One gradient step on `batch` (raw observations, actions in [-1, 1]): critic, actor, then both targets.
+  /// One gradient step on `batch` (raw observations, actions in [-1, 1]): the critic (both with
+  /// twin_critics), then, on every policy_delay-th step, the actor and the soft target updates.
   /// Batch::weights are not used (uniform replay).
   void update(const Batch& batch);
-  /// Critic targets y_j = reward_scale r_j + gamma (1 - terminated_j) Q'(s'_j, mu'(s'_j)) (1 x B).
+  /// Critic targets y_j = reward_scale r_j + gamma (1 - terminated_j) Q'(s'_j, a'_j) (1 x B), where
+  /// a'_j = clip(mu'(s'_j) + clip(eps_j, -c, c), -1, 1) with eps_j ~ N(0, target_noise^2) (a'_j = mu'(s'_j)
+  /// when target_noise is 0), and Q' = min(Q'_1, Q'_2) with twin_critics. Draws the smoothing noise.
   void criticTargets(const Batch& batch, Eigen::MatrixXf& targets);
   /// The actor loss -mean_j Q(s_j, mu(s_j)) on raw observations (obs_dim x B), and (if `grad` is given) its
   /// gradient with respect to the actor's flat parameters, exactly as update() computes it. Parameters and
@@ -173,6 +188,8 @@ private:
   void normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eigen::MatrixXf& out) const;
   void refreshNormalizer();
   double actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n);
+  // One critic's gradient step toward targets_ on obs_n_ and the batch's actions; returns its loss.
+  double criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q);
   std::unique_ptr<ActionNoise> makeActionNoise(uint64_t seed) const;
 
   DdpgConfig config_;
@@ -188,16 +205,20 @@ private:
   nn::Mlp<float> critic_;  // (obs; action at layer 1) -> Q
   nn::Mlp<float> actor_target_;
   nn::Mlp<float> critic_target_;
+  nn::Mlp<float> critic2_;          // twin_critics: the second critic (trained, never acts)
+  nn::Mlp<float> critic2_target_;
   nn::Mlp<float> perturbed_actor_;  // parameter noise: acts while exploring
   nn::Mlp<float> adaptive_actor_;   // parameter noise: scratch copy for measuring the distance (not state)
   nn::Adam<float> actor_adam_;
   nn::Adam<float> critic_adam_;
+  nn::Adam<float> critic2_adam_;
 
   ReplayBuffer replay_;
   std::unique_ptr<ActionNoise> action_noise_;  // ou / gaussian
   AdaptiveParamNoise param_noise_;             // used when noise == param
   RunningMeanStd obs_rms_;
-  Rng rng_;  // random actions of the warm-up phase
+  Rng rng_;         // random actions of the warm-up phase
+  Rng target_rng_;  // target policy smoothing noise
 
   uint64_t steps_observed_ = 0;
   uint64_t updates_ = 0;
@@ -206,6 +227,7 @@ private:
   double q_loss_ = 0.0;
   double actor_loss_ = 0.0;
   double q_values_ = 0.0;
+  double q2_loss_ = 0.0;
   double param_noise_distance_ = 0.0;
 
   // ---- workspaces, sized once and reused (no allocation per step after warm-up) ----
@@ -215,6 +237,8 @@ private:
   Eigen::MatrixXf obs_n_;        // (obs_dim x B)
   Eigen::MatrixXf next_obs_n_;   // (obs_dim x B)
   Eigen::MatrixXf targets_;      // (1 x B)
+  Eigen::MatrixXf next_actions_; // (act_dim x B) the target actions a'
+  Eigen::MatrixXf q_next_;       // (1 x B) the target critics' value of (s', a')
   Eigen::MatrixXf q_grad_;       // (1 x B)
   Eigen::MatrixXf dq_da_;        // (act_dim x B)
   Eigen::MatrixXf actions_a_;    // (act_dim x B) param-noise distance: the actor's actions

@@ -238,6 +238,125 @@ TEST(DdpgAgent, CriticTargetBootstrapsOnTruncationButNotOnTermination)
   EXPECT_NEAR(y(0, 3), 2.0f * 2.0f, 1e-6f);                   // terminated wins
 }
 
+TEST(DdpgAgent, TwinCriticsTargetTakesTheSmallerTargetValue)
+{
+  DdpgConfig c = smoothConfig();
+  c.twin_critics = true;
+  c.gamma = 0.9;
+  DdpgAgent agent(c, box(3, -1, 1), box(1, -2, 2), 8);
+  ASSERT_GT((agent.critic().params() - agent.critic2().params()).norm(), 0.0f) << "the twins start apart";
+
+  const Batch b = randomBatch(3, 1, 32, 5);
+  nn::Mlp<float> actor_target = agent.actorTarget();
+  nn::Mlp<float> q1 = agent.criticTarget();
+  nn::Mlp<float> q2 = agent.critic2Target();
+  const Eigen::MatrixXf a = actor_target.forward(b.next_obs);
+  const Eigen::MatrixXf v1 = q1.forward(b.next_obs, a);
+  const Eigen::MatrixXf v2 = q2.forward(b.next_obs, a);
+  int first_smaller = 0;
+  Eigen::MatrixXf y;
+  agent.criticTargets(b, y);
+  for (int j = 0; j < 32; ++j)
+  {
+    EXPECT_NEAR(y(0, j), b.rewards(j) + 0.9f * std::min(v1(0, j), v2(0, j)), 1e-5f) << j;
+    first_smaller += v1(0, j) < v2(0, j) ? 1 : 0;
+  }
+  // the minimum really switches between the twins on this batch, so both halves of the min were checked
+  EXPECT_GT(first_smaller, 0);
+  EXPECT_LT(first_smaller, 32);
+}
+
+TEST(DdpgAgent, TargetSmoothingNoiseIsClippedAndTheActionStaysInTheBox)
+{
+  DdpgConfig c = smoothConfig();
+  c.gamma = 1.0;  // with zero rewards, y_j = Q'(s', a'_j): the target shows the smoothed action directly
+  c.target_noise = 1e3;  // huge noise: a draw inside +-0.3 has odds 2.4e-4 (and the seed is fixed)
+  c.target_noise_clip = 0.3;
+  DdpgAgent agent(c, box(3, -1, 1), box(1, -2, 2), 8);
+  Batch b = randomBatch(3, 1, 64, 6);
+  b.rewards.setZero();
+  for (int j = 1; j < 64; ++j)
+    b.next_obs.col(j) = b.next_obs.col(0);  // one next state: only the noise differs between columns
+
+  nn::Mlp<float> actor_target = agent.actorTarget();
+  nn::Mlp<float> critic_target = agent.criticTarget();
+  const float mu = actor_target.forward(b.next_obs.col(0))(0, 0);
+  auto q_at = [&](float a) {
+    Eigen::MatrixXf act(1, 1);
+    act(0, 0) = a;
+    return critic_target.forward(b.next_obs.col(0), act)(0, 0);
+  };
+  const float lo = std::max(mu - 0.3f, -1.0f);
+  const float hi = std::min(mu + 0.3f, 1.0f);
+  const float q_lo = q_at(lo);
+  const float q_hi = q_at(hi);
+  ASSERT_GT(std::abs(q_hi - q_lo), 1e-4f) << "the critic must tell the two clipped actions apart";
+
+  Eigen::MatrixXf y;
+  agent.criticTargets(b, y);
+  int at_lo = 0, at_hi = 0;
+  for (int j = 0; j < 64; ++j)
+  {
+    const bool lo_hit = std::abs(y(0, j) - q_lo) < 1e-6f;
+    const bool hi_hit = std::abs(y(0, j) - q_hi) < 1e-6f;
+    EXPECT_TRUE(lo_hit || hi_hit) << "column " << j << ": " << y(0, j) << " is neither clip bound's value";
+    at_lo += lo_hit ? 1 : 0;
+    at_hi += hi_hit ? 1 : 0;
+  }
+  EXPECT_GT(at_lo, 10);  // both signs show up often
+  EXPECT_GT(at_hi, 10);
+
+  // the draws advance: a second call smooths differently, and a fresh agent with the same seed repeats it
+  Eigen::MatrixXf y2;
+  agent.criticTargets(b, y2);
+  EXPECT_GT((y2 - y).norm(), 0.0f);
+  DdpgAgent twin(c, box(3, -1, 1), box(1, -2, 2), 8);
+  Eigen::MatrixXf y_again;
+  twin.criticTargets(b, y_again);
+  EXPECT_EQ(y_again, y);
+}
+
+TEST(DdpgAgent, PolicyDelayMovesTheActorAndTargetsOnlyEveryKthStep)
+{
+  DdpgConfig c = smoothConfig();
+  c.twin_critics = true;
+  c.policy_delay = 3;
+  c.tau = 0.1;
+  DdpgAgent agent(c, box(3, -1, 1), box(1, -2, 2), 4);
+  for (int k = 1; k <= 6; ++k)
+  {
+    const Eigen::VectorXf actor = agent.actor().params();
+    const Eigen::VectorXf critic = agent.critic().params();
+    const Eigen::VectorXf critic2 = agent.critic2().params();
+    const Eigen::VectorXf actor_target = agent.actorTarget().params();
+    const Eigen::VectorXf critic_target = agent.criticTarget().params();
+    const Eigen::VectorXf critic2_target = agent.critic2Target().params();
+    agent.update(randomBatch(3, 1, 16, static_cast<uint64_t>(k)));
+    EXPECT_EQ(agent.updates(), static_cast<uint64_t>(k));
+    EXPECT_GT((agent.critic().params() - critic).norm(), 0.0f) << k;  // both critics learn every step
+    EXPECT_GT((agent.critic2().params() - critic2).norm(), 0.0f) << k;
+    const bool delayed_step = k % 3 == 0;
+    EXPECT_EQ((agent.actor().params() - actor).norm() > 0.0f, delayed_step) << k;
+    EXPECT_EQ((agent.actorTarget().params() - actor_target).norm() > 0.0f, delayed_step) << k;
+    EXPECT_EQ((agent.criticTarget().params() - critic_target).norm() > 0.0f, delayed_step) << k;
+    EXPECT_EQ((agent.critic2Target().params() - critic2_target).norm() > 0.0f, delayed_step) << k;
+    if (delayed_step)
+    {
+      const Eigen::VectorXf expected = 0.1f * agent.critic2().params() + 0.9f * critic2_target;
+      EXPECT_LT((agent.critic2Target().params() - expected).cwiseAbs().maxCoeff(), 1e-6f) << k;
+    }
+  }
+}
+
+TEST(DdpgAgent, Td3OptionsOffLeaveTheSecondCriticUntouched)
+{
+  DdpgAgent plain(smallConfig("none"), box(3, -1, 1), box(1, -2, 2), 4);
+  const Eigen::VectorXf before = plain.critic2().params();
+  plain.update(randomBatch(3, 1, 16, 1));
+  EXPECT_EQ(plain.critic2().params(), before);
+  EXPECT_EQ(plain.metrics().count("losses/q2_loss"), 0u);
+}
+
 TEST(DdpgAgent, CriticStepReducesItsLossOnAFixedBatch)
 {
   DdpgConfig c = smallConfig("none");
@@ -529,6 +648,9 @@ TEST(DdpgConfig, BadValuesNameTheKey)
       {"agent.critic_weight_decay", [](DdpgConfig& c) { c.critic_weight_decay = -1; }},
       {"agent.max_grad_norm", [](DdpgConfig& c) { c.max_grad_norm = -0.5; }},
       {"agent.reward_scale", [](DdpgConfig& c) { c.reward_scale = 0; }},
+      {"agent.policy_delay", [](DdpgConfig& c) { c.policy_delay = 0; }},
+      {"agent.target_noise", [](DdpgConfig& c) { c.target_noise = -0.1; }},
+      {"agent.target_noise_clip", [](DdpgConfig& c) { c.target_noise_clip = std::nan(""); }},
       {"agent.buffer_size", [](DdpgConfig& c) { c.buffer_size = 0; }},
       {"agent.batch_size", [](DdpgConfig& c) { c.batch_size = 0; }},
       {"agent.batch_size", [](DdpgConfig& c) { c.buffer_size = 10; }},

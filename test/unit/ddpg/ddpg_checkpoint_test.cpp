@@ -60,7 +60,12 @@ class DdpgCheckpoint : public ::testing::TestWithParam<std::string>
 
 TEST_P(DdpgCheckpoint, LoadedAgentContinuesBitExactly)
 {
-  DdpgConfig c = smallConfig(GetParam());
+  // "td3": Gaussian noise with all three TD3 options (twin critic, delayed actor, smoothing-noise stream)
+  const bool td3 = GetParam() == "td3";
+  DdpgConfig c = smallConfig(td3 ? "gaussian" : GetParam());
+  c.twin_critics = td3;
+  c.policy_delay = td3 ? 2 : 1;
+  c.target_noise = td3 ? 0.2 : 0.0;
   c.normalize_observations = GetParam() != "none";
   c.max_grad_norm = 1.0;
   c.critic_weight_decay = 1e-3;
@@ -83,12 +88,14 @@ TEST_P(DdpgCheckpoint, LoadedAgentContinuesBitExactly)
   EXPECT_EQ(a.critic().params(), b.critic().params());
   EXPECT_EQ(a.actorTarget().params(), b.actorTarget().params());
   EXPECT_EQ(a.criticTarget().params(), b.criticTarget().params());
+  EXPECT_EQ(a.critic2().params(), b.critic2().params());
+  EXPECT_EQ(a.critic2Target().params(), b.critic2Target().params());
   EXPECT_EQ(a.perturbedActor().params(), b.perturbedActor().params());
   EXPECT_TRUE(bytesOf(a) == bytesOf(b));
   EXPECT_EQ(a.metrics(), b.metrics());
 }
 
-INSTANTIATE_TEST_SUITE_P(Noise, DdpgCheckpoint, ::testing::Values("ou", "gaussian", "param", "none"));
+INSTANTIATE_TEST_SUITE_P(Noise, DdpgCheckpoint, ::testing::Values("ou", "gaussian", "param", "none", "td3"));
 
 TEST(DdpgCheckpointOptions, WithoutReplayTheBufferStartsEmptyAndTheRestIsKept)
 {
@@ -151,6 +158,11 @@ TEST(DdpgCheckpointErrors, MismatchedAgentsAreRejected)
   normalized.normalize_observations = true;
   DdpgAgent f(normalized, pendulumObs(), pendulumAct(), 34);
   expectRejected(f, "normalize_observations");
+
+  DdpgConfig twin = smallConfig("ou");
+  twin.twin_critics = true;
+  DdpgAgent g(twin, pendulumObs(), pendulumAct(), 34);
+  expectRejected(g, "twin_critics");
 }
 
 TEST(DdpgCheckpointErrors, TruncatedOrCorruptDataIsRejectedAndLeavesTheAgentUntouched)

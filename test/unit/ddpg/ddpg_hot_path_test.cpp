@@ -21,10 +21,14 @@ using namespace snake_rl::rl;
 
 TEST(DdpgHotPath, ObserveAndActDoNotAllocateAfterWarmUp)
 {
-  for (const std::string noise : {"ou", "gaussian", "param", "none"})
+  for (const std::string noise : {"ou", "gaussian", "param", "none", "td3"})
   {
     SCOPED_TRACE(noise);
-    DdpgConfig c = test::smallConfig(noise);
+    const bool td3 = noise == "td3";  // Gaussian noise with the twin critic, delayed actor and target smoothing
+    DdpgConfig c = test::smallConfig(td3 ? "gaussian" : noise);
+    c.twin_critics = td3;
+    c.policy_delay = td3 ? 2 : 1;
+    c.target_noise = td3 ? 0.2 : 0.0;
     c.max_grad_norm = 1.0;
     c.critic_weight_decay = 1e-3;
     c.param_noise_reperturb_every = 7;

@@ -142,6 +142,11 @@ INSTANTIATE_TEST_SUITE_P(
              "pendulum",
              {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
               "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=ou", "trainer.num_envs=2"}},
+        Case{"ddpg",
+             "pendulum",
+             {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
+              "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=gaussian",
+              "agent.twin_critics=true", "agent.policy_delay=2", "agent.target_noise=0.2"}},
         Case{"wave", "swimmer", {"agent.population=3", "agent.elites=1", "env_options.max_episode_steps=250"}}),
     [](const ::testing::TestParamInfo<Case>& info)
     { return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index); });
