@@ -1,11 +1,12 @@
 # DDPG on the 3-link swimmer: our tuned defaults (the CLI's default for `--algorithm ddpg --env swimmer`).
 # Keys of `agent` are DdpgConfig's (include/snake_rl/rl/ddpg_agent.h), one for one.
-# Short runs only (500k steps, seeds 1-3, test/unit/ddpg/ddpg_learning_test.cpp with SNAKE_RL_DDPG_CONFIG):
-# evaluations of 347 and 331 at 500k steps on seeds 1 and 2 (the thesis's DDPG settled near 120 after 1500
-# episodes); seed 3 peaked at 278 and fell back to about 0 by 500k: DDPG on the swimmer is not stable, keep
-# the best checkpoint. Other settings (seed 1 / seed 2, best evaluation): gamma 0.9999, tau 0.005: below 100 in
-# 300k steps; gamma 0.9999, tau 0.001: 332 / 67; gamma 0.999, tau 0.005: 332 / 73. Only gamma 0.999 with
-# tau 0.001 found the gait on both.
+# Plain DDPG (gamma 0.999, tau 0.001, the three TD3 keys off) finds the gait but does not keep it: seed 1
+# evaluated 326-348 from 300k to 850k steps, dropped to 30 once and ended at 55 (a 1M run); a global
+# gradient clip of 1.0 never learned (best 48). With TD3's fixes (twin critics, actor and targets every
+# second critic step, target smoothing noise 0.2 clipped at 0.5) the same seed climbs steadily to 348 at 1M
+# with no drop (100-episode evaluation of final.ckpt: 345.8). The 5-seed figures are in docs/RESULTS.md.
+# Only gamma 0.999 with tau 0.001 found the gait on both of seeds 1 and 2 in the plain-DDPG search
+# (gamma 0.9999 / tau 0.005: below 100 in 300k steps).
 algorithm: ddpg
 env: swimmer
 trainer:
@@ -25,9 +26,9 @@ agent:
   critic_weight_decay: 0.0
   max_grad_norm: 0.0
   reward_scale: 1.0
-  twin_critics: false
-  policy_delay: 1
-  target_noise: 0.0
+  twin_critics: true        # TD3: the target takes the smaller of two critics (overestimation)
+  policy_delay: 2           # TD3: the actor and the targets move every second critic step
+  target_noise: 0.2         # TD3: the target action is smoothed (clipped Gaussian, [-1, 1] units)
   target_noise_clip: 0.5
   buffer_size: 1000000
   learning_starts: 10000

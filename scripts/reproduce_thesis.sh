@@ -18,25 +18,32 @@
 #   ppo_std   PPO policy-std modes on the swimmer                        [learned, fixed, uniform, normal]
 #             thesis: thesis/ppo_{,fixed_,uniform_,normal_}swimmer.yaml
 #             ours:   ppo_swimmer.yaml with agent.std_mode=fixed|uniform|normal (learned is its default)
-# Identical runs are shared: the swimmer group's PPO is ppo_std's "learned" (same directory).
+# Beyond the thesis (ours only, not in the default --groups):
+#   ablation  ppo_swimmer.yaml and one change at a time: gamma 0.99, GAE lambda 0.95, no observation
+#             normalization, no reward normalization, 32x32 networks, learning-rate annealing, one env
+#             [default, gamma_0.99, lambda_0.95, no_obs_norm, no_reward_norm, net_32x32, anneal_lr, one_env]
+#   snakes    PPO (ppo_swimmer.yaml) against the open-loop wave (wave_swimmer.yaml) on the 3-link swimmer
+#             and the 5- and 6-link snakes of urdf/ [ppo_swimmer3, wave_swimmer3, ppo_snake5, wave_snake5, ...]
+# Identical runs are shared: the swimmer group's PPO is ppo_std's "learned", ablation's "default" and
+# snakes' "ppo_swimmer3" (same directory).
 # Each run trains for its config's own budget (trainer.total_steps / total_episodes).
 #
 # Layout: OUT/<thesis|ours>/<run id>/seed_<S>/ (train's config.yaml, episodes.csv, evaluations.csv,
-# checkpoints/final.ckpt, plus train.log, command.txt and, for the swimmer groups, eval100.txt: a
+# checkpoints/final.ckpt, plus train.log, command.txt and, for the swimmer and snake groups, eval100.txt: a
 # 100-episode deterministic `evaluate` of the final checkpoint). OUT/manifest.tsv maps groups to runs.
 # Resumable: a run whose checkpoints/final.ckpt exists is skipped; an incomplete one is redone (--force).
 # Afterwards: docs/images/thesis_<group>_<thesis|ours>.png (scripts/plot_progress.py: mean over seeds and a
 # min-max band) and OUT/summary.md (scripts/summarize_runs.py), also printed.
 #
 # Options:
-#   --groups LIST     comma-separated groups (default: all four, in the order above)
+#   --groups LIST     comma-separated groups (default: the thesis's four, cartpole,pendulum,swimmer,ppo_std)
 #   --configs SET     thesis, ours or both (default both)
 #   --seeds LIST      comma-separated seeds (default 1,2,3,4,5)
 #   --out DIR         run root (default runs/thesis, relative to the current directory)
 #   --bin DIR         directory holding `train` and `evaluate` (default $SNAKE_RL_BIN, else the package's
 #                     build/devel/lib/snake_rl)
 #   --config-dir DIR  directory holding the YAMLs and thesis/ (default the package's config/)
-#   --jobs N          runs in parallel (default 1)
+#   --jobs N          runs in parallel (default 1); with N > 1 each run gets trainer.threads=1
 #   --eval100         (default) after training, a 100-episode `evaluate` of each swimmer run's final.ckpt
 #   --no-eval100      skip the 100-episode evaluation of the swimmer groups' final checkpoints
 #   --plot-only       no training: only draw the curves and write the summary from what is on disk
@@ -88,7 +95,7 @@ esac
 IFS=',' read -r -a GROUPS_LIST <<<"$GROUPS_ARG"
 IFS=',' read -r -a SEEDS <<<"$SEEDS_ARG"
 for g in "${GROUPS_LIST[@]}"; do
-  case "$g" in cartpole|pendulum|swimmer|ppo_std) ;; *) die "unknown group '$g'" ;; esac
+  case "$g" in cartpole|pendulum|swimmer|ppo_std|ablation|snakes) ;; *) die "unknown group '$g'" ;; esac
 done
 for s in "${SEEDS[@]}"; do [[ "$s" =~ ^[0-9]+$ ]] || die "seed '$s' is not a non-negative integer"; done
 [[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs must be a positive integer"
@@ -125,6 +132,20 @@ VARIANTS=(
   "ppo_std|ours|fixed|ppo_fixed_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=fixed"
   "ppo_std|ours|uniform|ppo_uniform_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=uniform"
   "ppo_std|ours|normal|ppo_normal_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=normal"
+  "ablation|ours|default|ppo_swimmer|ppo|swimmer|ppo_swimmer.yaml|"
+  "ablation|ours|gamma_0.99|ppo_gamma099_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.gamma=0.99"
+  "ablation|ours|lambda_0.95|ppo_lambda095_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.gae_lambda=0.95"
+  "ablation|ours|no_obs_norm|ppo_no_obs_norm_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.normalize_observations=false"
+  "ablation|ours|no_reward_norm|ppo_no_reward_norm_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.normalize_reward=false"
+  "ablation|ours|net_32x32|ppo_net32_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.actor_hidden_sizes=[32,32] agent.critic_hidden_sizes=[32,32]"
+  "ablation|ours|anneal_lr|ppo_anneal_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.anneal_lr=true"
+  "ablation|ours|one_env|ppo_one_env_swimmer|ppo|swimmer|ppo_swimmer.yaml|trainer.num_envs=1"
+  "snakes|ours|ppo_swimmer3|ppo_swimmer|ppo|swimmer|ppo_swimmer.yaml|"
+  "snakes|ours|wave_swimmer3|wave_swimmer|wave|swimmer|wave_swimmer.yaml|"
+  "snakes|ours|ppo_snake5|ppo_snake5|ppo|$ROOT/urdf/snake5.urdf|ppo_swimmer.yaml|"
+  "snakes|ours|wave_snake5|wave_snake5|wave|$ROOT/urdf/snake5.urdf|wave_swimmer.yaml|"
+  "snakes|ours|ppo_snake6|ppo_snake6|ppo|$ROOT/urdf/snake6.urdf|ppo_swimmer.yaml|"
+  "snakes|ours|wave_snake6|wave_snake6|wave|$ROOT/urdf/snake6.urdf|wave_swimmer.yaml|"
 )
 
 # The manifest (all groups, whatever was asked this time) lets summarize_runs.py find every run on disk.
@@ -161,6 +182,9 @@ run_one() {
   args+=($budget)
   local s
   for s in $sets; do args+=(--set "$s"); done
+  # Parallel runs take one core each: a config's own threads (PPO's two envs on two threads) would only
+  # oversubscribe the cores. Results do not depend on the thread count.
+  if [ "$JOBS" -gt 1 ]; then args+=(--set trainer.threads=1); fi
   if ! is_complete "$dir"; then
     # --force: the directory holds at least our command.txt and train.log (and an incomplete run's files).
     args+=(--force)
@@ -204,7 +228,7 @@ if [ "$PLOT_ONLY" -eq 0 ]; then
           SEEN[$dir]=1
           [ -f "$CONFIG_DIR/$cfg" ] || die "missing config $CONFIG_DIR/$cfg"
           e100=0
-          if [ "$EVAL100" -eq 1 ] && [ "$env" = swimmer ]; then e100=1; fi
+          case "$g" in swimmer|ppo_std|ablation|snakes) [ "$EVAL100" -eq 0 ] || e100=1 ;; esac
           JOBS_LIST+=("$dir|$alg|$env|$CONFIG_DIR/$cfg|$sets|$seed|$e100")
         done
       done
@@ -240,6 +264,7 @@ plot_opts() {
   case "$1" in
     cartpole) echo "--smooth 100 --hline 195" ;;  # the 100-episode mean is the solved criterion itself
     pendulum) echo "--smooth 10 --hline -200" ;;
+    snakes) echo "--smooth 20" ;;  # three bodies: no one bar
     *) echo "--smooth 20 --hline 360" ;;
   esac
 }

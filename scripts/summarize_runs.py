@@ -14,7 +14,7 @@ Metrics:
   pendulum  eval>=-200: episodes trained at the first deterministic evaluation with mean >= -200 (so its
             resolution is the config's eval_every); train10>=-200: the episode completing the first
             10-episode window of training returns with mean >= -200; final: the last evaluation.
-  swimmer, ppo_std
+  swimmer, ppo_std, ablation, snakes
             final: the last deterministic evaluation (trainer.eval_episodes of the config); eval100: the
             100-episode deterministic evaluation of the final checkpoint; best: the best evaluation during
             training; train100: mean training return of the last 100 episodes.
@@ -28,7 +28,7 @@ import re
 import statistics
 import sys
 
-GROUP_ORDER = ["cartpole", "pendulum", "swimmer", "ppo_std"]
+GROUP_ORDER = ["cartpole", "pendulum", "swimmer", "ppo_std", "ablation", "snakes"]
 CONFIG_ORDER = ["thesis", "ours"]
 
 
@@ -112,6 +112,8 @@ METRICS = {
     ],
 }
 METRICS["ppo_std"] = METRICS["swimmer"]
+METRICS["ablation"] = METRICS["swimmer"]
+METRICS["snakes"] = METRICS["swimmer"]
 
 
 def fmt(v, kind):
