@@ -13,6 +13,7 @@ trainer:
   total_steps: 1000000
   eval_every: 50000
   eval_episodes: 5
+  threads: 0                # 0: the twin critics step on two threads (same numbers on one)
 env_options: {}
 agent:
   actor_hidden: [128, 128]

@@ -13,6 +13,7 @@
 #include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/common/worker_pool.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/parameters.h"
 
@@ -237,6 +238,8 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
   targets_.resize(1, b);
   next_actions_.resize(act_dim_, b);
   q_next_.resize(1, b);
+  q_next2_.resize(1, b);
+  q_grad2_.resize(1, b);
   q_grad_.resize(1, b);
   dq_da_.resize(act_dim_, b);
   actions_a_.resize(act_dim_, b);
@@ -429,9 +432,19 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
         next_actions_(i, j) = static_cast<float>(std::clamp(static_cast<double>(next_actions_(i, j)) + eps, -1.0, 1.0));
       }
   }
-  q_next_ = critic_target_.forward(next_obs_n_, next_actions_);  // (1 x B)
-  if (config_.twin_critics)
-    q_next_ = q_next_.cwiseMin(critic2_target_.forward(next_obs_n_, next_actions_));  // clipped double Q
+  if (parallelCritics())
+  {
+    pool_->run(2, [this](size_t k) {
+      (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
+    });
+    q_next_ = q_next_.cwiseMin(q_next2_);  // clipped double Q
+  }
+  else
+  {
+    q_next_ = critic_target_.forward(next_obs_n_, next_actions_);  // (1 x B)
+    if (config_.twin_critics)
+      q_next_ = q_next_.cwiseMin(critic2_target_.forward(next_obs_n_, next_actions_));  // clipped double Q
+  }
   targets.resize(1, b);
   const auto scale = static_cast<float>(config_.reward_scale);
   const auto gamma = static_cast<float>(config_.gamma);
@@ -440,15 +453,21 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
     targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(0, j);
 }
 
-double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q)
+bool DdpgAgent::parallelCritics() const
+{
+  return config_.twin_critics && pool_ != nullptr && pool_->threads() > 1;
+}
+
+double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
+                             Eigen::MatrixXf& q_grad)
 {
   // MSE to the targets, plus L2 on the weights
   critic.zeroGrad();
   const auto q = critic.forward(obs_n_, batch.actions);
   if (mean_q != nullptr)
     *mean_q = q.cast<double>().mean();
-  const double loss = nn::mseLoss<float>(q, targets_, q_grad_);
-  critic.backward(q_grad_, nn::Grads::Params);
+  const double loss = nn::mseLoss<float>(q, targets_, q_grad);
+  critic.backward(q_grad, nn::Grads::Params);
   if (config_.critic_weight_decay > 0.0)
   {
     const auto wd = static_cast<float>(config_.critic_weight_decay);
@@ -489,9 +508,23 @@ void DdpgAgent::update(const Batch& batch)
   criticTargets(batch, targets_);
   normalizeInto(batch.obs, obs_n_);
 
-  q_loss_ = criticStep(critic_, critic_adam_, batch, &q_values_);
-  if (config_.twin_critics)
-    q2_loss_ = criticStep(critic2_, critic2_adam_, batch, nullptr);
+  if (parallelCritics())
+  {
+    // Two independent networks, each with its own workspaces: the same numbers on one thread or two.
+    const Batch* shared = &batch;
+    pool_->run(2, [this, shared](size_t k) {
+      if (k == 0)
+        q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
+      else
+        q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
+    });
+  }
+  else
+  {
+    q_loss_ = criticStep(critic_, critic_adam_, batch, &q_values_, q_grad_);
+    if (config_.twin_critics)
+      q2_loss_ = criticStep(critic2_, critic2_adam_, batch, nullptr, q_grad2_);
+  }
   ++updates_;
   if (updates_ % static_cast<uint64_t>(config_.policy_delay) != 0)
     return;

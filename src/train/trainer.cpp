@@ -34,12 +34,18 @@ bool sameSpace(const env::Space& a, const env::Space& b)
 }
 }  // namespace
 
-int resolvedThreads(const TrainerConfig& config)
+Trainer::~Trainer()
+{
+  if (agent_)
+    agent_->setWorkerPool(nullptr);  // the pool goes first
+}
+
+int resolvedThreads(const TrainerConfig& config, int agent_threads)
 {
   if (config.threads > 0)
     return config.threads;
   const int hw = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
-  return std::max(1, std::min(config.num_envs, hw));
+  return std::max(1, std::min(std::max(config.num_envs, agent_threads), hw));
 }
 
 Trainer::Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
@@ -78,9 +84,10 @@ Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_en
         throw InvalidArgument("Trainer: env '" + e->name() + "' has other spaces than '" + envs_.front()->name() + "'");
   agent_->setParallelEnvs(config_.num_envs);
   state_.envs.resize(envs_.size());
-  const int threads = resolvedThreads(config_);
+  const int threads = resolvedThreads(config_, agent_->usefulThreads());
   if (threads > 1)
     pool_ = std::make_unique<WorkerPool>(threads);
+  agent_->setWorkerPool(pool_.get());
 
   const auto n = static_cast<Eigen::Index>(envs_.size());
   const int obs_dim = envs_.front()->observationSpace().dim();
@@ -92,8 +99,6 @@ Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_en
   batch_.interrupted.assign(envs_.size(), 0);
   results_.resize(envs_.size());
 }
-
-Trainer::~Trainer() = default;
 
 bool Trainer::done() const
 {

@@ -14,6 +14,11 @@
 
 namespace snake_rl
 {
+class WorkerPool;
+}
+
+namespace snake_rl
+{
 class BinaryReader;
 class BinaryWriter;
 
@@ -98,6 +103,12 @@ public:
   /// an open-loop gait, whose action depends on a per-episode clock): the trainer then evaluates on several
   /// envs at once.
   virtual bool interleavedEvaluation() const { return true; }
+  /// The trainer's thread pool (null: none), idle whenever the agent is called: the agent may split its own
+  /// work over it, provided the results never depend on whether it does. Not owned; the trainer sets it
+  /// again (or null) before the pool goes away. Default: unused.
+  virtual void setWorkerPool(WorkerPool* pool) { (void)pool; }
+  /// How many threads the agent's own work can keep busy (trainer.threads 0 sizes the pool by it too).
+  virtual int usefulThreads() const { return 1; }
 
   /// Latest losses and schedules; empty until the first update.
   virtual Metrics metrics() const = 0;

@@ -138,6 +138,10 @@ public:
   uint64_t stepsObserved() const override { return steps_observed_; }
   /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
   int maxParallelEnvs() const override { return kMaxParallelEnvs; }
+  /// With twin_critics and a pool of two or more threads, the two critics (their target values and their
+  /// gradient steps) are computed on two threads; the numbers are the same either way.
+  void setWorkerPool(WorkerPool* pool) override { pool_ = pool; }
+  int usefulThreads() const override { return config_.twin_critics ? 2 : 1; }
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   /// All-or-nothing: on a SerializationError the agent is left as it was.
   void load(BinaryReader& in) override;
@@ -189,7 +193,9 @@ private:
   void refreshNormalizer();
   double actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n);
   // One critic's gradient step toward targets_ on obs_n_ and the batch's actions; returns its loss.
-  double criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q);
+  double criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
+                    Eigen::MatrixXf& q_grad);
+  bool parallelCritics() const;
   std::unique_ptr<ActionNoise> makeActionNoise(uint64_t seed) const;
 
   DdpgConfig config_;
@@ -219,6 +225,7 @@ private:
   RunningMeanStd obs_rms_;
   Rng rng_;         // random actions of the warm-up phase
   Rng target_rng_;  // target policy smoothing noise
+  WorkerPool* pool_ = nullptr;  // the trainer's, for the twin critics (not owned, not state)
 
   uint64_t steps_observed_ = 0;
   uint64_t updates_ = 0;
@@ -239,6 +246,8 @@ private:
   Eigen::MatrixXf targets_;      // (1 x B)
   Eigen::MatrixXf next_actions_; // (act_dim x B) the target actions a'
   Eigen::MatrixXf q_next_;       // (1 x B) the target critics' value of (s', a')
+  Eigen::MatrixXf q_next2_;      // (1 x B) the second target critic's, when computed on another thread
+  Eigen::MatrixXf q_grad2_;      // (1 x B) the second critic's loss gradient
   Eigen::MatrixXf q_grad_;       // (1 x B)
   Eigen::MatrixXf dq_da_;        // (act_dim x B)
   Eigen::MatrixXf actions_a_;    // (act_dim x B) param-noise distance: the actor's actions

@@ -30,8 +30,9 @@ struct TrainerConfig
   bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
   double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
   int num_envs = 1;                 // training envs stepped together (the agent sees one column per env)
-  int threads = 0;                  // threads stepping them and the evaluation episodes (0: one per env, at most
-                                    // the hardware threads); never changes the results, only the wall time
+  int threads = 0;                  // threads stepping them, the evaluation episodes and the agent's own parallel
+                                    // work (0: one per env, or as many as the agent can use if more, at most the
+                                    // hardware threads); never changes the results, only the wall time
 
   template <class V>
   void visit(V& v)
@@ -44,12 +45,15 @@ struct TrainerConfig
     v("save_replay", save_replay, "include the replay buffer in off-policy checkpoints");
     v("progress_interval", progress_interval, "seconds between progress-line refreshes");
     v("num_envs", num_envs, "training envs stepped together (env i's first reset uses seed + i)");
-    v("threads", threads, "threads for env steps and evaluation (0: one per env up to the cores; no effect on results)");
+    v("threads", threads,
+      "threads for env steps, evaluation and the agent (0: one per env or per agent task, up to the cores; no "
+      "effect on results)");
   }
 };
 
-/// The threads a trainer with this config uses: `threads`, or one per env up to the hardware threads.
-int resolvedThreads(const TrainerConfig& config);
+/// The threads a trainer with this config uses: `threads`, or max(num_envs, agent_threads) up to the hardware
+/// threads, where agent_threads is the agent's Agent::usefulThreads().
+int resolvedThreads(const TrainerConfig& config, int agent_threads = 1);
 
 struct EpisodeRecord
 {
@@ -144,7 +148,11 @@ public:
   void load(BinaryReader& in);
 
   /// Replaces the agent (after a checkpoint was loaded into a fresh one).
-  void swapAgent(rl::AgentPtr agent) { agent_ = std::move(agent); }
+  void swapAgent(rl::AgentPtr agent)
+  {
+    agent_ = std::move(agent);
+    agent_->setWorkerPool(pool_.get());  // it may still hold the pool of the trainer it was loaded in
+  }
 
 private:
   void finishEpisode(EnvSlot& slot, bool terminated, bool truncated);

@@ -11,6 +11,7 @@
 #include "ddpg_test_util.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/running_mean_std.h"
+#include "snake_rl/common/worker_pool.h"
 #include "snake_rl/env/pendulum.h"
 #include "snake_rl/rl/ddpg_agent.h"
 
@@ -346,6 +347,31 @@ TEST(DdpgAgent, PolicyDelayMovesTheActorAndTargetsOnlyEveryKthStep)
       EXPECT_LT((agent.critic2Target().params() - expected).cwiseAbs().maxCoeff(), 1e-6f) << k;
     }
   }
+}
+
+TEST(DdpgAgent, TwinCriticsOnTwoThreadsComputeTheSameNumbersAsOnOne)
+{
+  DdpgConfig c = smallConfig("gaussian");
+  c.twin_critics = true;
+  c.policy_delay = 2;
+  c.target_noise = 0.2;
+  DdpgAgent serial(c, pendulumObs(), pendulumAct(), 12);
+  DdpgAgent parallel(c, pendulumObs(), pendulumAct(), 12);
+  WorkerPool pool(2);
+  parallel.setWorkerPool(&pool);
+  auto env_a = env::makePendulumV0(3);
+  auto env_b = env::makePendulumV0(3);
+  drive(serial, *env_a, 400);
+  drive(parallel, *env_b, 400);
+  ASSERT_GT(serial.updates(), 300u);
+  EXPECT_EQ(parallel.critic2().params(), serial.critic2().params());
+  EXPECT_EQ(parallel.actor().params(), serial.actor().params());
+  EXPECT_TRUE(bytesOf(parallel) == bytesOf(serial));
+  EXPECT_EQ(parallel.metrics(), serial.metrics());
+  parallel.setWorkerPool(nullptr);  // and back to one thread, mid-run
+  drive(serial, *env_a, 50);
+  drive(parallel, *env_b, 50);
+  EXPECT_TRUE(bytesOf(parallel) == bytesOf(serial));
 }
 
 TEST(DdpgAgent, Td3OptionsOffLeaveTheSecondCriticUntouched)

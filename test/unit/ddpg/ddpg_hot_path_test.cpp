@@ -10,6 +10,7 @@
 #include <ctime>
 
 #include "ddpg_test_util.h"
+#include "snake_rl/common/worker_pool.h"
 #include "snake_rl/env/pendulum.h"
 #include "snake_rl/rl/ddpg_agent.h"
 
@@ -21,10 +22,12 @@ using namespace snake_rl::rl;
 
 TEST(DdpgHotPath, ObserveAndActDoNotAllocateAfterWarmUp)
 {
-  for (const std::string noise : {"ou", "gaussian", "param", "none", "td3"})
+  WorkerPool pool(2);
+  for (const std::string noise : {"ou", "gaussian", "param", "none", "td3", "td3_threads"})
   {
     SCOPED_TRACE(noise);
-    const bool td3 = noise == "td3";  // Gaussian noise with the twin critic, delayed actor and target smoothing
+    // Gaussian noise with the twin critic, delayed actor and target smoothing; the critics on two threads
+    const bool td3 = noise.rfind("td3", 0) == 0;
     DdpgConfig c = test::smallConfig(td3 ? "gaussian" : noise);
     c.twin_critics = td3;
     c.policy_delay = td3 ? 2 : 1;
@@ -33,6 +36,8 @@ TEST(DdpgHotPath, ObserveAndActDoNotAllocateAfterWarmUp)
     c.critic_weight_decay = 1e-3;
     c.param_noise_reperturb_every = 7;
     DdpgAgent agent(c, test::pendulumObs(), test::pendulumAct(), 41);
+    if (noise == "td3_threads")
+      agent.setWorkerPool(&pool);
     auto env = env::makePendulumV0(10);
     Eigen::VectorXd obs;
     bool need_reset = true;
