@@ -378,12 +378,16 @@ void PolicyNode::setupDeploy()
                       std::to_string(info.response.action_dim) + ") differ from the checkpoint's");
   env::SwimmerParams params;  // the observation needs only the joint count; the defaults validate
   task_ = std::make_unique<env::SwimmerTask>(static_cast<int>(joint_names_.size()), params);
+  tracker_ = std::make_unique<StateTracker>(joint_names_);
 
   ::ros::NodeHandle robot(config_.sim_ns);
   command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
   joint_state_sub_ =
       robot.subscribe("joint_states", 10, &PolicyNode::jointStateCallback, this, ::ros::TransportHints().tcpNoDelay());
   odom_sub_ = robot.subscribe("odom", 10, &PolicyNode::odomCallback, this, ::ros::TransportHints().tcpNoDelay());
+  // Optional: our sim's step_info says which state starts an episode (a real robot need not publish it).
+  step_info_sub_ =
+      robot.subscribe("step_info", 10, &PolicyNode::stepInfoCallback, this, ::ros::TransportHints().tcpNoDelay());
   deploy_start_ = std::chrono::steady_clock::now();
   ROS_INFO_STREAM("snake_policy: deploying " << deploy_spec_.algorithm << " from " << config_.checkpoint << " on /"
                                              << config_.sim_ns);
@@ -402,17 +406,26 @@ void PolicyNode::odomCallback(const nav_msgs::Odometry::ConstPtr& msg)
   actIfPaired();
 }
 
+void PolicyNode::stepInfoCallback(const StepInfo::ConstPtr& msg)
+{
+  last_step_info_ = msg;
+  actIfPaired();
+}
+
 void PolicyNode::actIfPaired()
 {
-  // joint_states and odom of one state carry the same stamp; act once per state.
+  // joint_states and odom of one state carry the same stamp; act once per state. Once the robot has shown a
+  // step_info, wait for the state's own too: it says whether the state starts an episode (the yaw hint).
   if (!last_joint_state_ || !last_odom_ || last_joint_state_->header.stamp != last_odom_->header.stamp ||
       last_odom_->header.stamp == last_acted_)
+    return;
+  if (last_step_info_ && last_step_info_->header.stamp != last_odom_->header.stamp)
     return;
   last_acted_ = last_odom_->header.stamp;
   try
   {
-    const GeneralizedCoordinates q = fromMessages(*last_joint_state_, *last_odom_, joint_names_, yaw_);
-    yaw_ = q.qpos[2];
+    const bool episode_start = last_step_info_ && last_step_info_->episode_step == 0;
+    const GeneralizedCoordinates q = tracker_->update(*last_joint_state_, *last_odom_, episode_start);
     const Eigen::VectorXd obs = task_->observation(q.qpos, q.qvel);
     const Eigen::VectorXd action = deploy_trainer_->agent().act(obs, false);
     std_msgs::Float64MultiArray cmd;

@@ -98,3 +98,36 @@ TEST(Conversions, JointsAreMatchedByNameAndMissingOnesAreErrors)
   js.position.pop_back();
   EXPECT_THROW(fromMessages(js, odom, sim.swimmer().jointNames()), snake_rl::InvalidArgument);
 }
+
+TEST(Conversions, StateTrackerFollowsTurnsAndRestartsTheYawAtAnEpisodeStart)
+{
+  SwimmerSimCore sim(config());
+  sim.step({0.3, -0.2}, 1, true);
+  SimState s = sim.state();
+  const std::vector<std::string> names = sim.swimmer().jointNames();
+  const sensor_msgs::JointState js = toJointState(s, names);
+  StateTracker tracker(names);
+  StateTracker forgetful(names);  // never told about the episode start: the old behaviour
+  // A robot that turns by 0.3 rad per state, 30 states: 9 rad, more than a full turn.
+  for (int k = 0; k <= 30; ++k)
+  {
+    s.base_pose[2] = 0.3 * k;
+    const nav_msgs::Odometry odom = toOdometry(s, "world", "head");
+    EXPECT_NEAR(tracker.update(js, odom, k == 0).qpos[2], 0.3 * k, 1e-12) << k;
+    forgetful.update(js, odom, false);
+  }
+  // The sim starts a new episode near yaw 0: the tracker takes the branch of 0, not that of 9 rad.
+  s.base_pose[2] = 0.05;
+  const nav_msgs::Odometry start = toOdometry(s, "world", "head");
+  EXPECT_NEAR(tracker.update(js, start, true).qpos[2], 0.05, 1e-12);
+  EXPECT_NEAR(tracker.yaw(), 0.05, 1e-12);
+  EXPECT_NEAR(forgetful.update(js, start, false).qpos[2], 0.05 + 2.0 * M_PI, 1e-12);  // off by a turn
+  // and keeps following from there
+  s.base_pose[2] = -0.25;
+  EXPECT_NEAR(tracker.update(js, toOdometry(s, "world", "head"), false).qpos[2], -0.25, 1e-12);
+  // a bad message throws and leaves the yaw as it was
+  sensor_msgs::JointState broken = js;
+  broken.position.pop_back();
+  EXPECT_THROW(tracker.update(broken, start, false), snake_rl::InvalidArgument);
+  EXPECT_NEAR(tracker.yaw(), -0.25, 1e-12);
+}

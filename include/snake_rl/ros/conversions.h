@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "snake_rl/ros/swimmer_sim_core.h"
@@ -69,5 +70,28 @@ struct GeneralizedCoordinates
 /// position/velocity array of the wrong size. Only the yaw is not bit-exact (a few ulp through the quaternion).
 GeneralizedCoordinates fromMessages(const sensor_msgs::JointState& joint_state, const nav_msgs::Odometry& odom,
                                     const std::vector<std::string>& joint_names, double yaw_hint = 0.0);
+
+/// Rebuilds the coordinates of one robot's successive states (deploy mode). The base yaw is unwrapped with
+/// the previous state's yaw as the hint, which follows a robot that turns continuously; a state that starts
+/// an episode (the sim's step_info says episode_step 0) takes the hint 0 instead, because the sim's episode
+/// starts near yaw 0 again however far the last one turned.
+class StateTracker
+{
+public:
+  explicit StateTracker(std::vector<std::string> joint_names) : joint_names_(std::move(joint_names)) {}
+  /// Throws like fromMessages (and then keeps its yaw).
+  GeneralizedCoordinates update(const sensor_msgs::JointState& joint_state, const nav_msgs::Odometry& odom,
+                                bool episode_start)
+  {
+    GeneralizedCoordinates q = fromMessages(joint_state, odom, joint_names_, episode_start ? 0.0 : yaw_);
+    yaw_ = q.qpos[2];
+    return q;
+  }
+  double yaw() const { return yaw_; }
+
+private:
+  std::vector<std::string> joint_names_;
+  double yaw_ = 0.0;
+};
 
 }  // namespace snake_rl::ros

@@ -21,8 +21,10 @@
 #include "snake_rl/LoadCheckpoint.h"
 #include "snake_rl/SaveCheckpoint.h"
 #include "snake_rl/StartTraining.h"
+#include "snake_rl/StepInfo.h"
 #include "snake_rl/TrainingStatus.h"
 #include "snake_rl/env/swimmer_task.h"
+#include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/policy_controller.h"
 
 namespace snake_rl::ros
@@ -71,6 +73,7 @@ private:
   void setupDeploy();
   void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
   void odomCallback(const nav_msgs::Odometry::ConstPtr& msg);
+  void stepInfoCallback(const StepInfo::ConstPtr& msg);
   /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
   void actIfPaired();
   PolicyStatus currentStatus() const;
@@ -101,11 +104,13 @@ private:
   std::vector<std::string> joint_names_;
   ::ros::Subscriber joint_state_sub_;
   ::ros::Subscriber odom_sub_;
+  ::ros::Subscriber step_info_sub_;
   ::ros::Publisher command_pub_;
   sensor_msgs::JointState::ConstPtr last_joint_state_;
   nav_msgs::Odometry::ConstPtr last_odom_;
+  StepInfo::ConstPtr last_step_info_;  // null until the robot publishes one (a real robot may not)
   ::ros::Time last_acted_;
-  double yaw_ = 0.0;
+  std::unique_ptr<StateTracker> tracker_;
   uint64_t commands_sent_ = 0;
   std::chrono::steady_clock::time_point deploy_start_;
 };
