@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -432,19 +433,12 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
         next_actions_(i, j) = static_cast<float>(std::clamp(static_cast<double>(next_actions_(i, j)) + eps, -1.0, 1.0));
       }
   }
-  if (parallelCritics())
-  {
-    pool_->run(2, [this](size_t k) {
-      (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
-    });
+  // Q'_1(s', a') into q_next_ and, with twin critics, Q'_2(s', a') into q_next2_: on two threads if there are.
+  forEachCritic([this](size_t k) {
+    (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
+  });
+  if (config_.twin_critics)
     q_next_ = q_next_.cwiseMin(q_next2_);  // clipped double Q
-  }
-  else
-  {
-    q_next_ = critic_target_.forward(next_obs_n_, next_actions_);  // (1 x B)
-    if (config_.twin_critics)
-      q_next_ = q_next_.cwiseMin(critic2_target_.forward(next_obs_n_, next_actions_));  // clipped double Q
-  }
   targets.resize(1, b);
   const auto scale = static_cast<float>(config_.reward_scale);
   const auto gamma = static_cast<float>(config_.gamma);
@@ -453,9 +447,18 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
     targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(0, j);
 }
 
-bool DdpgAgent::parallelCritics() const
+void DdpgAgent::forEachCritic(const std::function<void(size_t)>& fn)
 {
-  return config_.twin_critics && pool_ != nullptr && pool_->threads() > 1;
+  // Two independent networks, each with its own workspaces: the same numbers on one thread or two.
+  if (!config_.twin_critics)
+    fn(0);
+  else if (pool_ != nullptr && pool_->threads() > 1)
+    pool_->run(2, fn);
+  else
+  {
+    fn(0);
+    fn(1);
+  }
 }
 
 double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
@@ -508,23 +511,13 @@ void DdpgAgent::update(const Batch& batch)
   criticTargets(batch, targets_);
   normalizeInto(batch.obs, obs_n_);
 
-  if (parallelCritics())
-  {
-    // Two independent networks, each with its own workspaces: the same numbers on one thread or two.
-    const Batch* shared = &batch;
-    pool_->run(2, [this, shared](size_t k) {
-      if (k == 0)
-        q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
-      else
-        q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
-    });
-  }
-  else
-  {
-    q_loss_ = criticStep(critic_, critic_adam_, batch, &q_values_, q_grad_);
-    if (config_.twin_critics)
-      q2_loss_ = criticStep(critic2_, critic2_adam_, batch, nullptr, q_grad2_);
-  }
+  const Batch* shared = &batch;
+  forEachCritic([this, shared](size_t k) {
+    if (k == 0)
+      q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
+    else
+      q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
+  });
   ++updates_;
   if (updates_ % static_cast<uint64_t>(config_.policy_delay) != 0)
     return;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -195,7 +196,8 @@ private:
   // One critic's gradient step toward targets_ on obs_n_ and the batch's actions; returns its loss.
   double criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
                     Eigen::MatrixXf& q_grad);
-  bool parallelCritics() const;
+  // fn(0) for the critic and, with twin critics, fn(1) for the second: on two threads of the pool if it has them.
+  void forEachCritic(const std::function<void(size_t)>& fn);
   std::unique_ptr<ActionNoise> makeActionNoise(uint64_t seed) const;
 
   DdpgConfig config_;
