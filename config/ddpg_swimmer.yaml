@@ -1,12 +1,12 @@
 # DDPG on the 3-link swimmer: our tuned defaults (the CLI's default for `--algorithm ddpg --env swimmer`).
 # Keys of `agent` are DdpgConfig's (include/snake_rl/rl/ddpg_agent.h), one for one.
-# Plain DDPG (gamma 0.999, tau 0.001, the three TD3 keys off) finds the gait but does not keep it: seed 1
-# evaluated 326-348 from 300k to 850k steps, dropped to 30 once and ended at 55 (a 1M run); a global
-# gradient clip of 1.0 never learned (best 48). With TD3's fixes (twin critics, actor and targets every
-# second critic step, target smoothing noise 0.2 clipped at 0.5) the same seed climbs steadily to 348 at 1M
-# with no drop (100-episode evaluation of final.ckpt: 345.8). The 5-seed figures are in docs/RESULTS.md.
-# Only gamma 0.999 with tau 0.001 found the gait on both of seeds 1 and 2 in the plain-DDPG search
-# (gamma 0.9999 / tau 0.005: below 100 in 300k steps).
+# Plain DDPG (gamma 0.999, tau 0.001, the three TD3 keys off) finds the gait but mostly does not keep it:
+# 100-episode evaluations of final.ckpt at 1M steps on seeds 1-3: 56.2, 352.0, 34.7 (seed 1 evaluated
+# 326-348 from 300k to 850k steps first); a global gradient clip of 1.0 never learned (best 48). With TD3's
+# fixes (twin critics, actor and targets every second critic step, target smoothing noise 0.2 clipped at
+# 0.5), seeds 1-5: 345.8, 345.9, 356.0, 354.9, 298.3 (median 345.9), each keeping the gait once found.
+# In the plain-DDPG search only gamma 0.999 with tau 0.001 found the gait on both of seeds 1 and 2
+# (gamma 0.9999 / tau 0.005: below 100 in 300k steps). docs/RESULTS.md has the curves.
 algorithm: ddpg
 env: swimmer
 trainer:
