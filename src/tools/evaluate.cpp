@@ -17,7 +17,6 @@ const char* const kUsage =
     "--threads: deterministic episodes run T at a time (default: the checkpoint's trainer.threads); the\n"
     "numbers do not depend on it.\n";
 
-using snake_rl::tools::parseCount;
 }  // namespace
 
 int main(int argc, char** argv)
@@ -31,41 +30,23 @@ int main(int argc, char** argv)
   uint64_t threads = 0;
   try
   {
-    for (int i = 1; i < argc; ++i)
+    bool threads_given = false;
+    const bool run = snake_rl::tools::Flags()
+                         .text("--checkpoint", checkpoint)
+                         .count("--episodes", episodes)
+                         .count("--seed", seed)
+                         .text("--env", env)
+                         .on("--stochastic", stochastic)
+                         .on("--per-episode", per_episode)
+                         .count("--threads", threads, &threads_given)
+                         .parse(argc, argv);
+    if (!run)
     {
-      const std::string a = argv[i];
-      auto value = [&]() -> std::string
-      {
-        if (i + 1 >= argc)
-          throw snake_rl::InvalidArgument(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "--help" || a == "-h")
-      {
-        std::cout << kUsage;
-        return 0;
-      }
-      else if (a == "--checkpoint")
-        checkpoint = value();
-      else if (a == "--episodes")
-        episodes = parseCount(a, value());
-      else if (a == "--seed")
-        seed = parseCount(a, value());
-      else if (a == "--env")
-        env = value();
-      else if (a == "--stochastic")
-        stochastic = true;
-      else if (a == "--per-episode")
-        per_episode = true;
-      else if (a == "--threads")
-      {
-        threads = parseCount(a, value());
-        if (threads == 0 || threads > 256)
-          throw snake_rl::InvalidArgument("--threads must lie in [1, 256]");
-      }
-      else
-        throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
+      std::cout << kUsage;
+      return 0;
     }
+    if (threads_given && (threads == 0 || threads > 256))
+      throw snake_rl::InvalidArgument("--threads must lie in [1, 256]");
     if (checkpoint.empty())
       throw snake_rl::InvalidArgument("--checkpoint is required");
     if (episodes == 0)

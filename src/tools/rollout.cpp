@@ -21,7 +21,6 @@ const char* const kUsage =
     "One deterministic episode (seed S, default 0) of the checkpoint's policy on its swimmer (or ENV, a swimmer\n"
     "or URDF of the same dimensions); columns: step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward.\n";
 
-using snake_rl::tools::parseCount;
 }  // namespace
 
 int main(int argc, char** argv)
@@ -32,30 +31,16 @@ int main(int argc, char** argv)
   uint64_t seed = 0;
   try
   {
-    for (int i = 1; i < argc; ++i)
+    const bool run = snake_rl::tools::Flags()
+                         .text("--checkpoint", checkpoint)
+                         .text("--out", out)
+                         .count("--seed", seed)
+                         .text("--env", env_name)
+                         .parse(argc, argv);
+    if (!run)
     {
-      const std::string a = argv[i];
-      auto value = [&]() -> std::string
-      {
-        if (i + 1 >= argc)
-          throw snake_rl::InvalidArgument(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "--help" || a == "-h")
-      {
-        std::cout << kUsage;
-        return 0;
-      }
-      else if (a == "--checkpoint")
-        checkpoint = value();
-      else if (a == "--out")
-        out = value();
-      else if (a == "--seed")
-        seed = parseCount(a, value());
-      else if (a == "--env")
-        env_name = value();
-      else
-        throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
+      std::cout << kUsage;
+      return 0;
     }
     if (checkpoint.empty() || out.empty())
       throw snake_rl::InvalidArgument("--checkpoint and --out are required");

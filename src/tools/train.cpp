@@ -29,7 +29,6 @@ const char* const kUsage =
     "             [--resume CKPT] [--force] [--quiet]\n"
     "Without --config the package's config/<algorithm>_<env>.yaml is used when it exists.\n";
 
-using snake_rl::tools::parseCount;
 }  // namespace
 
 int main(int argc, char** argv)
@@ -39,49 +38,25 @@ int main(int argc, char** argv)
   bool have_seed = false;
   try
   {
-    for (int i = 1; i < argc; ++i)
+    const bool run =
+        snake_rl::tools::Flags()
+            .text("--algorithm", o.algorithm)
+            .text("--env", o.env)
+            .text("--config", o.config_path)
+            .value("--set", [&o](const std::string&, const std::string& v) { o.overrides.push_back(v); })
+            .count("--steps", o.total_steps)
+            .count("--episodes", o.total_episodes)
+            .count("--seed", o.seed, &have_seed)
+            .text("--out", o.out)
+            .count("--checkpoint-every", o.checkpoint_every)
+            .text("--resume", o.resume)
+            .on("--force", o.force)
+            .on("--quiet", quiet)
+            .parse(argc, argv);
+    if (!run)
     {
-      const std::string a = argv[i];
-      auto value = [&]() -> std::string
-      {
-        if (i + 1 >= argc)
-          throw snake_rl::InvalidArgument(a + " needs a value");
-        return argv[++i];
-      };
-      if (a == "--help" || a == "-h")
-      {
-        std::cout << kUsage;
-        return 0;
-      }
-      else if (a == "--algorithm")
-        o.algorithm = value();
-      else if (a == "--env")
-        o.env = value();
-      else if (a == "--config")
-        o.config_path = value();
-      else if (a == "--set")
-        o.overrides.push_back(value());
-      else if (a == "--steps")
-        o.total_steps = parseCount(a, value());
-      else if (a == "--episodes")
-        o.total_episodes = parseCount(a, value());
-      else if (a == "--seed")
-      {
-        o.seed = parseCount(a, value());
-        have_seed = true;
-      }
-      else if (a == "--out")
-        o.out = value();
-      else if (a == "--checkpoint-every")
-        o.checkpoint_every = parseCount(a, value());
-      else if (a == "--resume")
-        o.resume = value();
-      else if (a == "--force")
-        o.force = true;
-      else if (a == "--quiet")
-        quiet = true;
-      else
-        throw snake_rl::InvalidArgument("unknown argument '" + a + "'");
+      std::cout << kUsage;
+      return 0;
     }
     if (o.resume.empty() && (o.algorithm.empty() || o.env.empty()))
       throw snake_rl::InvalidArgument("--algorithm and --env are required");
