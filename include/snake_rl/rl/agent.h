@@ -14,13 +14,9 @@
 
 namespace snake_rl
 {
-class WorkerPool;
-}
-
-namespace snake_rl
-{
 class BinaryReader;
 class BinaryWriter;
+class WorkerPool;
 
 namespace rl
 {
