@@ -155,6 +155,30 @@ JointModel readJoint(const urdf::Joint& joint, const std::string& where)
   return out;
 }
 
+/// True for a root link that only names a frame: no collision, no visual, no mass, and one fixed child joint.
+/// It must sit exactly at its child's frame, which is then the head: the chain's physics stays the head-rooted
+/// one bit for bit. Any other fixed joint (or an offset) is a ModelError naming it.
+bool isBaseLink(const urdf::Link& link, const std::string& where)
+{
+  const bool massless = !link.inertial || link.inertial->mass == 0.0;
+  if (!link.collision_array.empty() || !link.visual_array.empty() || !massless)
+    return false;
+  const std::string who = where + ": root link '" + link.name + "'";
+  if (link.child_joints.size() != 1)
+    throw ModelError(who + " (massless, no geometry: a base link) must have exactly one child joint, has " +
+                     std::to_string(link.child_joints.size()));
+  const urdf::Joint& joint = *link.child_joints.front();
+  if (joint.type != urdf::Joint::FIXED)
+    throw ModelError(who + " is a base link: its joint '" + joint.name + "' must be fixed, is " +
+                     jointTypeName(joint.type));
+  const urdf::Pose& o = joint.parent_to_joint_origin_transform;
+  const Eigen::Quaterniond q = toEigen(o.rotation);
+  if (o.position.x != 0.0 || o.position.y != 0.0 || o.position.z != 0.0 || std::abs(q.w()) < 1.0 - 1e-12)
+    throw ModelError(who + " is a base link: its fixed joint '" + joint.name +
+                     "' must have a zero origin (the base link is the head frame)");
+  return true;
+}
+
 urdf::ModelInterfaceSharedPtr parseWithMessages(const std::string& xml, const std::string& context)
 {
   // console_bridge's handler is process-global: serialize our swaps of it.
@@ -193,6 +217,11 @@ RobotModel parseRobotModel(const std::string& urdf_xml, const std::string& conte
 
   // Walk the chain from the root (the head); a link with two children makes a tree, not a snake.
   urdf::LinkConstSharedPtr link = urdf_model->getRoot();
+  if (link && isBaseLink(*link, context))
+  {
+    robot.base_link = link->name;
+    link = urdf_model->getLink(link->child_joints.front()->child_link_name);
+  }
   while (link)
   {
     robot.links.push_back(readLink(*link, context));

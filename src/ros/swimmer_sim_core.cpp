@@ -84,7 +84,10 @@ SwimmerSimCore::SwimmerSimCore(const SimConfig& config) : config_(config), swimm
 
 std::string SwimmerSimCore::headFrame() const
 {
-  return config_.frame_prefix + swimmer_.robot().links.front().name;
+  // The URDF's root frame: tf's tree needs the sim's world -> robot transform to end at the root, and a
+  // frame-only base_link sits exactly at the head frame's origin.
+  const env::RobotModel& robot = swimmer_.robot();
+  return config_.frame_prefix + (robot.base_link.empty() ? robot.links.front().name : robot.base_link);
 }
 
 uint64_t SwimmerSimCore::stampNs() const

@@ -116,7 +116,7 @@ TEST(SimLockstep, GetInfoDescribesTheSwimmer)
   EXPECT_EQ(info.mode, "lockstep");
   EXPECT_EQ(info.max_episode_steps, static_cast<uint32_t>(kMaxEpisodeSteps));
   EXPECT_NEAR(info.upper_limits[0], 100.0 * M_PI / 180.0, 1e-12);
-  EXPECT_EQ(info.head_frame, "head");
+  EXPECT_EQ(info.head_frame, "base_link");
 }
 
 TEST(SimLockstep, EachCommandGetsExactlyOneStatePairOnePeriodLater)

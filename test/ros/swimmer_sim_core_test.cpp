@@ -274,7 +274,7 @@ TEST(SwimmerSimCore, HeadFrameCarriesThePrefix)
 {
   SimConfig c = config();
   c.frame_prefix = "swimmer_0/";
-  EXPECT_EQ(SwimmerSimCore(c).headFrame(), "swimmer_0/head");
+  EXPECT_EQ(SwimmerSimCore(c).headFrame(), "swimmer_0/base_link");
 }
 
 TEST(SwimmerSimCore, DivergenceTruncatesResetsAndIsCounted)

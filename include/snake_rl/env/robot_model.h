@@ -45,6 +45,9 @@ struct RobotModel
 {
   std::string name;                // the URDF's robot name
   std::string source;              // file path, or the context given to parseRobotModel
+  // The URDF's root when it is a frame-only base link (no geometry, no mass, fixed to the head at the head
+  // frame's origin), as KDL wants; empty when the head is the root. Not simulated: it is the head frame.
+  std::string base_link;
   std::vector<LinkModel> links;    // (n_links) chain order, head (the URDF root) first
   std::vector<JointModel> joints;  // (n_links - 1) joints[i] carries links[i + 1]
 
@@ -55,7 +58,7 @@ struct RobotModel
 /// Reads and validates a URDF file. Throws ModelError naming the file and, where it applies, the element:
 /// missing or unparsable file, a tree that is not a single chain (names the link with two children), a joint
 /// that is not revolute about z or lacks limits (names the joint and its type), a link without exactly one
-/// cylinder collision element (names the link).
+/// cylinder collision element (names the link), a frame-only root link whose joint is not fixed at a zero origin.
 RobotModel loadRobotModel(const std::string& urdf_path);
 
 /// The same from URDF text; `context` (e.g. a file name) goes into every error message.

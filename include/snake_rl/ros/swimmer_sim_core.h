@@ -103,7 +103,7 @@ public:
   int actionDim() const { return swimmer_.numJoints(); }
   int observationDim() const { return swimmer_.task().observationSize(); }
   double controlPeriod() const { return swimmer_.controlPeriod(); }
-  /// The head link's tf frame: frame_prefix + the URDF's first link.
+  /// The tf frame of the head pose (odom, tf): frame_prefix + the URDF's root link (base_link, or the head).
   std::string headFrame() const;
 
   /// Checks `command` and counts it as rejected or clamped. No state change otherwise.

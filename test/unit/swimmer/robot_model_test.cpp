@@ -62,6 +62,7 @@ TEST(RobotModel, Swimmer3ReadsAsGymsChain)
 {
   const RobotModel robot = loadRobotModel(urdfPath("swimmer3"));
   EXPECT_EQ(robot.name, "swimmer3");
+  EXPECT_EQ(robot.base_link, "base_link");  // the frame-only root KDL wants; not a simulated link
   ASSERT_EQ(robot.numLinks(), 3);
   ASSERT_EQ(robot.numJoints(), 2);
   EXPECT_EQ(robot.links[0].name, "head");
@@ -94,6 +95,41 @@ TEST(RobotModel, Swimmer3ReadsAsGymsChain)
     EXPECT_GT(j.velocity, 0.0);
     EXPECT_EQ(j.origin_rotation.coeffs(), Eigen::Quaterniond::Identity().coeffs());
   }
+}
+
+TEST(RobotModel, HeadRootedUrdfReadsAsTheSameChain)
+{
+  // Without the base link (the head as URDF root, as older files have it) the chain is the same.
+  std::string text = swimmerText();
+  text = replaced(text, R"(<link name="base_link"/>)", "");
+  const auto from = text.find(R"(<joint name="base_joint")");
+  const auto to = text.find("</joint>", from);
+  ASSERT_NE(from, std::string::npos);
+  text.erase(from, to + 8 - from);
+  const RobotModel headed = loadRobotModel(writeTempFile("headed.urdf", text));
+  const RobotModel based = loadRobotModel(urdfPath("swimmer3"));
+  EXPECT_TRUE(headed.base_link.empty());
+  ASSERT_EQ(headed.numLinks(), based.numLinks());
+  for (int i = 0; i < headed.numLinks(); ++i)
+  {
+    EXPECT_EQ(headed.links[i].name, based.links[i].name);
+    EXPECT_EQ(headed.links[i].capsule_from, based.links[i].capsule_from);
+  }
+}
+
+TEST(RobotModel, BaseLinkMustBeFixedAtTheHeadFrame)
+{
+  const std::string offset = replaced(swimmerText(), R"(<origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>)", R"(<origin xyz="0.1 0 0" rpy="0 0 0"/>
+  </joint>)");
+  const std::string m1 = loadError("offset_base.urdf", offset);
+  EXPECT_TRUE(contains(m1, "base_joint")) << m1;
+  EXPECT_TRUE(contains(m1, "zero origin")) << m1;
+  const std::string moving = replaced(swimmerText(), R"(<joint name="base_joint" type="fixed">)",
+                                      R"(<joint name="base_joint" type="floating">)");
+  const std::string m2 = loadError("floating_base.urdf", moving);
+  EXPECT_TRUE(contains(m2, "base_joint")) << m2;
+  EXPECT_TRUE(contains(m2, "floating")) << m2;
 }
 
 TEST(RobotModel, DecimalHalfPiStillGivesTheExactSegment)
