@@ -12,6 +12,7 @@
     <arg name="mode" value="realtime"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="ns" value="$(arg ns)"/>
+    <arg name="use_sim_time" value="true"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="true">

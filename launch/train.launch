@@ -1,8 +1,10 @@
 <?xml version="1.0"?>
 <!-- Training: the swimmer sim (sim.launch: swimmer_sim in lockstep, robot_state_publisher, RViz on request) and
      the learner snake_policy, which drives the sim over its topics (env ros; waits for it if it dies and is
-     respawned). With autostart the run starts at launch; with exit_when_done the learner logs the
-     final evaluation, the run dir and the checkpoint, and exits, which ends the whole launch (required).
+     respawned). With autostart the run starts at launch. The learner logs a progress line every 5 s and, at the
+     end, the final evaluation, the run dir and the checkpoint, and writes RUN_DIR/RUN_ID/result.yaml; with
+     exit_when_done it then exits, which ends the whole launch (the node is then required, and roslaunch says so
+     in its REQUIRED banner; scripts/run_main.sh instead ends the launch itself once result.yaml appears).
      roslaunch snake_rl train.launch total_steps:=1000000 exit_when_done:=true
      Params, services and topics: docs/ROS_API.md. -->
 <launch>
@@ -16,9 +18,12 @@
   <arg name="exit_when_done" default="false" doc="end the launch once the run is done"/>
   <arg name="run_dir" default="" doc="runs go to RUN_DIR/RUN_ID; empty: $ROS_HOME/snake_rl/runs (~/.ros/snake_rl/runs)"/>
   <arg name="rviz" default="false" doc="start RViz"/>
+  <arg name="use_sim_time" default="true" doc="the sim publishes /clock and every node (robot_state_publisher, RViz)
+       follows it, so they accept the sim's stamps"/>
 
   <include file="$(find snake_rl)/launch/sim.launch">
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="use_sim_time" value="$(arg use_sim_time)"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">

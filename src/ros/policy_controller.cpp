@@ -1,13 +1,16 @@
 // The policy node's lifecycle state machine (ROS-free): which call fits which state, and the run it owns.
 #include "snake_rl/ros/policy_controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <exception>
 #include <filesystem>
+#include <sstream>
 #include <utility>
 
 #include "snake_rl/common/error.h"
+#include "snake_rl/common/file_io.h"
 #include "snake_rl/train/run_directory.h"
 
 namespace snake_rl::ros
@@ -288,7 +291,9 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
   {
     state_ = PolicyState::Error;
     error_ = e.what();
-    return {false, "training failed at step " + std::to_string(trainer.state().step) + ": " + error_};
+    const std::string message = "training failed at step " + std::to_string(trainer.state().step) + ": " + error_;
+    writeResult(message);
+    return {false, message};
   }
   training_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
   trained_steps_ += trainer.state().step - step0;
@@ -306,9 +311,11 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
   {
     state_ = PolicyState::Error;
     error_ = std::string("final evaluation / checkpoint failed: ") + e.what();
+    writeResult(error_);
     return {false, error_};
   }
   state_ = PolicyState::Done;
+  writeResult("");
   if (on_done)
     on_done(summary_);
   return {true, "done at step " + std::to_string(trainer.state().step)};
@@ -337,6 +344,47 @@ PolicyStatus PolicyController::status() const
     s.loss_values.push_back(value);
   }
   return s;
+}
+
+void PolicyController::writeResult(const std::string& error) const
+{
+  // Flat YAML a script can grep: `state: done` is the one success.
+  std::ostringstream y;
+  y.precision(17);
+  y << "# written by snake_policy when the run ended\n";
+  y << "run_id: " << run_id_ << "\n";
+  y << "state: " << toString(state_) << "\n";
+  y << "step: " << session_->trainer().state().step << "\n";
+  y << "episodes: " << session_->trainer().state().episode << "\n";
+  if (state_ == PolicyState::Done)
+  {
+    y << "final_mean_return: " << summary_.evaluation.mean_return << "\n";
+    y << "final_std_return: " << summary_.evaluation.std_return << "\n";
+    y << "final_episodes: " << summary_.evaluation.returns.size() << "\n";
+    y << "checkpoint: " << summary_.checkpoint << "\n";
+  }
+  else
+  {
+    std::string one_line = error;
+    std::replace(one_line.begin(), one_line.end(), '\n', ' ');
+    std::replace(one_line.begin(), one_line.end(), '"', '\'');
+    y << "error: \"" << one_line << "\"\n";
+  }
+  try
+  {
+    writeFileAtomic((fs::path(run_dir_) / "result.yaml").string(), y.str());
+  }
+  catch (const std::exception&)
+  {
+    // The run's own files say the same; a full disk must not turn a finished run into an error.
+  }
+}
+
+std::string PolicyController::progressLine() const
+{
+  if (!hasRun())
+    return "";
+  return train::formatProgress(session_->trainer(), training_seconds_, trained_steps_);
 }
 
 }  // namespace snake_rl::ros

@@ -76,6 +76,7 @@ PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
   readParam(pnh, "autostart", c.autostart, "a boolean");
   readParam(pnh, "exit_when_done", c.exit_when_done, "a boolean");
   readParam(pnh, "slice", c.slice, "a number");
+  readParam(pnh, "progress_every", c.progress_every, "a number (s)");
   readParam(pnh, "sim_ns", c.sim_ns, "a string");
   readParam(pnh, "sim_connect_timeout", c.sim_connect_timeout, "a number (s)");
   readParam(pnh, "sim_step_timeout", c.sim_step_timeout, "a number (s)");
@@ -99,6 +100,8 @@ PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
     throw ConfigError("~mode deploy needs ~checkpoint, an existing checkpoint file (got '" + c.checkpoint + "')");
   if (!(c.slice > 0.0 && c.slice <= 10.0))
     throw ConfigError("~slice must be in (0, 10] s");
+  if (!(c.progress_every >= 0.0 && c.progress_every <= 3600.0))
+    throw ConfigError("~progress_every must be in [0, 3600] s (0: no progress lines)");
   return c;
 }
 
@@ -149,6 +152,9 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
   // Back-to-back slices: each callback trains for at most `slice` seconds, then the spinner serves what queued.
   train_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
   status_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
+  if (config_.progress_every > 0.0 && config_.mode == "train")
+    progress_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(config_.progress_every),
+                                             &PolicyNode::progressTimerCallback, this);
 
   if (config_.mode == "deploy")
   {
@@ -344,6 +350,13 @@ void PolicyNode::statusTimerCallback(const ::ros::SteadyTimerEvent&)
   status_pub_.publish(toMessage(currentStatus()));
 }
 
+void PolicyNode::progressTimerCallback(const ::ros::SteadyTimerEvent&)
+{
+  // The CLI's progress line, through rosconsole so roslaunch's screen output shows it.
+  if (controller_.state() == PolicyState::Training)
+    ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());
+}
+
 PolicyStatus PolicyNode::currentStatus() const
 {
   if (!deploy_trainer_)
@@ -446,6 +459,7 @@ void PolicyNode::onDone(const RunSummary& s)
                                        << s.evaluation.std_return);
   ROS_INFO_STREAM("snake_policy: run dir " << s.run_dir);
   ROS_INFO_STREAM("snake_policy: checkpoint " << s.checkpoint);
+  ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());
   status_pub_.publish(toMessage(controller_.status()));
   if (config_.exit_when_done)
   {

@@ -104,7 +104,13 @@ SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), p
   // Latched: a client that connects late learns the current state and stamp at once (the lockstep protocol).
   step_info_pub_ = nh_.advertise<snake_rl::StepInfo>("step_info", 100, true);
   if (c.publish_clock)
+  {
     clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 1, true);
+    double rate = 1.0 / clock_period_;
+    if (pnh_.getParam("clock_rate", rate) && !(rate > 0.0))
+      throw ConfigError("~clock_rate must be positive (Hz), got " + std::to_string(rate));
+    clock_period_ = 1.0 / rate;
+  }
   if (c.publish_tf)
     tf_broadcaster_ = std::make_unique<tf2_ros::TransformBroadcaster>();
 
@@ -331,8 +337,11 @@ void SwimmerSim::publishState(const StepOutcome* outcome, const std::string& mes
   odom_pub_.publish(od);
   if (tf_broadcaster_)
     tf_broadcaster_->sendTransform(toTransform(s, world_frame_, head_frame_));
-  if (clock_pub_)
+  const double wall = ::ros::SteadyTime::now().toSec();
+  if (clock_pub_ && (outcome == nullptr || core_.config().mode != SimMode::Lockstep ||
+                     wall - last_clock_wall_ >= clock_period_))
   {
+    last_clock_wall_ = wall;
     rosgraph_msgs::Clock clock;
     clock.clock = js.header.stamp;
     clock_pub_.publish(clock);

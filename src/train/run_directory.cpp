@@ -79,6 +79,32 @@ std::string RunDirectory::checkpointPath(const std::string& name) const
   return path_ + "/checkpoints/" + name + ".ckpt";
 }
 
+std::string formatProgress(const Trainer& trainer, double elapsed, uint64_t steps_done)
+{
+  const uint64_t step = trainer.state().step;
+  const double sps = elapsed > 0 ? static_cast<double>(steps_done) / elapsed : 0.0;
+  const uint64_t total = trainer.config().total_steps;
+  std::ostringstream line;
+  line << "step " << step;
+  if (total > 0)
+    line << "/" << total << " (" << std::fixed << std::setprecision(1) << 100.0 * static_cast<double>(step) / total
+         << "%)";
+  line << std::fixed << std::setprecision(0) << "  " << sps << " steps/s";
+  if (total > 0 && sps > 0)
+  {
+    const double eta = static_cast<double>(total - std::min(step, total)) / sps;
+    line << "  ETA " << static_cast<int>(eta) / 60 << "m" << std::setw(2) << std::setfill('0')
+         << static_cast<int>(eta) % 60 << "s" << std::setfill(' ');
+  }
+  line << "  episodes " << trainer.state().episode;
+  const double mean = trainer.meanRecentReturn();
+  if (!std::isnan(mean))
+    line << std::setprecision(1) << "  return(100) " << mean;
+  if (const auto& eval = trainer.lastEvaluation())
+    line << std::setprecision(1) << "  eval " << eval->mean_return;
+  return line.str();
+}
+
 ProgressLine::ProgressLine(double interval, bool enabled)
   : enabled_(enabled), tty_(::isatty(STDERR_FILENO) != 0), interval_(interval > 0 ? interval : 0.25)
 {
@@ -101,28 +127,11 @@ void ProgressLine::update(const Trainer& trainer, bool force)
     return;
   last_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const uint64_t step = trainer.state().step;
-  const double sps = elapsed > 0 ? static_cast<double>(step - start_step_) / elapsed : 0.0;
-  const uint64_t total = trainer.config().total_steps;
-  std::ostringstream line;
-  line << "step " << step;
-  if (total > 0)
-    line << "/" << total << " (" << std::fixed << std::setprecision(1) << 100.0 * step / total << "%)";
-  line << std::fixed << std::setprecision(0) << "  " << sps << " steps/s";
-  if (total > 0 && sps > 0)
-  {
-    const double eta = static_cast<double>(total - std::min(step, total)) / sps;
-    line << "  ETA " << static_cast<int>(eta) / 60 << "m" << std::setw(2) << std::setfill('0')
-         << static_cast<int>(eta) % 60 << "s" << std::setfill(' ');
-  }
-  line << "  episodes " << trainer.state().episode;
-  const double mean = trainer.meanRecentReturn();
-  if (!std::isnan(mean))
-    line << std::setprecision(1) << "  return(100) " << mean;
+  const std::string line = formatProgress(trainer, elapsed, trainer.state().step - start_step_);
   if (tty_)
-    std::fprintf(stderr, "\r\033[K%s", line.str().c_str());
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
   else
-    std::fprintf(stderr, "%s\n", line.str().c_str());
+    std::fprintf(stderr, "%s\n", line.c_str());
   std::fflush(stderr);
 }
 

@@ -190,6 +190,7 @@ bool Trainer::step()
   {
     const EvalResult result = evaluate(config_.eval_episodes, true);
     ++state_.evaluations;
+    last_evaluation_ = result;
     if (on_evaluation)
       on_evaluation(result);
   }

@@ -116,6 +116,8 @@ public:
   ControlResult evaluate(int episodes, bool deterministic, train::EvalResult* result = nullptr);
   /// training or waiting_for_sim: up to `max_steps` trainer steps or `max_seconds` of wall time, whichever comes
   /// first. When the budget is spent it runs the final evaluation, writes checkpoints/final.ckpt and goes to done.
+  /// Ending in done or error writes run_dir/result.yaml (`state: done` and the final evaluation, or `state:
+  /// error` and why).
   /// A training env that is unavailable (EnvUnavailable: its episode is dropped) moves to waiting_for_sim, and the
   /// next call tries again; the first step that works moves back to training.
   ControlResult stepFor(uint64_t max_steps, double max_seconds);
@@ -127,6 +129,9 @@ public:
   }
 
   PolicyStatus status() const;
+  /// train::formatProgress of the run over the time spent training (pauses and evaluations left out); "" without
+  /// a run.
+  std::string progressLine() const;
   PolicyState state() const { return state_; }
   const std::string& runDir() const { return run_dir_; }
   const std::string& runId() const { return run_id_; }
@@ -144,6 +149,8 @@ private:
   bool hasRun() const { return session_ != nullptr; }
   void hookEpisodes();
   std::string makeRunId(const std::string& algorithm, uint64_t seed) const;
+  /// run_dir/result.yaml when a run ends in done or error (`error`: why), for scripts (run_main.sh).
+  void writeResult(const std::string& error) const;
 
   ControllerOptions options_;
   PolicyState state_ = PolicyState::Idle;

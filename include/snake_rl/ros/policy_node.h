@@ -39,6 +39,7 @@ struct PolicyNodeConfig
   bool autostart = false;
   bool exit_when_done = false;     // shut the node down once the run is done (with required="true": the launch)
   double slice = 0.05;             // s of training per timer callback: the longest a service call waits
+  double progress_every = 5.0;     // s between progress log lines while training; 0: none
   std::string sim_ns = "swimmer";  // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
                                    // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
   double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
@@ -68,6 +69,7 @@ private:
 
   void trainTimerCallback(const ::ros::SteadyTimerEvent& event);
   void statusTimerCallback(const ::ros::SteadyTimerEvent& event);
+  void progressTimerCallback(const ::ros::SteadyTimerEvent& event);
   void onDone(const RunSummary& summary);
   /// deploy: loads ~checkpoint, asks the sim for its joints, subscribes to joint_states + odom.
   void setupDeploy();
@@ -96,6 +98,7 @@ private:
   std::vector<::ros::ServiceServer> services_;
   ::ros::SteadyTimer train_timer_;
   ::ros::SteadyTimer status_timer_;
+  ::ros::SteadyTimer progress_timer_;
 
   // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
   std::unique_ptr<train::Trainer> deploy_trainer_;

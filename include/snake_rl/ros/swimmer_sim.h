@@ -78,6 +78,10 @@ private:
   ::ros::Publisher odom_pub_;
   ::ros::Publisher step_info_pub_;
   ::ros::Publisher clock_pub_;
+  // lockstep: /clock goes out at most every clock_period_ s of wall time (and at every reset), always with the
+  // latest time: a /clock per step would cost every node that follows it a message per step.
+  double clock_period_ = 0.01;
+  double last_clock_wall_ = -1e300;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_broadcaster_;
   ::ros::Subscriber command_sub_;
   std::vector<::ros::ServiceServer> services_;

@@ -38,6 +38,11 @@ private:
   std::chrono::steady_clock::time_point start_;
 };
 
+/// What a progress line says: one function for the CLI's terminal line and the policy node's log line.
+/// `elapsed` s and `steps_done` steps since the display started (for steps/s and the ETA).
+/// "step 120000/300000 (40.0%)  4980 steps/s  ETA 0m36s  episodes 120  return(100) 251.3  eval 262.0"
+std::string formatProgress(const Trainer& trainer, double elapsed, uint64_t steps_done);
+
 /// The one-line terminal progress display: steps, steps/s, ETA, recent mean return. On a terminal it
 /// redraws in place at most every `interval` seconds; otherwise (logs, CI) it prints a line every 10 s.
 class ProgressLine

@@ -134,6 +134,9 @@ public:
   TrainerConfig& mutableConfig() { return config_; }
   const TrainerState& state() const { return state_; }
   double meanRecentReturn() const;
+  /// The latest periodic evaluation of this trainer object (not checkpointed: empty after a resume until the
+  /// next one), for progress displays.
+  const std::optional<EvalResult>& lastEvaluation() const { return last_evaluation_; }
   rl::Agent& agent() { return *agent_; }
   const rl::Agent& agent() const { return *agent_; }
   env::Env& env() { return *envs_.front(); }
@@ -166,6 +169,7 @@ private:
   uint64_t seed_;
   uint64_t eval_seed_;
   TrainerState state_;
+  std::optional<EvalResult> last_evaluation_;
   std::unique_ptr<WorkerPool> pool_;
 
   // Per-step workspaces.
