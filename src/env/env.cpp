@@ -39,6 +39,11 @@ bool Space::contains(const Eigen::VectorXd& x) const
   return ((x.array() >= low.array()) && (x.array() <= high.array())).all();
 }
 
+StepResult Env::endStep()
+{
+  throw InvalidArgument(name() + ": endStep() without a beginStep() that returned true");
+}
+
 void checkAction(const Space& space, const Eigen::VectorXd& action, const std::string& who)
 {
   if (action.size() != space.dim())

@@ -92,6 +92,8 @@ struct RosSwimmerEnv::Impl
 
   Eigen::VectorXd reset(std::optional<uint64_t> seed);
   env::StepResult step(const Eigen::VectorXd& action);
+  void beginStep(const Eigen::VectorXd& action);
+  env::StepResult endStep();
   void saveState(BinaryWriter& out);
   void loadState(BinaryReader& in);
 
@@ -165,6 +167,11 @@ struct RosSwimmerEnv::Impl
   bool has_pending = false;  // the sim started a new episode by itself: its first observation is pending_obs
   Eigen::VectorXd pending_obs;
   bool warned_no_save = false;
+
+  // ---- a step begun (beginStep) and not yet ended ----
+  bool begun = false;
+  bool begun_interrupted = false;  // the sim was already lost: endStep reports the interruption
+  bool begun_sent = false;         // the command went out (else the sim's command subscriber was gone)
 };
 
 RosSwimmerEnv::Impl::Impl(const std::string& sim_ns, RosSwimmerEnvOptions opts)
@@ -499,32 +506,59 @@ Eigen::VectorXd RosSwimmerEnv::Impl::reset(std::optional<uint64_t> seed)
 
 env::StepResult RosSwimmerEnv::Impl::step(const Eigen::VectorXd& action)
 {
+  beginStep(action);
+  return endStep();
+}
+
+void RosSwimmerEnv::Impl::beginStep(const Eigen::VectorXd& action)
+{
+  if (begun)
+    throw InvalidArgument(name + ": a step was begun and not ended (call endStep first)");
   env::checkAction(action_space, action, name);
   // The sim refuses a command whose control cost overflows (the reward would be -inf): say so before sending.
   if (!std::isfinite(task->ctrlCost(action)))
     throw InvalidArgument(name + ": action is too large: its control cost is not finite");
-  if (!connected || episode_lost)
-    return interruptedStep();
+  begun = true;
+  begun_interrupted = !connected || episode_lost;
+  begun_sent = false;
+  if (begun_interrupted)
+    return;
   for (Eigen::Index i = 0; i < action.size(); ++i)
     command.data[static_cast<size_t>(i)] = action[i];
   has_pending = false;  // the sim moves on from wherever it is
+  if (command_pub.getNumSubscribers() != 0)
+  {
+    command_pub.publish(command);
+    begun_sent = true;
+  }
+}
+
+env::StepResult RosSwimmerEnv::Impl::endStep()
+{
+  if (!begun)
+    throw InvalidArgument(name + ": endStep() without beginStep()");
+  begun = false;
+  if (begun_interrupted)
+    return interruptedStep();
 
   std::optional<double> pause_deadline;  // set while the sim is paused
   double paused_since = 0.0;
   env::StepResult result;
   std::string message;
-  for (;;)
+  for (bool first = true;; first = false)
   {
     Answer answer = Answer::Lost;
-    if (command_pub.getNumSubscribers() == 0)
-    {
-      message = "its command subscriber is gone";
-    }
-    else
+    // The first offer went out in beginStep; a paused sim gets the command again every kProbePeriod.
+    bool sent = first && begun_sent;
+    if (!first && command_pub.getNumSubscribers() != 0)
     {
       command_pub.publish(command);
-      answer = awaitAnswer(&result, &message);
+      sent = true;
     }
+    if (sent)
+      answer = awaitAnswer(&result, &message);
+    else
+      message = "its command subscriber is gone";
     if (answer == Answer::Ignored)
     {
       if (!waiting)
@@ -668,6 +702,17 @@ Eigen::VectorXd RosSwimmerEnv::reset(std::optional<uint64_t> seed)
 env::StepResult RosSwimmerEnv::step(const Eigen::VectorXd& action)
 {
   return impl_->step(action);
+}
+
+bool RosSwimmerEnv::beginStep(const Eigen::VectorXd& action)
+{
+  impl_->beginStep(action);
+  return true;
+}
+
+env::StepResult RosSwimmerEnv::endStep()
+{
+  return impl_->endStep();
 }
 
 void RosSwimmerEnv::saveState(BinaryWriter& out) const

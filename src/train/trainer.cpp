@@ -98,6 +98,8 @@ Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_en
   batch_.truncated.assign(envs_.size(), 0);
   batch_.interrupted.assign(envs_.size(), 0);
   results_.resize(envs_.size());
+  begun_.assign(envs_.size(), 0);
+  action_.setZero(envs_.front()->actionSpace().dim());
 }
 
 bool Trainer::done() const
@@ -123,6 +125,75 @@ void Trainer::stepEnv(size_t i)
   }
 }
 
+void Trainer::stepEnvs()
+{
+  const size_t n = envs_.size();
+  // Envs that wait on other processes (sims over ROS) all get their action before any answer is awaited, so
+  // their round trips overlap on this thread; the rest step on the pool (or here) as usual.
+  size_t begun = 0;
+  std::fill(begun_.begin(), begun_.end(), 0);
+  try
+  {
+    for (size_t i = 0; i < n; ++i)
+    {
+      action_ = batch_.actions.col(static_cast<Eigen::Index>(i));
+      try
+      {
+        begun_[i] = envs_[i]->beginStep(action_) ? 1 : 0;
+      }
+      catch (const EnvUnavailable&)
+      {
+        results_[i] = env::StepResult{};
+        results_[i].interrupted = true;
+        begun_[i] = 2;  // done: interrupted
+      }
+      if (begun_[i] == 1)
+        ++begun;
+    }
+  }
+  catch (...)
+  {
+    // A bad action: end what was begun (the run fails with the exception, the envs stay usable).
+    for (size_t i = 0; i < n; ++i)
+      if (begun_[i] == 1)
+        try
+        {
+          envs_[i]->endStep();
+        }
+        catch (...)
+        {
+        }
+    throw;
+  }
+  if (begun < n)
+  {
+    const auto local = [this](size_t i)
+    {
+      if (begun_[i] == 0)
+        stepEnv(i);
+    };
+    if (pool_ && n - begun > 1)
+      pool_->run(n, local);
+    else
+      for (size_t i = 0; i < n; ++i)
+        local(i);
+  }
+  for (size_t i = 0; i < n && begun > 0; ++i)
+  {
+    if (begun_[i] != 1)
+      continue;
+    try
+    {
+      results_[i] = envs_[i]->endStep();
+    }
+    catch (const EnvUnavailable&)
+    {
+      results_[i] = env::StepResult{};
+      results_[i].interrupted = true;
+    }
+  }
+}
+
 bool Trainer::step()
 {
   if (done())
@@ -145,11 +216,7 @@ bool Trainer::step()
   for (size_t i = 0; i < n; ++i)
     batch_.obs.col(static_cast<Eigen::Index>(i)) = state_.envs[i].obs;
   batch_.actions = agent_->actParallel(batch_.obs);
-  if (pool_ && n > 1)
-    pool_->run(n, [this](size_t i) { stepEnv(i); });
-  else
-    for (size_t i = 0; i < n; ++i)
-      stepEnv(i);
+  stepEnvs();
 
   for (size_t i = 0; i < n; ++i)
   {

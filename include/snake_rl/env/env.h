@@ -74,6 +74,19 @@ public:
   /// bounds are passed on as given (each env documents whether it clips).
   virtual StepResult step(const Eigen::VectorXd& action) = 0;
 
+  /// Split-phase stepping, for an env whose step waits on another process (RosSwimmerEnv: a sim over ROS).
+  /// beginStep(action) checks the action as step() does, sends it and returns true without waiting for the
+  /// answer; endStep() then waits and returns exactly what step(action) would have. The trainer begins the step
+  /// of every such env before it ends any, so their waits overlap on one thread. An env that returns false
+  /// (the default: it has nothing to wait on) did nothing; call step() instead. After a beginStep that
+  /// returned true, the next call on the env must be endStep().
+  virtual bool beginStep(const Eigen::VectorXd& action)
+  {
+    (void)action;
+    return false;
+  }
+  virtual StepResult endStep();
+
   /// Everything needed to continue the current episode exactly: physical state, step counter, RNG.
   virtual void saveState(BinaryWriter& out) const = 0;
   virtual void loadState(BinaryReader& in) = 0;

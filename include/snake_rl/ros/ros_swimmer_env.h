@@ -96,7 +96,8 @@ struct SimDescription
 /// one thread at a time, and instances on different sims may step concurrently from different threads. One env
 /// per sim: two envs on the same sim (or another node commanding it) break the lockstep pairing.
 ///
-/// Throughput: a step is one publish and one step_info received (TCP_NODELAY both ways, no service call, no sleep).
+/// Throughput: a step is one publish and one step_info received (TCP_NODELAY both ways, no service call, no sleep,
+/// no allocation); with beginStep/endStep the round trips of several sims overlap.
 class RosSwimmerEnv : public env::Env
 {
 public:
@@ -116,6 +117,10 @@ public:
   const env::Space& actionSpace() const override;
   Eigen::VectorXd reset(std::optional<uint64_t> seed = std::nullopt) override;  // seed < 2^63
   env::StepResult step(const Eigen::VectorXd& action) override;
+  /// Publishes the command and returns (always true); endStep() waits for its step_info. step() is the two in
+  /// a row. The trainer begins every sim's step before it ends any, so N sims step concurrently from one thread.
+  bool beginStep(const Eigen::VectorXd& action) override;
+  env::StepResult endStep() override;
   void saveState(BinaryWriter& out) const override;
   /// SerializationError for foreign or corrupt data, or a state the sim refuses (another model).
   void loadState(BinaryReader& in) override;

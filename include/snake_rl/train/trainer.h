@@ -159,6 +159,9 @@ public:
 
 private:
   void finishEpisode(EnvSlot& slot, bool terminated, bool truncated);
+  /// Steps every training env once with batch_.actions: split-phase envs (Env::beginStep) overlapped, the rest
+  /// on the pool; results_ gets the outcomes, EnvUnavailable as interrupted.
+  void stepEnvs();
   void stepEnv(size_t i);
   void evaluateEpisode(size_t env, int episode, bool deterministic);
 
@@ -175,6 +178,8 @@ private:
   // Per-step workspaces.
   rl::ParallelStep batch_;
   std::vector<env::StepResult> results_;
+  std::vector<uint8_t> begun_;  // per env in stepEnvs: 0 steps locally, 1 begun (split-phase), 2 interrupted
+  Eigen::VectorXd action_;      // one env's action, reused
 };
 
 }  // namespace snake_rl::train
