@@ -118,6 +118,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(snake_rl_test_ros_training PRIVATE ${SNAKE_RL_WARNINGS})
   target_link_libraries(snake_rl_test_ros_training snake_rl_ros snake_rl_train ${GTEST_LIBRARIES})
   add_dependencies(snake_rl_test_ros_training swimmer_sim snake_policy)
+  # The same gtest with the sims on other loopback addresses (127.0.0.2, 127.0.0.3): other hosts to ROS.
+  add_rostest(test/ros/ros_training_hosts.test DEPENDENCIES snake_rl_test_ros_training)
 endif()
 
 # ---- benchmark: ros_lockstep (bench/ros_lockstep.cpp) ----

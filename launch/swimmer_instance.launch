@@ -7,12 +7,13 @@
   <arg name="mode" default="lockstep" doc="lockstep | realtime"/>
   <arg name="frame_prefix" default="" doc="tf prefix of the links (several sims in one tf tree), e.g. swimmer_0"/>
   <arg name="publish_clock" default="false" doc="publish /clock (only one sim may)"/>
+  <arg name="respawn" default="true" doc="restart the sim if it dies"/>
 
   <group ns="$(arg ns)">
     <param name="robot_description" textfile="$(arg model)"/>
 
-    <!-- respawn: a learner waits (waiting_for_sim) and resumes when the sim is back (DESIGN.md section 7). -->
-    <node name="swimmer_sim" pkg="snake_rl" type="swimmer_sim" respawn="true" respawn_delay="1" output="screen">
+    <!-- respawn: a learner waits (waiting_for_sim) and resumes when the sim is back. -->
+    <node name="swimmer_sim" pkg="snake_rl" type="swimmer_sim" respawn="$(arg respawn)" respawn_delay="1" output="screen">
       <param name="model" value="$(arg model)"/>
       <param name="mode" value="$(arg mode)"/>
       <param name="publish_clock" value="$(arg publish_clock)"/>

@@ -10,6 +10,8 @@
 <launch>
   <arg name="algorithm" default="ppo" doc="ppo | ddpg | dqn | random | wave"/>
   <arg name="config" default="" doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml"/>
+  <arg name="config_overrides" default="" doc="YAML text applied after the config, e.g. 'agent: {n_steps: 2046}'
+       (PPO: agent.n_steps must be a multiple of the number of sims)"/>
   <arg name="total_steps" default="0" doc="training env steps; 0: the config's trainer.total_steps"/>
   <arg name="seed" default="0" doc="run seed"/>
   <arg name="env" default="ros" doc="ros (the learner drives swimmer_sim over its topics, lockstep) | inprocess (the
@@ -29,6 +31,7 @@
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">
     <param name="algorithm" value="$(arg algorithm)"/>
     <param name="config" value="$(arg config)"/>
+    <param name="config_overrides" value="$(arg config_overrides)"/>
     <param name="total_steps" value="$(arg total_steps)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="env" value="$(arg env)"/>

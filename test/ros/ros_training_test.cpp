@@ -2,7 +2,8 @@
 // ~num_envs 2). The run must (1) improve the return, (2) give exactly the episodes of the same run with
 // in-process envs (the sims run the same core code, and the doubles travel unrounded), and (3) survive a sim
 // killed mid-training: the learner goes to waiting_for_sim, roslaunch respawns the sim, the broken episode is
-// dropped and the run finishes with only whole episodes logged.
+// dropped and the run finishes with only whole episodes logged. ros_training_hosts.test runs (1) with the sims
+// on other loopback addresses, as if on other machines.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -191,6 +192,22 @@ TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
   // The broken episode is missing: fewer whole episodes than steps / 250.
   EXPECT_LT(rows.size(), steps / 250);
   EXPECT_GE(rows.size(), steps / 250 - 2);
+}
+
+// ros_training_hosts.test: the sims serve on other loopback addresses (ROS_IP 127.0.0.2 and 127.0.0.3), which
+// ROS treats as other hosts, and the learner on 127.0.0.1; the episodes must still be the in-process ones.
+TEST_F(RosTrainingTest, SimsServeOnTheHostsTheLaunchGaveThem)
+{
+  std::vector<std::string> hosts;
+  ros::NodeHandle pnh("~");
+  if (!pnh.getParam("sim_hosts", hosts))
+    GTEST_SKIP() << "no ~sim_hosts: the sims share this machine's default address";
+  ASSERT_EQ(hosts.size(), 2u);
+  for (size_t i = 0; i < hosts.size(); ++i)
+    EXPECT_EQ(snake_rl_test::nodeHost("/swimmer_" + std::to_string(i) + "/swimmer_sim"), hosts[i]) << "sim " << i;
+  std::string learner_host;
+  if (pnh.getParam("learner_host", learner_host))
+    EXPECT_EQ(snake_rl_test::nodeHost("/snake_policy"), learner_host);
 }
 
 int main(int argc, char** argv)
