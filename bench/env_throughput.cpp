@@ -1,7 +1,7 @@
 // env_throughput: steps/s of Swimmer::step against a bare mj_step loop (frame_skip mj_steps per env step)
 // on the same compiled model, the same start state and the same control sequence, in the same run.
-// Repetitions alternate the two loops; the medians and their ratio (env / bare, target >= 0.9, DESIGN.md
-// section 6) are printed, the ratio last.
+// Repetitions alternate the two loops; the medians and their ratio (env / bare, target >= 0.9) are
+// printed, the ratio last.
 //
 // usage: env_throughput [--model URDF] [--steps N] [--reps R]
 //   default model: urdf/swimmer3.urdf under $SNAKE_RL_SOURCE_DIR or found by walking up from the executable.

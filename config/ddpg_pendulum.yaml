@@ -1,6 +1,6 @@
 # DDPG on Pendulum (200-step episodes): our tuned defaults, equal to DdpgConfig's defaults (the CLI's default
 # for `--algorithm ddpg --env pendulum`). Keys of `agent` are DdpgConfig's (include/snake_rl/rl/ddpg_agent.h),
-# one for one. DESIGN.md section 6: -200 within 100 episodes. Seeds 1-20 all reach -200, the median at
+# one for one. Target: -200 within 100 episodes. Seeds 1-20 all reach -200, the median at
 # episode 30, the slowest at 50; final evaluations -100 to -164 (test/unit/ddpg/ddpg_learning_test.cpp with
 # SNAKE_RL_DDPG_SEEDS and SNAKE_RL_DDPG_FULL=1).
 # What mattered: the failure mode is an actor that saturates at a constant torque within its first ~1000

@@ -1,4 +1,4 @@
-# DQN with all three extensions on CartPole-v0: our tuned defaults (DESIGN.md section 6: solve within
+# DQN with all three extensions on CartPole-v0: our tuned defaults (target: solve within
 # 300 episodes, gym's criterion of a 195 mean over 100 consecutive training episodes). Seeds 1-20: 19 solved,
 # median at episode 211 (test/unit/dqn/dqn_learning_test.cpp, DISABLED_SeedSweep).
 algorithm: dqn

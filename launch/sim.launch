@@ -16,7 +16,7 @@
   <group ns="$(arg ns)">
     <param name="robot_description" textfile="$(arg model)"/>
 
-    <!-- respawn: a learner waits (waiting_for_sim) and resumes when the sim is back (DESIGN.md section 7). -->
+    <!-- respawn: a learner waits (waiting_for_sim) and resumes when the sim is back. -->
     <node name="swimmer_sim" pkg="snake_rl" type="swimmer_sim" respawn="true" respawn_delay="1" output="screen">
       <param name="model" value="$(arg model)"/>
       <param name="mode" value="$(arg mode)"/>

@@ -1,4 +1,4 @@
-# The thesis's DDPG on Pendulum (DESIGN.md section 5): actor and critic layers 200, 200; batch 32; lr actor
+# The thesis's DDPG on Pendulum (the thesis's hyperparameter table): actor and critic layers 200, 200; batch 32; lr actor
 # 0.0001, critic 0.001; replay 1,000,000; tau 0.001; OU noise theta 0.15, sigma 0.2. The thesis reports that
 # DDPG learned Pendulum within 200 episodes (parameter noise better: thesis/ddpg_param_noise_pendulum.yaml).
 # Keys the thesis does not state keep the values marked "assumed" (the DDPG paper's and baselines' choices:

@@ -1,4 +1,4 @@
-# The thesis's DDPG on the 3-link swimmer (DESIGN.md section 5): actor and critic layers 200, 200; batch 32;
+# The thesis's DDPG on the 3-link swimmer (the thesis's hyperparameter table): actor and critic layers 200, 200; batch 32;
 # lr actor 0.0001, critic 0.001; replay 1,000,000; tau 0.001; OU noise theta 0.15, sigma 0.2. The thesis
 # trained 1500 episodes (1000 steps each) and settled near a return of 120. Keys the thesis does not state
 # keep the values marked "assumed" (as thesis/ddpg_pendulum.yaml).

@@ -1,5 +1,5 @@
 # The thesis's DQN with extensions (double DQN, dueling head, prioritized replay) on CartPole-v0
-# (DESIGN.md section 5): layers 20, 20; batch 20; target update every 50 steps; lr 0.00025; gamma 0.9;
+# (the thesis's hyperparameter table): layers 20, 20; batch 20; target update every 50 steps; lr 0.00025; gamma 0.9;
 # epsilon 0.1 constant. The thesis reports solving in about 400 episodes (plain DQN: about 700).
 # Keys the thesis does not state keep the values marked "assumed" (a keras-rl-like setup: MSE loss, no
 # gradient clipping, learning as soon as one batch is stored).

@@ -1,5 +1,5 @@
 # The thesis's DQN (with extensions) on Pendulum, through the action discretization wrapper, with the
-# CartPole hyperparameters of DESIGN.md section 5 (layers 20, 20; batch 20; target update every 50 steps;
+# CartPole hyperparameters of the thesis (layers 20, 20; batch 20; target update every 50 steps;
 # lr 0.00025; gamma 0.9; epsilon 0.1 constant). The thesis reports that DQN failed on Pendulum.
 # Keys the thesis does not state keep the values marked "assumed".
 algorithm: dqn

@@ -1,4 +1,4 @@
-# The thesis's PPO on the swimmer (DESIGN.md section 5): layers 100, 100; 5 trajectories per update;
+# The thesis's PPO on the swimmer (the thesis's hyperparameter table): layers 100, 100; 5 trajectories per update;
 # lr actor 0.00025, lr critic 0.0025; gamma 1; lambda 0.98; clip 0.2; learned std; 1500 episodes.
 # The thesis does not give epochs, minibatch size, init or clipping: those are the PPO implementations'
 # usual values (10 epochs of minibatches of 64, orthogonal init, advantage normalization, grad-norm clip 0.5),

@@ -1,5 +1,5 @@
-// Every parameter of the swimmer simulation and task in one struct, defaults = gym's Swimmer (DESIGN.md
-// section 3). The MJCF builder reads the physics fields, SwimmerTask the task fields, Swimmer the rest.
+// Every parameter of the swimmer simulation and task in one struct, defaults = gym's Swimmer (v1 to v5).
+// The MJCF builder reads the physics fields, SwimmerTask the task fields, Swimmer the rest.
 #pragma once
 
 #include <cstdint>

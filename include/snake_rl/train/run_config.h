@@ -22,7 +22,7 @@
 
 namespace snake_rl::train
 {
-/// Env options shared by every env kind; the swimmer's physics is SwimmerParams (DESIGN.md section 3).
+/// Env options shared by every env kind; the swimmer's physics is SwimmerParams.
 struct EnvConfig
 {
   int discretize_bins = 11;    // bins per action dimension when a discrete agent (DQN) meets a box env

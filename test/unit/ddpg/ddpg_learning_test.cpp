@@ -1,5 +1,5 @@
 // DDPG learns Pendulum with our tuned defaults (config/ddpg_pendulum.yaml) through the real trainer: the mean
-// deterministic evaluation return reaches -400 within 100 episodes (DESIGN.md's target is -200).
+// deterministic evaluation return reaches -400 within 100 episodes (the target is -200).
 //
 // Tuning and seed sweeps without recompiling:
 //   SNAKE_RL_DDPG_SEEDS="1 2 3 4 5"            seeds to run (default "1 2 3")
@@ -76,7 +76,7 @@ Outcome trainSeed(const train::RunConfig& run, const rl::DdpgConfig& agent_confi
     std::fflush(stdout);
   };
   const auto t0 = std::chrono::steady_clock::now();
-  // Without `full` the run ends once DESIGN.md's -200 is reached: that is all this test needs to know.
+  // Without `full` the run ends once the target of -200 is reached: that is all this test needs to know.
   trainer.run([&] { return !full && out.first_200 >= 0; });
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

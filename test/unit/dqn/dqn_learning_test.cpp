@@ -1,5 +1,5 @@
 // DQN learns: with our tuned config (config/dqn_cartpole.yaml, read as the CLI reads it) it solves CartPole-v0
-// by gym's criterion, a mean of 195 over 100 consecutive training episodes, within DESIGN.md's 300 episodes.
+// by gym's criterion, a mean of 195 over 100 consecutive training episodes, within the target of 300 episodes.
 // The seed (1) was fixed before any tuning; DISABLED_SeedSweep runs seeds 1..N of any config for the report:
 //   SNAKE_RL_DQN_SEEDS=5 SNAKE_RL_DQN_CONFIG=config/thesis/dqn_cartpole.yaml
 //   SNAKE_RL_DQN_SET="agent.gamma=0.95;agent.hidden_sizes=[32, 32]" snake_rl_test_dqn --gtest_also_run_disabled_tests

@@ -1,4 +1,4 @@
-// The URDF-built MuJoCo model against gym's Swimmer: the compiled numbers from DESIGN.md's table, and the
+// The URDF-built MuJoCo model against gym's Swimmer: the compiled numbers of gym's swimmer.xml, and the
 // trajectory of gym's own swimmer.xml under the same controls.
 #include <gtest/gtest.h>
 
@@ -62,7 +62,7 @@ constexpr const char* kGymSwimmerXml = R"(
 </mujoco>
 )";
 
-constexpr double kLinkMass = 35.60;                 // kg, DESIGN.md: capsule r 0.1, length 1, density 1000
+constexpr double kLinkMass = 35.60;                 // kg, gym's: capsule r 0.1, length 1, density 1000
 constexpr double kJointRange = 1.7453292519943295;  // rad, 100 deg
 
 MjModelPtr swimmer3()
