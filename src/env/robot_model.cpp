@@ -6,8 +6,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include "snake_rl/common/error.h"
 
@@ -208,9 +211,50 @@ urdf::ModelInterfaceSharedPtr parseWithMessages(const std::string& xml, const st
 }
 }  // namespace
 
+/// The link graph before anything walks it: every link has at most one parent joint, no joint leads back to an
+/// ancestor, and every link hangs off the root. Each failure names the link; a walk over an unchecked graph
+/// could loop forever.
+static void validateGraph(const urdf::ModelInterface& model, const std::string& context)
+{
+  std::map<std::string, std::string> parent_joint;  // child link -> the joint that carries it
+  for (const auto& [name, joint] : model.joints_)
+  {
+    if (!joint)
+      continue;
+    const auto [it, inserted] = parent_joint.emplace(joint->child_link_name, name);
+    if (!inserted)
+      throw ModelError(context + ": link '" + joint->child_link_name + "' has two parent joints ('" + it->second +
+                       "' and '" + name + "'); the snake must be a single chain");
+    if (joint->child_link_name == joint->parent_link_name)
+      throw ModelError(context + ": joint '" + name + "' connects link '" + joint->child_link_name + "' to itself");
+  }
+  const urdf::LinkConstSharedPtr root = model.getRoot();
+  if (!root)
+    throw ModelError(context + ": the URDF has no root link");
+  std::set<std::string> reached{root->name};
+  std::vector<std::string> todo{root->name};
+  while (!todo.empty())
+  {
+    const std::string name = todo.back();
+    todo.pop_back();
+    for (const auto& [joint_name, joint] : model.joints_)
+      if (joint && joint->parent_link_name == name)
+      {
+        if (!reached.insert(joint->child_link_name).second)
+          throw ModelError(context + ": joint '" + joint_name + "' leads back to link '" + joint->child_link_name +
+                           "' (a cycle); the snake must be a single chain");
+        todo.push_back(joint->child_link_name);
+      }
+  }
+  for (const auto& [name, link] : model.links_)
+    if (!reached.count(name))
+      throw ModelError(context + ": link '" + name + "' is not connected to the root link '" + root->name + "'");
+}
+
 RobotModel parseRobotModel(const std::string& urdf_xml, const std::string& context)
 {
   const urdf::ModelInterfaceSharedPtr urdf_model = parseWithMessages(urdf_xml, context);
+  validateGraph(*urdf_model, context);
   RobotModel robot;
   robot.name = urdf_model->getName();
   robot.source = context;

@@ -132,6 +132,54 @@ TEST(RobotModel, BaseLinkMustBeFixedAtTheHeadFrame)
   EXPECT_TRUE(contains(m2, "floating")) << m2;
 }
 
+// A walk over the chain would loop forever on these: each must be refused first, naming the link.
+TEST(RobotModel, LinkWithTwoParentsIsRefusedNamingIt)
+{
+  const std::string back = R"(  <joint name="joint_back" type="revolute">
+    <parent link="link_3"/>
+    <child link="link_2"/>
+    <origin xyz="0.5 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="150" velocity="10"/>
+  </joint>
+</robot>)";
+  const std::string m = loadError("loop.urdf", replaced(swimmerText(), "</robot>", back));
+  EXPECT_TRUE(contains(m, "link 'link_2' has two parent joints")) << m;
+  EXPECT_TRUE(contains(m, "joint_back")) << m;
+}
+
+TEST(RobotModel, CycleThroughTheRootIsRefused)
+{
+  // link_3 -> head closes the chain into a ring: head gets a second parent.
+  const std::string ring = R"(  <joint name="joint_ring" type="revolute">
+    <parent link="link_3"/>
+    <child link="head"/>
+    <origin xyz="-1 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="150" velocity="10"/>
+  </joint>
+</robot>)";
+  const std::string m = loadError("ring.urdf", replaced(swimmerText(), "</robot>", ring));
+  EXPECT_TRUE(contains(m, "head")) << m;
+  EXPECT_FALSE(m.empty());
+}
+
+TEST(RobotModel, UnconnectedLinkIsRefusedNamingIt)
+{
+  const std::string stray = R"(  <link name="stray"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
+</robot>)";
+  const std::string m = loadError("stray.urdf", replaced(swimmerText(), "</robot>", stray));
+  EXPECT_TRUE(contains(m, "stray")) << m;
+}
+
+TEST(RobotModel, DuplicateLinkNameIsRefusedNamingIt)
+{
+  const std::string twin = R"(  <link name="link_3"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
+</robot>)";
+  const std::string m = loadError("twin.urdf", replaced(swimmerText(), "</robot>", twin));
+  EXPECT_TRUE(contains(m, "link_3")) << m;
+}
+
 TEST(RobotModel, DecimalHalfPiStillGivesTheExactSegment)
 {
   // Hand-written URDFs say 1.5708 for pi/2: a tilt of 3.7e-6 rad that must not leak into the capsule.
