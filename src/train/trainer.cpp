@@ -69,6 +69,8 @@ Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_en
     throw InvalidArgument("Trainer: env, eval env and agent must all be given");
   if (config_.eval_episodes < 0)
     throw InvalidArgument("Trainer: eval_episodes must be >= 0");
+  if (config_.eval_max_episode_steps == 0)
+    throw ConfigError("trainer.eval_max_episode_steps: must be >= 1 (it bounds every evaluation episode)");
   if (config_.num_envs < 1 || config_.num_envs > rl::kMaxParallelEnvs)
     throw ConfigError("trainer.num_envs: must lie in [1, " + std::to_string(rl::kMaxParallelEnvs) + "], got " +
                       std::to_string(config_.num_envs));
@@ -361,7 +363,10 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
       result.returns[k] += r.reward;
       ++result.lengths[k];
       obs[j] = r.observation;
-      if (r.terminated || r.truncated || r.interrupted)
+      const bool cut = result.lengths[k] >= config_.eval_max_episode_steps;
+      if (cut && !(r.terminated || r.truncated || r.interrupted))
+        ++result.cut_episodes;
+      if (r.terminated || r.truncated || r.interrupted || cut)
         start(j);
     }
   }

@@ -26,6 +26,8 @@ struct TrainerConfig
   uint64_t total_episodes = 0;      // stop after this many training episodes (0: no episode limit)
   uint64_t eval_every = 50000;      // steps between deterministic evaluations (0: only at the end)
   int eval_episodes = 10;           // episodes per periodic evaluation
+  uint64_t eval_max_episode_steps = 100000;  // an evaluation episode is cut (as truncated) after this many steps:
+                                             // an env without a time limit cannot hang an evaluation
   uint64_t checkpoint_every = 0;    // steps between checkpoints in OUT/checkpoints (0: only final)
   bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
   double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
@@ -41,6 +43,8 @@ struct TrainerConfig
     v("total_episodes", total_episodes, "training episodes (0: no episode limit)");
     v("eval_every", eval_every, "steps between deterministic evaluations (0: only at the end)");
     v("eval_episodes", eval_episodes, "episodes per evaluation");
+    v("eval_max_episode_steps", eval_max_episode_steps,
+      "steps after which an evaluation episode is cut, as truncated (an env without a time limit)");
     v("checkpoint_every", checkpoint_every, "steps between checkpoints (0: only the final one)");
     v("save_replay", save_replay, "include the replay buffer in off-policy checkpoints");
     v("progress_interval", progress_interval, "seconds between progress-line refreshes");
@@ -72,6 +76,7 @@ struct EvalResult
   double std_return = 0.0;
   std::vector<double> returns;
   std::vector<uint64_t> lengths;
+  uint64_t cut_episodes = 0;  // episodes cut at trainer.eval_max_episode_steps
 };
 
 /// One training env's episode in flight.

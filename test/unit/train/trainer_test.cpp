@@ -270,3 +270,27 @@ TEST(Session, ASnakeUrdfRunsOnTheSwimmerConfigAndOtherMismatchesAreRefused)
   EXPECT_THROW(Session{o}, ConfigError);
   fs::remove_all(out);
 }
+
+TEST(Trainer, EvaluationInAnEnvWithoutTimeLimitIsCutAtTheCap)
+{
+  // Pendulum never terminates: without its 200-step limit an evaluation episode would run forever.
+  const std::string out = tempDir("no_time_limit");
+  SessionOptions o;
+  o.algorithm = "random";
+  o.env = "pendulum";
+  o.total_steps = 50;
+  o.overrides = {"env_options.max_episode_steps=0", "trainer.eval_max_episode_steps=300", "trainer.eval_episodes=2"};
+  o.out = out;
+  Session s(o);
+  s.trainer().run();
+  const EvalResult r = s.finish();
+  ASSERT_EQ(r.lengths.size(), 2u);
+  for (uint64_t length : r.lengths)
+    EXPECT_EQ(length, 300u);
+  EXPECT_EQ(r.cut_episodes, 2u);
+  o.overrides = {"trainer.eval_max_episode_steps=0"};
+  o.out = out + "_zero";
+  EXPECT_THROW(Session{o}, ConfigError);
+  fs::remove_all(out);
+  fs::remove_all(out + "_zero");
+}
