@@ -22,10 +22,12 @@
 // $ROS_MASTER_URI instead (nothing else may command /bench_0, /bench_1 or /bench_ip there).
 //
 // usage: ros_lockstep [--steps N] [--rounds R] [--quick] [--seed S] [--master-port P | --existing-master]
-//                     [--sim PATH] [--model URDF] [--keep-logs]
+//                     [--sim PATH] [--model URDF] [--keep-logs] [--scaling N1,N2,...]
 //   N env steps (and round trips) per measurement, over all rounds; default 40960 in 5 rounds (4 PPO rollouts
 //   of 2048 a round), about 10 s per lockstep or ROS-training measurement on the project's loaded 2-core
 //   machine, 2-3 min in all; --quick: 4096 in 2 rounds (about 20 s).
+//   --scaling N1,N2,...: instead, PPO training through N1, N2, ... sims (that many swimmer_sim processes are
+//   started), against in-process training with 1 and 2 envs: the "Training through N sims" table.
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
@@ -620,9 +622,22 @@ public:
     us_->push_back(1e6 * secondsSince(t));
     return r;
   }
+  // Split-phase as the env it wraps (the trainer overlaps RosSwimmerEnvs): timed from begin to end.
+  bool beginStep(const Eigen::VectorXd& action) override
+  {
+    begin_ = Clock::now();
+    return inner_->beginStep(action);
+  }
+  snake_rl::env::StepResult endStep() override
+  {
+    snake_rl::env::StepResult r = inner_->endStep();
+    us_->push_back(1e6 * secondsSince(begin_));
+    return r;
+  }
 
 private:
   std::vector<double>* us_;
+  Clock::time_point begin_;
 };
 
 /// PPO on the swimmer for `steps` training steps, eval_every 0 (the final evaluation is Session::finish()'s,
@@ -639,8 +654,10 @@ Sample measureTraining(const std::string& out, uint64_t steps, uint64_t seed, in
   o.seed = seed;
   o.force = true;
   o.out = out;
+  // In-process envs step on one thread each; ROS envs overlap their round trips on the trainer's thread.
+  const int threads = factory ? 1 : num_envs;
   o.overrides = {"trainer.eval_every=0", "trainer.num_envs=" + std::to_string(num_envs),
-                 "trainer.threads=" + std::to_string(num_envs)};
+                 "trainer.threads=" + std::to_string(threads)};
   // Every training env (the session's own makeEnv(config, seed + i) when there is no factory) in a StepTimer.
   std::vector<std::vector<double>> us(static_cast<size_t>(num_envs));
   for (std::vector<double>& v : us)
@@ -689,13 +706,14 @@ struct Options
   std::string sim_bin;  // default: swimmer_sim next to this executable
   std::string model;    // default: urdf/swimmer3.urdf of the source tree
   bool keep_logs = false;
+  std::vector<int> scaling;  // --scaling: PPO training through these numbers of sims instead of the rest
 };
 
 int usage(const char* why)
 {
   std::fprintf(stderr,
                "ros_lockstep: %s\nusage: ros_lockstep [--steps N] [--rounds R] [--quick] [--seed S] [--master-port P "
-               "| --existing-master] [--sim PATH] [--model URDF] [--keep-logs]\n",
+               "| --existing-master] [--sim PATH] [--model URDF] [--keep-logs] [--scaling 1,2,4,8,16]\n",
                why);
   return 2;
 }
@@ -711,6 +729,67 @@ std::string fmt(const char* format, double v)
   char buf[64];
   std::snprintf(buf, sizeof(buf), format, v);
   return buf;
+}
+
+/// --scaling: PPO training through N sims for every N asked for, against in-process training with 1 and 2 envs,
+/// round by round like the rest. Prints the table of docs/BENCHMARKS.md "Training through N sims".
+int runScaling(const Options& opt, const fs::path& tmp, std::vector<std::unique_ptr<Child>>& sims,
+               const std::function<snake_rl::env::EnvPtr(const train::RunConfig&, int)>& factory)
+{
+  const auto steps = static_cast<uint64_t>(opt.steps / opt.rounds);
+  std::vector<Series> ros(opt.scaling.size());
+  Series local1, local2;
+  for (int r = 0; r < opt.rounds; ++r)
+  {
+    const std::string tag = std::to_string(r);
+    local1.rounds.push_back(measureTraining((tmp / ("s_local1_" + tag)).string(), steps, opt.seed, 1, {}, {}));
+    local2.rounds.push_back(measureTraining((tmp / ("s_local2_" + tag)).string(), steps, opt.seed, 2, {}, {}));
+    std::printf("round %d/%d: in-process 1 env %.0f/s, 2 envs %.0f/s", r + 1, opt.rounds, local1.rounds.back().rate(),
+                local2.rounds.back().rate());
+    for (size_t k = 0; k < opt.scaling.size(); ++k)
+    {
+      const int n = opt.scaling[k];
+      std::vector<Child*> used;
+      for (int i = 0; i < n; ++i)
+        used.push_back(sims[static_cast<size_t>(i)].get());
+      // At least two PPO rollouts per sim count (2048 steps each), so every N trains and updates alike.
+      const uint64_t n_steps = std::max<uint64_t>(steps, 2 * 2048);
+      ros[k].rounds.push_back(measureTraining((tmp / ("s_ros" + std::to_string(n) + "_" + tag)).string(), n_steps,
+                                              opt.seed, n, factory, used));
+      std::printf(" | %d sims %.0f/s", n, ros[k].rounds.back().rate());
+    }
+    std::printf(" | load %s\n", loadAverage().c_str());
+    std::fflush(stdout);
+  }
+  const double one = ros.front().rate();
+  std::printf("\n== PPO training through N lockstep sims (one learner thread, every command out before any reply is "
+              "awaited); medians of %d rounds, load average now %s\n",
+              opt.rounds, loadAverage().c_str());
+  std::printf("in-process training: 1 env %.0f steps/s, 2 envs on 2 threads %.0f steps/s\n", local1.rate(),
+              local2.rate());
+  std::printf("| sims | steps/s | vs %d sim(s) | per sim vs %d sim(s) (target >= 0.8 until the in-process rate) | vs "
+              "in-process 1 env | learner CPU us/step | sims CPU us/step |\n",
+              opt.scaling.front(), opt.scaling.front());
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (size_t k = 0; k < opt.scaling.size(); ++k)
+  {
+    const int n = opt.scaling[k];
+    const Series& s = ros[k];
+    double cpu = 0.0, peer = 0.0;
+    long total = 0;
+    for (const Sample& x : s.rounds)
+    {
+      cpu += x.cpu_s;
+      peer += x.peer_cpu_s;
+      total += x.steps;
+    }
+    const double per = static_cast<double>(opt.scaling.front()) * s.rate() / (static_cast<double>(n) * one);
+    std::printf("| %d | %.0f | %.2fx | %.2f | %.3f | %.1f | %.1f |\n", n, s.rate(), s.rate() / one, per,
+                s.rate() / local1.rate(), 1e6 * cpu / static_cast<double>(total),
+                1e6 * peer / static_cast<double>(total));
+  }
+  std::fflush(stdout);
+  return 0;
 }
 
 int run(const Options& opt, const fs::path& tmp)
@@ -767,7 +846,8 @@ int run(const Options& opt, const fs::path& tmp)
   const std::string self = selfExecutable();
   Child echo("echo node", {self, "--echo", "__name:=ros_lockstep_echo"}, (tmp / "echo.log").string());
   std::vector<std::unique_ptr<Child>> sims;
-  for (int i = 0; i < 2; ++i)
+  const int num_sims = opt.scaling.empty() ? 2 : *std::max_element(opt.scaling.begin(), opt.scaling.end());
+  for (int i = 0; i < num_sims; ++i)
   {
     const std::string ns = "/bench_" + std::to_string(i);
     sims.push_back(std::make_unique<Child>("swimmer_sim " + ns,
@@ -791,6 +871,8 @@ int run(const Options& opt, const fs::path& tmp)
     auto rosEnv = [&](int i)
     { return std::make_unique<RosSwimmerEnv>("/bench_" + std::to_string(i), envOptions(sims[i].get())); };
     auto rosFactory = [&](const train::RunConfig&, int i) -> snake_rl::env::EnvPtr { return rosEnv(i); };
+    if (!opt.scaling.empty())
+      return runScaling(opt, tmp, sims, rosFactory);
 
     // The actions: uniform in the swimmer's box, drawn once.
     int nu = 0;
@@ -937,7 +1019,10 @@ int run(const Options& opt, const fs::path& tmp)
   catch (const std::exception& e)
   {
     std::string why = e.what();
-    for (Child* c : std::vector<Child*>{master.get(), &echo, sims[0].get(), sims[1].get()})
+    std::vector<Child*> children = {master.get(), &echo};
+    for (const auto& sim : sims)
+      children.push_back(sim.get());
+    for (Child* c : children)
       if (c && c->exited())
         why += "; " + c->describeExit();
     throw snake_rl::Error(why);
@@ -991,6 +1076,20 @@ int main(int argc, char** argv)
       opt.sim_bin = value;
     else if (flag == "--model")
       opt.model = value;
+    else if (flag == "--scaling")
+    {
+      std::stringstream list(value);
+      std::string item;
+      while (std::getline(list, item, ','))
+      {
+        const int n = std::atoi(item.c_str());
+        if (n < 1 || n > 64)
+          return usage("--scaling takes sim counts in [1, 64], e.g. 1,2,4,8,16");
+        opt.scaling.push_back(n);
+      }
+      if (opt.scaling.empty())
+        return usage("--scaling needs at least one sim count");
+    }
     else
       return usage(("unknown option " + flag).c_str());
   }
