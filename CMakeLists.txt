@@ -44,7 +44,7 @@ if(SNAKE_RL_NATIVE)
   list(APPEND SNAKE_RL_OPT -march=native)
 endif()
 
-# One library per layer (STYLE.md). Sources are globbed per layer folder so a new file in src/<layer>/
+# One library per layer. Sources are globbed per layer folder so a new file in src/<layer>/
 # joins its layer without editing this file; CONFIGURE_DEPENDS re-globs on every build.
 function(snake_rl_layer name)
   cmake_parse_arguments(ARG "" "" "PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
@@ -122,6 +122,7 @@ if(SNAKE_RL_BUILD_BENCHMARKS)
 endif()
 
 # ---- tests: one gtest executable per layer, fed by test/unit/<layer>/*.cpp ----
+include(cmake/testing.cmake)  # snake_rl_add_gtest: catkin_add_gtest with a time limit
 if(CATKIN_ENABLE_TESTING)
   # test folder -> the library it tests (which brings its own dependencies)
   set(test_lib_common snake_rl_common)
@@ -136,7 +137,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(layer common nn env swimmer rl train dqn ddpg ppo)
     file(GLOB test_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/${layer}/*.cpp)
     if(test_sources)
-      catkin_add_gtest(snake_rl_test_${layer} ${test_sources} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      snake_rl_add_gtest(snake_rl_test_${layer} ${test_sources} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
       target_compile_options(snake_rl_test_${layer} PRIVATE ${SNAKE_RL_WARNINGS})
       target_compile_definitions(snake_rl_test_${layer} PRIVATE SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       target_link_libraries(snake_rl_test_${layer} ${test_lib_${layer}} gtest_main)

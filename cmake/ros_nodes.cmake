@@ -32,7 +32,7 @@ install(DIRECTORY msg srv DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # ---- tests ----
 if(CATKIN_ENABLE_TESTING)
   # No master: the ROS-free core of the sim node and the message conversions.
-  catkin_add_gtest(snake_rl_test_ros_core test/ros/swimmer_sim_core_test.cpp test/ros/conversions_test.cpp
+  snake_rl_add_gtest(snake_rl_test_ros_core test/ros/swimmer_sim_core_test.cpp test/ros/conversions_test.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   if(TARGET snake_rl_test_ros_core)
     target_compile_options(snake_rl_test_ros_core PRIVATE ${SNAKE_RL_WARNINGS})
@@ -72,7 +72,7 @@ install(TARGETS snake_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATIO
 
 if(CATKIN_ENABLE_TESTING)
   # No master: the policy node's state machine with short in-process runs.
-  catkin_add_gtest(snake_rl_test_policy_controller test/ros/policy_controller_test.cpp
+  snake_rl_add_gtest(snake_rl_test_policy_controller test/ros/policy_controller_test.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   if(TARGET snake_rl_test_policy_controller)
     target_compile_options(snake_rl_test_policy_controller PRIVATE ${SNAKE_RL_WARNINGS})
