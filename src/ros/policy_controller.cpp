@@ -6,6 +6,7 @@
 #include <ctime>
 #include <exception>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -328,6 +329,7 @@ PolicyStatus PolicyController::status() const
   s.run_id = run_id_;
   s.run_dir = run_dir_;
   s.algorithm = algorithm_;
+  s.mean_return_100 = std::numeric_limits<double>::quiet_NaN();  // no episode yet
   if (!hasRun())
     return s;
   const train::Trainer& trainer = session_->trainer();

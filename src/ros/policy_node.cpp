@@ -233,6 +233,9 @@ bool PolicyNode::resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::R
 
 bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
+  // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
+  // wait for a sim as long as a step may.
+  allowSimWait(config_.sim_step_timeout);
   const ControlResult result = controller_.stop();
   logResult("stop", result);
   res.success = result.success;
@@ -243,6 +246,9 @@ bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
 bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, snake_rl::SaveCheckpoint::Response& res)
 {
   std::string path;
+  // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
+  // wait for a sim as long as a step may.
+  allowSimWait(config_.sim_step_timeout);
   const ControlResult result = controller_.saveCheckpoint(req.name, &path);
   logResult("save_checkpoint", result);
   res.success = result.success;
@@ -253,6 +259,9 @@ bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, s
 
 bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, snake_rl::LoadCheckpoint::Response& res)
 {
+  // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
+  // wait for a sim as long as a step may.
+  allowSimWait(config_.sim_step_timeout);
   const ControlResult result = controller_.loadCheckpoint(req.path);
   logResult("load_checkpoint", result);
   res.success = result.success;
