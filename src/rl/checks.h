@@ -5,7 +5,10 @@
 #include <Eigen/Core>
 
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
@@ -16,6 +19,28 @@ namespace rl
 {
 namespace detail
 {
+// Stated limits of the sizes that configs and checkpoints (whose embedded config goes through the same checks)
+// may ask for, checked before anything is allocated: a typo such as 2000000000 must be a ConfigError naming the
+// key, not a std::bad_alloc. They are far above anything that trains on this package's robots.
+constexpr int kMaxLayerWidth = 16384;       // units per hidden layer
+constexpr size_t kMaxHiddenLayers = 16;     // hidden layers per network
+constexpr uint64_t kMaxReplaySize = 50000000;  // transitions in a replay buffer
+constexpr int kMaxBatchSize = 1 << 20;     // transitions per gradient step (batch, minibatch)
+constexpr int kMaxRolloutSteps = 1 << 24;  // PPO's n_steps
+
+/// "" when every width lies in [1, kMaxLayerWidth] and there are at most kMaxHiddenLayers of them; else the
+/// problem, with the offending index as "[i]: ..." so the caller can prefix its key.
+inline std::string hiddenSizesProblem(const std::vector<int>& sizes)
+{
+  if (sizes.size() > kMaxHiddenLayers)
+    return ": " + std::to_string(sizes.size()) + " hidden layers, at most " + std::to_string(kMaxHiddenLayers);
+  for (size_t i = 0; i < sizes.size(); ++i)
+    if (sizes[i] <= 0 || sizes[i] > kMaxLayerWidth)
+      return "[" + std::to_string(i) + "]: must lie in [1, " + std::to_string(kMaxLayerWidth) + "], got " +
+             std::to_string(sizes[i]);
+  return "";
+}
+
 template <typename Derived>
 void checkVector(const Eigen::MatrixBase<Derived>& v, Eigen::Index expected, const char* who, const char* what)
 {

@@ -44,9 +44,9 @@ void checkWidths(const std::vector<int>& widths, const char* key, bool allow_emp
 {
   if (!allow_empty && widths.empty())
     bad(key, "needs at least one hidden layer (the action enters the critic at its second layer)");
-  for (size_t i = 0; i < widths.size(); ++i)
-    if (widths[i] <= 0)
-      bad(std::string(key) + "[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(widths[i]));
+  const std::string why = detail::hiddenSizesProblem(widths);
+  if (!why.empty())
+    throw ConfigError(std::string("agent.") + key + why);
 }
 
 void checkPositive(double x, const char* key)
@@ -155,10 +155,12 @@ void DdpgConfig::validate() const
   checkNonNegative(critic_weight_decay, "critic_weight_decay");
   checkNonNegative(max_grad_norm, "max_grad_norm");
   checkPositive(reward_scale, "reward_scale");
-  if (buffer_size == 0)
-    bad("buffer_size", "must be positive");
-  if (batch_size <= 0)
-    bad("batch_size", "must be positive, got " + std::to_string(batch_size));
+  if (buffer_size == 0 || buffer_size > detail::kMaxReplaySize)
+    bad("buffer_size", "must lie in [1, " + std::to_string(detail::kMaxReplaySize) + "], got " +
+                           std::to_string(buffer_size));
+  if (batch_size <= 0 || batch_size > detail::kMaxBatchSize)
+    bad("batch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
+                          std::to_string(batch_size));
   if (static_cast<uint64_t>(batch_size) > buffer_size)
     bad("batch_size", std::to_string(batch_size) + " exceeds buffer_size " + std::to_string(buffer_size));
   if (policy_delay <= 0)

@@ -11,6 +11,7 @@
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/parameters.h"
+#include "checks.h"
 
 namespace snake_rl::rl
 {
@@ -115,9 +116,8 @@ uint64_t streamSeed(uint64_t seed, uint64_t stream)
 
 void DqnConfig::validate() const
 {
-  for (size_t i = 0; i < hidden_sizes.size(); ++i)
-    if (hidden_sizes[i] <= 0)
-      bad("hidden_sizes[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(hidden_sizes[i]));
+  if (const std::string why = detail::hiddenSizesProblem(hidden_sizes); !why.empty())
+    throw ConfigError("agent.hidden_sizes" + why);
   activationOf(activation);
   initOf(*this);
   requirePositive("learning_rate", learning_rate);
@@ -128,10 +128,12 @@ void DqnConfig::validate() const
   if (!(max_grad_norm >= 0.0) || !std::isfinite(max_grad_norm))
     bad("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
   requireUnit("gamma", gamma);
-  if (buffer_size == 0)
-    bad("buffer_size", "must be positive");
-  if (batch_size <= 0)
-    bad("batch_size", "must be positive, got " + std::to_string(batch_size));
+  if (buffer_size == 0 || buffer_size > detail::kMaxReplaySize)
+    bad("buffer_size", "must lie in [1, " + std::to_string(detail::kMaxReplaySize) + "], got " +
+                           std::to_string(buffer_size));
+  if (batch_size <= 0 || batch_size > detail::kMaxBatchSize)
+    bad("batch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
+                          std::to_string(batch_size));
   if (train_frequency <= 0)
     bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
   if (gradient_steps <= 0)

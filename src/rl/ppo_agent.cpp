@@ -15,6 +15,7 @@
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/nn/gaussian_head.h"
 #include "snake_rl/nn/parameters.h"
+#include "checks.h"
 
 namespace snake_rl::rl
 {
@@ -89,9 +90,9 @@ bool sampledMode(PpoAgent::StdMode mode)
 
 void checkHidden(const std::string& key, const std::vector<int>& sizes)
 {
-  for (size_t i = 0; i < sizes.size(); ++i)
-    if (sizes[i] <= 0)
-      bad(key + "[" + std::to_string(i) + "]", "must be positive, got " + std::to_string(sizes[i]));
+  const std::string why = detail::hiddenSizesProblem(sizes);
+  if (!why.empty())
+    throw ConfigError("agent." + key + why);
 }
 
 nn::InitConfig initOf(const PpoConfig& c, double output_gain, double log_std)
@@ -198,8 +199,9 @@ void PpoConfig::validate() const
   initOf(*this, 1.0, 0.0);
   if (!std::isfinite(log_std_init))
     bad("log_std_init", "must be finite, got " + num(log_std_init));
-  if (n_steps <= 0)
-    bad("n_steps", "must be positive, got " + std::to_string(n_steps));
+  if (n_steps <= 0 || n_steps > detail::kMaxRolloutSteps)
+    bad("n_steps", "must lie in [1, " + std::to_string(detail::kMaxRolloutSteps) + "], got " +
+                       std::to_string(n_steps));
   if (rollout_episodes < 0)
     bad("rollout_episodes", "must be >= 0 (0: update every n_steps), got " + std::to_string(rollout_episodes));
   requirePositive("lr_actor", lr_actor);
@@ -209,8 +211,9 @@ void PpoConfig::validate() const
   requirePositive("adam_epsilon", adam_epsilon);
   if (n_epochs <= 0)
     bad("n_epochs", "must be positive, got " + std::to_string(n_epochs));
-  if (minibatch_size <= 0)
-    bad("minibatch_size", "must be positive, got " + std::to_string(minibatch_size));
+  if (minibatch_size <= 0 || minibatch_size > detail::kMaxBatchSize)
+    bad("minibatch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
+                              std::to_string(minibatch_size));
   requireUnit("gamma", gamma);
   requireUnit("gae_lambda", gae_lambda);
   requirePositive("clip_range", clip_range);

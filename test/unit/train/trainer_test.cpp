@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
+#include <vector>
 
 #include "snake_rl/common/file_io.h"
 #include "snake_rl/env/cart_pole.h"
@@ -293,4 +295,38 @@ TEST(Trainer, EvaluationInAnEnvWithoutTimeLimitIsCutAtTheCap)
   EXPECT_THROW(Session{o}, ConfigError);
   fs::remove_all(out);
   fs::remove_all(out + "_zero");
+}
+
+TEST(Session, OversizedNetworksAndBuffersAreConfigErrorsNamingTheKey)
+{
+  // Checked against stated limits before anything is allocated: no std::bad_alloc.
+  const std::string out = tempDir("oversized");
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
+      {"ppo", "swimmer", "agent.actor_hidden_sizes=[2000000000,10]"},
+      {"ppo", "swimmer", "agent.n_steps=2000000000"},
+      {"ppo", "swimmer", "agent.minibatch_size=2000000000"},
+      {"ddpg", "pendulum", "agent.buffer_size=9000000000"},
+      {"ddpg", "pendulum", "agent.critic_hidden=[64,64,64,64,64,64,64,64,64,64,64,64,64,64,64,64,64]"},
+      {"dqn", "cartpole", "agent.hidden_sizes=[100000]"},
+      {"dqn", "cartpole", "agent.batch_size=2000000000"}};
+  for (const auto& [algorithm, env, set] : cases)
+  {
+    SessionOptions o;
+    o.algorithm = algorithm;
+    o.env = env;
+    o.total_steps = 10;
+    o.out = out;
+    o.overrides = {set};
+    const std::string key = set.substr(0, set.find('='));
+    try
+    {
+      Session s(o);
+      ADD_FAILURE() << set << " was accepted";
+    }
+    catch (const ConfigError& e)
+    {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << set << ": " << e.what();
+    }
+    fs::remove_all(out);
+  }
 }
