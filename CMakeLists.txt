@@ -11,9 +11,13 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-# The networks reach their FMA peak only with the CPU's vector units enabled. The build happens on the
-# machine that runs it (README, CI), so native code is the default; turn it off for portable binaries.
-option(SNAKE_RL_NATIVE "Optimize for the build machine's CPU (-march=native)" ON)
+# Portable by default: the layers are compiled for the target's baseline (x86-64: SSE2, no -march flag), so a
+# binary runs on any CPU of its architecture. The float network kernels reach the FMA peak anyway: their AVX2
+# and AVX-512 versions are compiled per file with their own flags (below) and chosen at run time from the CPU
+# (include/snake_rl/nn/simd.h; SNAKE_RL_SIMD=generic|avx2|avx512 overrides). SNAKE_RL_NATIVE=ON compiles
+# everything for the build machine (-march=native): a little faster outside the kernels, and SIGILL on an
+# older CPU.
+option(SNAKE_RL_NATIVE "Optimize everything for the build machine's CPU (-march=native); not portable" OFF)
 option(SNAKE_RL_BUILD_BENCHMARKS "Build the benchmarks in bench/" ON)
 
 find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
@@ -42,6 +46,23 @@ set(SNAKE_RL_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-maybe-uninitializ
 set(SNAKE_RL_OPT)
 if(SNAKE_RL_NATIVE)
   list(APPEND SNAKE_RL_OPT -march=native)
+endif()
+
+# The SIMD kernel files' own flags (x86-64 targets with GCC or Clang only; elsewhere those files compile to
+# stubs and the generic path runs). src/nn/simd.cpp checks every feature named here on the CPU before it uses
+# a file's kernels, so a flag added here needs its __builtin_cpu_supports check there.
+set(SNAKE_RL_X86_64 OFF)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|x64)$" AND CMAKE_SIZEOF_VOID_P EQUAL 8
+   AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang|IntelLLVM")
+  set(SNAKE_RL_X86_64 ON)
+endif()
+set(SNAKE_RL_AVX2_FLAGS -mavx -mavx2 -mfma)
+set(SNAKE_RL_AVX512_FLAGS -mavx -mavx2 -mfma -mavx512f -mavx512dq -mavx512bw -mavx512vl)
+if(SNAKE_RL_X86_64)
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/src/nn/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS
+    "${SNAKE_RL_AVX2_FLAGS}")
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/src/nn/kernels_avx512.cpp PROPERTIES COMPILE_OPTIONS
+    "${SNAKE_RL_AVX512_FLAGS}")
 endif()
 
 # One library per layer. Sources are globbed per layer folder so a new file in src/<layer>/
@@ -109,7 +130,13 @@ if(SNAKE_RL_BUILD_BENCHMARKS)
   if(EXISTS ${PROJECT_SOURCE_DIR}/bench/nn_vs_libtorch.cpp)
     find_package(Torch CONFIG QUIET)
     if(Torch_FOUND)
-      add_executable(nn_vs_libtorch EXCLUDE_FROM_ALL bench/nn_vs_libtorch.cpp)
+      # The FMA-peak blocks of the SIMD paths, compiled with the kernels' flags and picked at run time.
+      add_executable(nn_vs_libtorch EXCLUDE_FROM_ALL bench/nn_vs_libtorch.cpp bench/fma_peak_avx2.cpp
+        bench/fma_peak_avx512.cpp)
+      if(SNAKE_RL_X86_64)
+        set_source_files_properties(bench/fma_peak_avx2.cpp PROPERTIES COMPILE_OPTIONS "${SNAKE_RL_AVX2_FLAGS}")
+        set_source_files_properties(bench/fma_peak_avx512.cpp PROPERTIES COMPILE_OPTIONS "${SNAKE_RL_AVX512_FLAGS}")
+      endif()
       target_compile_options(nn_vs_libtorch PRIVATE ${SNAKE_RL_WARNINGS})
       target_link_libraries(nn_vs_libtorch PRIVATE snake_rl_nn ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
       set_target_properties(nn_vs_libtorch PROPERTIES

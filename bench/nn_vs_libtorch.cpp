@@ -3,8 +3,9 @@
 // torch::optim::Adam, one intra-op and one inter-op thread), at the thesis's network shapes, in the same run.
 // Both networks start from the same weights (ours copied into torch) and the program checks that the first
 // forward outputs and gradients agree before it times anything. Repetitions alternate the two sides and
-// also time a block of the core's float FMA peak (independent FMA chains, compiled with the package's
-// -march=native), so the percentage of peak compares numbers measured under the same load.
+// also time a block of the core's float FMA peak (independent FMA chains in the instruction set of the SIMD
+// path our kernels run on: fma_peak.h), so the percentage of peak compares numbers measured under the same
+// load. SNAKE_RL_SIMD=generic|avx2|avx512 forces a path (include/snake_rl/nn/simd.h), its peak with it.
 // Every block is timed on the wall clock and on the process's CPU clock (all threads, so helper threads
 // of libtorch or OpenBLAS would count too). The CPU-time figures are the headline ones: on the shared
 // machine a 10 ms block often loses its core to another process for part of the time, which the wall
@@ -18,7 +19,6 @@
 //   R repetitions per shape (default 11), each timing a block of about MS ms of our updates (default 10) and
 //   the same number of libtorch updates. Exit status 1 if the two implementations disagree.
 #include <dlfcn.h>
-#include <immintrin.h>
 #include <torch/torch.h>
 #include <torch/version.h>
 
@@ -35,11 +35,13 @@
 #include <utility>
 #include <vector>
 
+#include "fma_peak.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/random.h"
 #include "snake_rl/nn/adam.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/mlp.h"
+#include "snake_rl/nn/simd.h"
 
 namespace nn = snake_rl::nn;
 
@@ -85,87 +87,62 @@ private:
 
 // ---- the FMA peak ----
 
-// Independent accumulator chains, enough to cover FMA latency times the number of FMA pipes on current
-// cores (4 cycles x 2 pipes = 8 in flight); 24 zmm (or 12 ymm) accumulators plus the two constants fit
-// the register file, so the loop is nothing but FMAs.
-#if defined(__AVX512F__)
-using FmaVec = __m512;
-constexpr int kFmaLanes = 16;
-constexpr int kFmaChains = 24;
-constexpr const char* kFmaIsa = "AVX-512";
-inline FmaVec fmaSet(float x)
-{
-  return _mm512_set1_ps(x);
-}
-inline FmaVec fmaMulAdd(FmaVec a, FmaVec b, FmaVec c)
-{
-  return _mm512_fmadd_ps(a, b, c);
-}
-inline float fmaSum(FmaVec a)  // not _mm512_reduce_add_ps: GCC 12 warns inside it (GCC bug 105593)
-{
-  alignas(64) float f[16];
-  _mm512_store_ps(f, a);
-  float s = 0.0f;
-  for (float x : f)
-    s += x;
-  return s;
-}
-#elif defined(__AVX2__) && defined(__FMA__)
-using FmaVec = __m256;
-constexpr int kFmaLanes = 8;
-constexpr int kFmaChains = 12;
-constexpr const char* kFmaIsa = "AVX2";
-inline FmaVec fmaSet(float x)
-{
-  return _mm256_set1_ps(x);
-}
-inline FmaVec fmaMulAdd(FmaVec a, FmaVec b, FmaVec c)
-{
-  return _mm256_fmadd_ps(a, b, c);
-}
-inline float fmaSum(FmaVec a)
-{
-  alignas(32) float f[8];
-  _mm256_store_ps(f, a);
-  float s = 0.0f;
-  for (float x : f)
-    s += x;
-  return s;
-}
-#else
-#error "nn_vs_libtorch measures the FMA peak with AVX2+FMA or AVX-512: build with -march=native (SNAKE_RL_NATIVE)"
-#endif
+// The generic path's peak: Eigen compiled for the baseline (SSE2 on x86-64) has no FMA, so independent
+// 4-lane multiply-then-add chains (GCC vector extensions: SSE on x86-64, NEON elsewhere; ISO C++ mode does not
+// contract them into FMAs). 12 chains cover the 6-cycle mul+add latency on two pipes of each.
+using V4 = float __attribute__((vector_size(16)));
 
-constexpr long kFmaIterations = 200000;  // 24 x 16 x 2 x 200k = 154 MFLOP per block, under 1 ms at peak
+float sum4(V4 a)
+{
+  return a[0] + a[1] + a[2] + a[3];
+}
 
-float g_sink = 0.0f;  // keeps every loop's result observable
-
-// The chains are function parameters, not an array: GCC keeps an array of vectors in memory and stores
-// every element back on each iteration, which turns the loop into a store-bound one (a third of the peak).
 template <typename... V>
-float fmaChains(long iterations, FmaVec a, FmaVec b, V... acc)
+float mulAddChains(long iterations, V4 a, V4 b, V... acc)
 {
   for (long i = 0; i < iterations; ++i)
-    ((acc = fmaMulAdd(acc, a, b)), ...);
-  return (fmaSum(acc) + ...);
+    ((acc = acc * a + b), ...);
+  return (sum4(acc) + ...);
 }
 
 template <size_t... I>
-float fmaChains(long iterations, FmaVec a, FmaVec b, std::index_sequence<I...> /*chains*/)
+float mulAddChains(long iterations, V4 a, V4 b, std::index_sequence<I...> /*chains*/)
 {
-  return fmaChains(iterations, a, b, fmaSet(0.001f * static_cast<float>(I))...);
+  return mulAddChains(iterations, a, b, V4{0.001f * I, 0.001f * I, 0.001f * I, 0.001f * I}...);
 }
 
-// GFLOP/s (wall, cpu) of one block of kFmaIterations iterations of kFmaChains independent FMAs.
+float genericPeakRun(long iterations)
+{
+  return mulAddChains(iterations, V4{0.999f, 0.999f, 0.999f, 0.999f}, V4{0.001f, 0.001f, 0.001f, 0.001f},
+                      std::make_index_sequence<12>());
+}
+
+const fma_peak::Kernel kGenericPeak{"4-lane float mul+add (no FMA)", 4, 12, genericPeakRun};
+
+// The peak block of the path our kernels run on.
+const fma_peak::Kernel& peakKernel()
+{
+  const std::string path = nn::simdPath();
+  const fma_peak::Kernel* k = nullptr;
+  if (path == "avx512")
+    k = fma_peak::avx512();
+  else if (path == "avx2")
+    k = fma_peak::avx2();
+  return k != nullptr ? *k : kGenericPeak;
+}
+
+constexpr long kFmaIterations = 200000;  // 24 x 16 x 2 x 200k = 154 MFLOP per AVX-512 block, under 1 ms at peak
+
+float g_sink = 0.0f;  // keeps every loop's result observable
+
+// GFLOP/s (wall, cpu) of one block of kFmaIterations iterations of the path's independent multiply-adds.
 Elapsed fmaBlockGflops()
 {
-  // acc = acc * a + b converges to b / (1 - a) = 1: no overflow, no denormals.
-  const FmaVec a = fmaSet(0.999f);
-  const FmaVec b = fmaSet(0.001f);
+  const fma_peak::Kernel& k = peakKernel();
   const Stopwatch watch;
-  g_sink += fmaChains(kFmaIterations, a, b, std::make_index_sequence<kFmaChains>());
+  g_sink += k.run(kFmaIterations);
   const Elapsed t = watch.elapsed();
-  const double gflop = 2.0 * kFmaLanes * kFmaChains * static_cast<double>(kFmaIterations) * 1e-9;
+  const double gflop = 2.0 * k.lanes * k.chains * static_cast<double>(kFmaIterations) * 1e-9;
   return {gflop / t.wall, gflop / t.cpu};
 }
 
@@ -447,14 +424,19 @@ int main(int argc, char** argv)
         "note: OPENBLAS_CORETYPE=%s overrides OpenBLAS's CPU detection (unset it to give libtorch the "
         "kernels OpenBLAS picks for this CPU)\n",
         core);
-  std::printf("ours: nn::Mlp<float>, %s kernels; Adam<float> and mseLoss<float> as the agents call them\n",
-              nn::kernelBackend());
+  const char* forced = std::getenv("SNAKE_RL_SIMD");
+  std::printf("ours: nn::Mlp<float> on the %s SIMD path (%s; this CPU has:", nn::simdPath(),
+              forced != nullptr && *forced != '\0' ? (std::string("SNAKE_RL_SIMD=") + forced).c_str()
+                                                   : "chosen at run time");
+  for (const std::string& p : nn::supportedSimdPaths())
+    std::printf(" %s", p.c_str());
+  std::printf("); Adam<float> and mseLoss<float> as the agents call them\n");
   std::printf("update: zero grads, forward, MSE to a fixed target, backward (parameter gradients only), Adam\n");
   std::printf(
       "FLOPs counted: GEMMs only; forward 2*in*out*B per layer, backward 2*in*out*B for dW of every\n"
       "  layer + 2*in*out*B for dX of every layer but the first (no input gradient)\n");
-  std::printf("FMA peak: %s, %d independent chains of %d-lane float FMAs, %ld iterations per block\n\n", kFmaIsa,
-              kFmaChains, kFmaLanes, kFmaIterations);
+  std::printf("FMA peak of that path: %s, %d independent chains of %d lanes, %ld iterations per block\n\n",
+              peakKernel().isa, peakKernel().chains, peakKernel().lanes, kFmaIterations);
 
   std::vector<ShapeResult> results;
   bool agree = true;
@@ -627,7 +609,8 @@ int main(int argc, char** argv)
   for (const ShapeResult& r : results)
     peaks.push_back(r.peak_gflops);
   if (!peaks.empty())
-    std::printf("fma_peak_gflops: %.1f (%s, cpu time, median over the shapes)\n", median(peaks), kFmaIsa);
+    std::printf("fma_peak_gflops: %.1f (%s, cpu time, median over the shapes)\n", median(peaks), peakKernel().isa);
+  std::printf("simd_path: %s\n", nn::simdPath());
   for (const ShapeResult& r : results)
     if (r.shape.name == "ddpg_critic")
       std::printf(

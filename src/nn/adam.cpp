@@ -1,4 +1,5 @@
-// Adam: one fused pass over the flat vectors per step; serialization of its state.
+// Adam: one fused pass over the flat vectors per step (float: on the SIMD path in use, simd.h); serialization
+// of its state.
 #include "snake_rl/nn/adam.h"
 
 #include <algorithm>
@@ -10,6 +11,7 @@
 #include <immintrin.h>
 #endif
 
+#include "simd.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 
@@ -79,34 +81,13 @@ void Adam<Scalar>::step(VectorRef<Scalar> params, const VectorCRef<Scalar>& grad
     ~FlushDenormals() { _mm_setcsr(saved); }
   } flush_denormals;
 #endif
-#if defined(__AVX512F__)
   if constexpr (std::is_same<Scalar, float>::value)
-  {
-    // Adam is bound by L2 bandwidth (7 streams of n floats), so one pass that reads p, g, m, v once and
-    // writes p, m, v once; sqrt and division stay exact IEEE operations.
-    const __m512 vb1 = _mm512_set1_ps(b1);
-    const __m512 vb2 = _mm512_set1_ps(b2);
-    const __m512 vc1 = _mm512_set1_ps(c1);
-    const __m512 vc2 = _mm512_set1_ps(c2);
-    const __m512 vstep = _mm512_set1_ps(step_size);
-    const __m512 vinv = _mm512_set1_ps(inv_sqrt_bc2);
-    const __m512 veps = _mm512_set1_ps(eps);
-    for (Index i = 0; i < n; i += 16)
+    if (const detail::simd::Kernels* k = detail::simd::active(); k != nullptr)
     {
-      const __mmask16 k = n - i >= 16 ? __mmask16(0xFFFF) : __mmask16((1U << (n - i)) - 1U);
-      const __m512 gi = _mm512_maskz_loadu_ps(k, g + i);
-      const __m512 mi = _mm512_fmadd_ps(vb1, _mm512_maskz_loadu_ps(k, m + i), _mm512_mul_ps(vc1, gi));
-      const __m512 vi =
-          _mm512_fmadd_ps(vb2, _mm512_maskz_loadu_ps(k, v + i), _mm512_mul_ps(vc2, _mm512_mul_ps(gi, gi)));
-      const __m512 denom = _mm512_fmadd_ps(_mm512_sqrt_ps(vi), vinv, veps);
-      const __m512 pi = _mm512_sub_ps(_mm512_maskz_loadu_ps(k, p + i), _mm512_div_ps(_mm512_mul_ps(vstep, mi), denom));
-      _mm512_mask_storeu_ps(m + i, k, mi);
-      _mm512_mask_storeu_ps(v + i, k, vi);
-      _mm512_mask_storeu_ps(p + i, k, pi);
+      // The SIMD path's fused pass (simd.h): one read of p, g, m, v and one write of p, m, v.
+      k->adam_step(p, g, m, v, n, detail::simd::AdamScalars{b1, b2, c1, c2, step_size, inv_sqrt_bc2, eps});
+      return;
     }
-    return;
-  }
-#endif
   // Eigen's vectorized sqrt and division (a plain loop stays scalar: std::sqrt may set errno). Chunks keep
   // p, g, m, v in L1 across the three statements.
   constexpr Index kChunk = 1024;

@@ -1,10 +1,12 @@
 // The few dense-layer kernels everything in src/nn runs on, over raw column-major views with a leading
-// dimension, so a layer can write straight into the top rows of the next layer's input buffer (the DDPG
-// critic's side input sits in the rows below) and backward can work in place. Private to the nn layer.
+// dimension (views.h), so a layer can write straight into the top rows of the next layer's input buffer (the
+// DDPG critic's side input sits in the rows below) and backward can work in place. float dispatches at run
+// time to the SIMD path in use (simd.h); double runs on Eigen. Private to the nn layer.
 #pragma once
 
 #include "snake_rl/nn/activation.h"
 #include "snake_rl/nn/types.h"
+#include "views.h"
 
 namespace snake_rl
 {
@@ -12,27 +14,6 @@ namespace nn
 {
 namespace detail
 {
-/// A column-major (rows x cols) matrix at `data` whose columns start `ld` elements apart (ld >= rows).
-template <typename Scalar>
-struct ConstView
-{
-  const Scalar* data;
-  Index rows;
-  Index cols;
-  Index ld;
-};
-
-template <typename Scalar>
-struct View
-{
-  Scalar* data;
-  Index rows;
-  Index cols;
-  Index ld;
-
-  operator ConstView<Scalar>() const { return {data, rows, cols, ld}; }  // NOLINT(google-explicit-constructor)
-};
-
 /// y = act(w x + b).   w (out x in), b (out), x (in x batch), y (out x batch); y must not overlap x or w.
 template <typename Scalar>
 void denseForward(ConstView<Scalar> w, const Scalar* b, ConstView<Scalar> x, View<Scalar> y, Activation act);

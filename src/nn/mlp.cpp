@@ -2,6 +2,7 @@
 // helpers and serialization.
 #include "snake_rl/nn/mlp.h"
 
+#include <cstring>
 #include <sstream>
 #include <utility>
 
@@ -572,6 +573,14 @@ Mlp<Scalar> Mlp<Scalar>::fromFile(const std::string& path)
   if (!in.atEnd())
     in.fail(std::to_string(in.remaining()) + " unexpected bytes after the network");
   return net;
+}
+
+template <typename Scalar>
+void Mlp<Scalar>::zeroGrad()
+{
+  // All-bits-zero is +0.0 in IEEE 754.
+  if (grads_.size() > 0)
+    std::memset(grads_.data(), 0, static_cast<size_t>(grads_.size()) * sizeof(Scalar));
 }
 
 template class Mlp<float>;

@@ -103,7 +103,8 @@ public:
   ConstVectorMap<Scalar> params() const { return ConstVectorMap<Scalar>(params_.data(), params_.size()); }
   VectorMap<Scalar> grads() { return VectorMap<Scalar>(grads_.data(), grads_.size()); }
   ConstVectorMap<Scalar> grads() const { return ConstVectorMap<Scalar>(grads_.data(), grads_.size()); }
-  void zeroGrad() { grads_.setZero(); }
+  /// grads() = 0 (one memset: the C library's widest stores, whatever this library was compiled for).
+  void zeroGrad();
 
   Dense<Scalar>& layer(Index k);
   const Dense<Scalar>& layer(Index k) const;

@@ -38,10 +38,6 @@ using VectorCRef = Eigen::Ref<const Vector<Scalar>>;
 template <typename Scalar>
 using VectorRef = Eigen::Ref<Vector<Scalar>>;
 
-/// "avx512" when the float layers run on the hand-written AVX-512 kernels (the build targets AVX-512),
-/// "eigen" when they run on Eigen's GEMM. double always runs on Eigen. For benchmark reports.
-const char* kernelBackend();
-
 /// Which gradients backward() computes. Parameter gradients are always accumulated (+=) into grads();
 /// call zeroGrad() before a new minibatch.
 enum class Grads
