@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs every test (gtest unit suites and rostest suites).
+# Installs what is missing, builds, and runs every test (gtest unit suites and rostest suites), then the unit
+# tests again under qemu as a CPU without AVX (scripts/check_portable.sh, x86-64 hosts).
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -14,11 +15,29 @@ rm -rf "$SNAKE_RL_BUILD/test_results"
 snake_rl_log "running tests"
 cmake --build "$SNAKE_RL_BUILD" --target run_tests -j1 || true
 
+# The same unit-test binaries under qemu as an older CPU (no AVX) would run them, so a stray instruction fails
+# here and not on a user's robot; the nn tests also run once per SIMD path this CPU has (scripts/check_portable.sh).
+portable_status=0
+case "$(uname -m)" in
+  x86_64 | amd64)
+    snake_rl_log "portability: the unit tests under qemu-x86_64 -cpu Nehalem and on every SIMD path"
+    # The default build is the portable one; a build dir configured with SNAKE_RL_NATIVE=ON is left as it is.
+    portable_build="$SNAKE_RL_BUILD"
+    if grep -q '^SNAKE_RL_NATIVE:BOOL=ON$' "$SNAKE_RL_BUILD/CMakeCache.txt"; then
+      portable_build="$SNAKE_RL_ROOT/build_portable"
+    fi
+    SNAKE_RL_PORTABLE_BUILD="$portable_build" "$SNAKE_RL_ROOT/scripts/check_portable.sh" || portable_status=$?
+    ;;
+esac
+
 # catkin_test_results gives the verdict catkin users know (and catches missing result files);
 # test_summary.py prints the honest count (catkin double-counts gtest >= 1.10 files) as the closing line.
 catkin_out=$(catkin_test_results --all "$SNAKE_RL_BUILD/test_results" 2>&1) && catkin_status=0 || catkin_status=$?
 echo "$catkin_out" | grep -Ev '^(Skipping|Summary)' || true
 /usr/bin/python3 "$SNAKE_RL_ROOT/scripts/test_summary.py" "$SNAKE_RL_BUILD/test_results" && count_status=0 || count_status=$?
-if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ]; then
+if [ "$portable_status" -ne 0 ]; then
+  snake_rl_log "portability check failed (scripts/check_portable.sh, above)"
+fi
+if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ] || [ "$portable_status" -ne 0 ]; then
   exit 1
 fi
