@@ -20,6 +20,13 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(SNAKE_RL_NATIVE "Optimize everything for the build machine's CPU (-march=native); not portable" OFF)
 option(SNAKE_RL_BUILD_BENCHMARKS "Build the benchmarks in bench/" ON)
 
+# rosrun skips everything below <package>/build/, so a devel space inside the repository's own build/ would
+# hide the executables from `rosrun snake_rl ...`. That build dir puts its devel space beside it instead, as a
+# catkin workspace does (build/ and devel/; scripts/common.sh: snake_rl_devel). Other build dirs keep theirs
+# inside, and a catkin workspace sets CATKIN_DEVEL_PREFIX itself.
+if(NOT DEFINED CATKIN_DEVEL_PREFIX AND CMAKE_BINARY_DIR STREQUAL "${PROJECT_SOURCE_DIR}/build")
+  set(CATKIN_DEVEL_PREFIX "${PROJECT_SOURCE_DIR}/devel")
+endif()
 find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
   message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -75,7 +75,7 @@ for obj in $objects; do
   fi
 done
 
-bin="$build/devel/lib/snake_rl"
+bin="$(snake_rl_devel "$build")/lib/snake_rl"
 binary_of() { echo "$bin/snake_rl_test_$1"; }
 
 # 2. The nn tests on every path this CPU has.

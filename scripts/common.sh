@@ -1,5 +1,6 @@
 # Shared by scripts/run_main.sh and scripts/run_tests.sh: installs the Debian packages the package needs
-# (only those missing), then configures and builds it with plain CMake in build/ (a catkin devel space).
+# (only those missing), then configures and builds it with plain CMake in build/ (its catkin devel space is
+# devel/, beside it: rosrun ignores executables below <package>/build/).
 # Source it; it defines `snake_rl_setup`.
 
 SNAKE_RL_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -20,6 +21,16 @@ SNAKE_RL_PACKAGES=(
   python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs python3-geometry-msgs
   python3-tf2-msgs python3-rosgraph-msgs python3-genpy
 )
+
+# The devel space of a build dir: devel/ beside the repository's own build/ (CMakeLists.txt), else DIR/devel.
+snake_rl_devel() {
+  local build="${1:-$SNAKE_RL_BUILD}"
+  if [ "$(cd "$build" 2>/dev/null && pwd)" = "$SNAKE_RL_ROOT/build" ] || [ "$build" = "$SNAKE_RL_ROOT/build" ]; then
+    echo "$SNAKE_RL_ROOT/devel"
+  else
+    echo "$build/devel"
+  fi
+}
 
 snake_rl_log() { printf '\033[1m[snake_rl]\033[0m %s\n' "$*" >&2; }
 
@@ -62,7 +73,7 @@ snake_rl_setup() {
   local had_u=0
   case $- in *u*) had_u=1; set +u ;; esac
   # shellcheck disable=SC1091
-  source "$SNAKE_RL_BUILD/devel/setup.bash"
+  source "$(snake_rl_devel)/setup.bash"
   [ "$had_u" -eq 1 ] && set -u
   return 0
 }

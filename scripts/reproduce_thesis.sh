@@ -41,7 +41,7 @@
 #   --seeds LIST      comma-separated seeds (default 1,2,3,4,5)
 #   --out DIR         run root (default runs/thesis, relative to the current directory)
 #   --bin DIR         directory holding `train` and `evaluate` (default $SNAKE_RL_BIN, else the package's
-#                     build/devel/lib/snake_rl)
+#                     devel/lib/snake_rl)
 #   --config-dir DIR  directory holding the YAMLs and thesis/ (default the package's config/)
 #   --jobs N          runs in parallel (default 1); with N > 1 each run gets trainer.threads=1
 #   --eval100         (default) after training, a 100-episode `evaluate` of each swimmer run's final.ckpt
@@ -57,7 +57,7 @@ GROUPS_ARG="cartpole,pendulum,swimmer,ppo_std"
 CONFIGS="both"
 SEEDS_ARG="1,2,3,4,5"
 OUT="runs/thesis"
-BIN="${SNAKE_RL_BIN:-$ROOT/build/devel/lib/snake_rl}"
+BIN="${SNAKE_RL_BIN:-$ROOT/devel/lib/snake_rl}"
 CONFIG_DIR="$ROOT/config"
 IMAGES="$ROOT/docs/images"
 JOBS=1

@@ -14,7 +14,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 snake_rl_install_deps libtorch-dev libopenblas0-pthread
 snake_rl_build --target env_throughput train_throughput ros_lockstep swimmer_sim nn_vs_libtorch
 
-bin="$SNAKE_RL_BUILD/devel/lib/snake_rl"
+bin="$(snake_rl_devel)/lib/snake_rl"
 blas="$(readlink -f /etc/alternatives/libblas.so.3-x86_64-linux-gnu 2>/dev/null || echo unknown)"
 snake_rl_log "libblas.so.3 alternative: $blas"
 case "$blas" in
