@@ -102,14 +102,24 @@ std::string wrapContainer(const std::string& magic, uint32_t version, const std:
 std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version, const std::string& kind,
                             const std::string& context)
 {
+  return unwrapContainer(bytes, magic, version, version, kind, context, nullptr);
+}
+
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t oldest, uint32_t newest,
+                            const std::string& kind, const std::string& context, uint32_t* version)
+{
   BinaryReader r(bytes, context);
   if (bytes.size() < 8 || bytes.compare(0, 8, magic) != 0)
     r.fail("not a " + kind + " file (bad magic)");
   char m[8];
   r.readBytes(m, 8);
   const auto v = r.read<uint32_t>();
-  if (v != version)
-    r.fail("format version " + std::to_string(v) + ", this build reads version " + std::to_string(version));
+  if (v < oldest || v > newest)
+    r.fail("format version " + std::to_string(v) + ", this build reads version" +
+           (oldest == newest ? " " + std::to_string(newest)
+                             : "s " + std::to_string(oldest) + " to " + std::to_string(newest)));
+  if (version)
+    *version = v;
   const std::string k = r.readString();
   if (k != kind)
     r.fail("holds a '" + k + "', expected a '" + kind + "'");

@@ -48,7 +48,8 @@ void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer&
 
 RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out)
 {
-  std::string payload = unwrapContainer(readFile(path), kMagic, kCheckpointVersion, kKind, path);
+  std::string payload =
+      unwrapContainer(readFile(path), kMagic, kOldestCheckpointVersion, kCheckpointVersion, kKind, path, nullptr);
   BinaryReader r(payload, path);
   RunSpec spec = readSpec(r);
   if (payload_out)
@@ -56,11 +57,12 @@ RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out)
   return spec;
 }
 
-void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer)
+void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer,
+                        bool skip_env_states)
 {
   BinaryReader r(payload, path);
   readSpec(r);
-  trainer.load(r);
+  trainer.load(r, skip_env_states);
   r.expectTag("end");
   if (!r.atEnd())
     r.fail("unexpected " + std::to_string(r.remaining()) + " bytes after the end of the checkpoint");

@@ -225,7 +225,9 @@ std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint,
                           "'");
   auto trainer = std::make_unique<Trainer>(std::move(envs.train), std::move(envs.eval), std::move(agent),
                                            config.trainer, spec.seed, eval_seed);
-  loadCheckpointInto(payload, checkpoint, *trainer);
+  // The agent is what an evaluation needs; the training envs' states are skipped, so a run trained through a
+  // sim over ROS evaluates (and deploys) on the in-process env.
+  loadCheckpointInto(payload, checkpoint, *trainer, true);
   trainer->setEvalSeed(eval_seed);
   if (spec_out)
     *spec_out = spec;

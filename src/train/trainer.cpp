@@ -399,13 +399,17 @@ void Trainer::save(BinaryWriter& out) const
     out.writeMatrix(slot.obs);
     out.write<double>(slot.episode_return);
     out.write<uint64_t>(slot.episode_length);
-    envs_[i]->saveState(out);
+    // Length-prefixed, so a reader that needs only the agent can skip it (format 3).
+    BinaryWriter env_state;
+    envs_[i]->saveState(env_state);
+    out.writeTag("env_state");
+    out.writeString(env_state.release());
   }
   out.writeTag("agent");
   agent_->save(out, rl::SaveOptions{config_.save_replay});
 }
 
-void Trainer::load(BinaryReader& in)
+void Trainer::load(BinaryReader& in, bool skip_env_states)
 {
   in.expectTag("trainer");
   TrainerState s;
@@ -434,7 +438,25 @@ void Trainer::load(BinaryReader& in)
     if (!slot.need_reset && slot.obs.size() != envs_[i]->observationSpace().dim())
       in.fail("env " + std::to_string(i) + "'s observation has " + std::to_string(slot.obs.size()) +
               " entries, the env has " + std::to_string(envs_[i]->observationSpace().dim()));
-    envs_[i]->loadState(in);
+    if (in.readTagIf("env_state"))
+    {
+      const std::string bytes = in.readString();
+      if (skip_env_states)
+      {
+        slot.need_reset = true;  // the env is not the one that saved it: start afresh
+        slot.seeded = false;
+        continue;
+      }
+      BinaryReader env_in(bytes, "env " + std::to_string(i) + "'s state");
+      envs_[i]->loadState(env_in);
+      if (!env_in.atEnd())
+        in.fail("env " + std::to_string(i) + "'s state has " + std::to_string(env_in.remaining()) +
+                " bytes its env did not read");
+    }
+    else
+    {
+      envs_[i]->loadState(in);  // format 2: inline, in the env's own layout
+    }
   }
   in.expectTag("agent");
   agent_->load(in);

@@ -21,6 +21,9 @@ std::string wrapContainer(const std::string& magic, uint32_t version, const std:
 
 /// Checks magic, version, kind, size and checksum and returns the payload; throws SerializationError
 /// naming `context` (usually the file path) and what did not match.
+/// The same for any format version in [oldest, newest]; the file's version goes to `version` if given.
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t oldest, uint32_t newest,
+                            const std::string& kind, const std::string& context, uint32_t* version);
 std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version,
                             const std::string& kind, const std::string& context);
 

@@ -139,6 +139,20 @@ public:
       fail("expected section '" + tag + "' at offset " + std::to_string(at) + ", found '" + got.substr(0, 64) + "'");
   }
 
+  /// Reads the section tag `tag` if it comes next and returns true; otherwise reads nothing and returns false
+  /// (for formats that changed: the old layout has another tag there).
+  bool readTagIf(const std::string& tag)
+  {
+    if (remaining() < sizeof(uint64_t) + tag.size())
+      return false;
+    uint64_t n = 0;
+    std::memcpy(&n, data_ + pos_, sizeof(n));
+    if (n != tag.size() || std::memcmp(data_ + pos_ + sizeof(n), tag.data(), tag.size()) != 0)
+      return false;
+    pos_ += sizeof(n) + tag.size();
+    return true;
+  }
+
   /// Reads into `m`, which must already have the expected shape unless `resize` is true.
   template <typename Derived>
   void readMatrix(Eigen::PlainObjectBase<Derived>& m, bool resize = false)

@@ -10,7 +10,8 @@ namespace snake_rl::train
 {
 class Trainer;
 
-constexpr uint32_t kCheckpointVersion = 2;  // 2: parallel envs (per-env trainer state)
+constexpr uint32_t kCheckpointVersion = 3;        // 3: each env's state length-prefixed (skippable)
+constexpr uint32_t kOldestCheckpointVersion = 2;  // 2: parallel envs (per-env trainer state), still read
 
 /// What a run is: enough to rebuild its env, agent and trainer from nothing.
 struct RunSpec
@@ -32,6 +33,9 @@ RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out = n
 
 /// Loads the state of a verified payload into `trainer`, which must have been built from the same spec.
 /// Throws on mismatch; a trainer that threw may be half-loaded, so load into a fresh one and swap.
-void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer);
+/// `skip_env_states`: leave the training envs as they are (for evaluation and deploy, which need the agent only,
+/// and may run on other envs than the run trained on, e.g. in-process instead of a sim over ROS); needs format 3.
+void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer,
+                        bool skip_env_states = false);
 
 }  // namespace snake_rl::train

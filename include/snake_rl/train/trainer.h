@@ -153,7 +153,9 @@ public:
   void save(BinaryWriter& out) const;
   /// Restores what save() wrote; on a throw the trainer may be partially loaded, so callers load into a
   /// freshly built trainer and swap (see checkpoint.h).
-  void load(BinaryReader& in);
+  /// `skip_env_states`: keep the training envs as they are and mark their episodes for a reset (evaluation on
+  /// other envs than the run's).
+  void load(BinaryReader& in, bool skip_env_states = false);
 
   /// Replaces the agent (after a checkpoint was loaded into a fresh one).
   void swapAgent(rl::AgentPtr agent)

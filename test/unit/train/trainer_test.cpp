@@ -9,8 +9,10 @@
 #include <vector>
 
 #include "snake_rl/common/file_io.h"
+#include "snake_rl/common/serialization.h"
 #include "snake_rl/env/cart_pole.h"
 #include "snake_rl/env/pendulum.h"
+#include "snake_rl/env/wrapper.h"
 #include "snake_rl/rl/random_agent.h"
 #include "snake_rl/train/checkpoint.h"
 #include "snake_rl/train/session.h"
@@ -329,4 +331,66 @@ TEST(Session, OversizedNetworksAndBuffersAreConfigErrorsNamingTheKey)
     }
     fs::remove_all(out);
   }
+}
+
+namespace
+{
+/// A training env whose saved state no in-process env reads, as a RosSwimmerEnv's (a sim's state over ROS).
+class ForeignStateEnv : public snake_rl::env::Wrapper
+{
+public:
+  using Wrapper::Wrapper;
+  void saveState(snake_rl::BinaryWriter& out) const override
+  {
+    out.writeTag("test.ForeignState/1");
+    inner_->saveState(out);
+  }
+  void loadState(snake_rl::BinaryReader& in) override
+  {
+    in.expectTag("test.ForeignState/1");
+    inner_->loadState(in);
+  }
+};
+}  // namespace
+
+TEST(Checkpoint, ARunTrainedOnAnotherEnvKindEvaluatesOnTheInProcessEnv)
+{
+  // Evaluation and deploy need the agent only: the training envs' states are skipped, so a checkpoint of a run
+  // trained through sims over ROS evaluates on the in-process swimmer.
+  const std::string out = tempDir("foreign_env");
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = "pendulum";
+  o.total_steps = 300;
+  o.out = out;
+  o.overrides = {"agent.n_steps=100", "agent.minibatch_size=50"};
+  o.env_factory = [](const snake_rl::train::RunConfig& config, int i) -> snake_rl::env::EnvPtr
+  { return std::make_unique<ForeignStateEnv>(snake_rl::train::makeEnv(config, static_cast<uint64_t>(i))); };
+  std::string path;
+  snake_rl::train::EvalResult trained;
+  {
+    Session s(o);
+    s.trainer().run();
+    path = s.saveCheckpoint("foreign");
+    s.trainer().setEvalSeed(7);
+    trained = s.trainer().evaluate(3);
+  }
+  const auto trainer = snake_rl::train::loadTrainerForEvaluation(path, "", 7);
+  const snake_rl::train::EvalResult again = trainer->evaluate(3);
+  EXPECT_EQ(again.returns, trained.returns);  // the same agent, the same evaluation episodes
+  // Resuming needs the envs' states: on plain envs that is refused, naming the section.
+  SessionOptions resume;
+  resume.resume = path;
+  resume.out = out + "_resumed";
+  try
+  {
+    Session s(resume);
+    ADD_FAILURE() << "a resume on envs that cannot read the saved states was accepted";
+  }
+  catch (const snake_rl::SerializationError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("test.ForeignState/1"), std::string::npos) << e.what();
+  }
+  fs::remove_all(out);
+  fs::remove_all(out + "_resumed");
 }
