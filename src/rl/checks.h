@@ -28,6 +28,26 @@ constexpr uint64_t kMaxReplaySize = 50000000;  // transitions in a replay buffer
 constexpr int kMaxBatchSize = 1 << 20;     // transitions per gradient step (batch, minibatch)
 constexpr int kMaxRolloutSteps = 1 << 24;  // PPO's n_steps
 
+/// "" when lo <= value <= hi, else "must lie in [lo, hi], got value".
+inline std::string rangeProblem(uint64_t value, uint64_t lo, uint64_t hi)
+{
+  if (value >= lo && value <= hi)
+    return "";
+  return "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(value);
+}
+
+/// The replay buffer and batch sizes of an off-policy agent: "" or the problem, with its key.
+inline std::string replaySizesProblem(uint64_t buffer_size, int batch_size)
+{
+  if (const std::string w = rangeProblem(buffer_size, 1, kMaxReplaySize); !w.empty())
+    return "buffer_size: " + w;
+  if (batch_size <= 0)
+    return "batch_size: must be positive, got " + std::to_string(batch_size);
+  if (const std::string w = rangeProblem(static_cast<uint64_t>(batch_size), 1, kMaxBatchSize); !w.empty())
+    return "batch_size: " + w;
+  return "";
+}
+
 /// "" when every width lies in [1, kMaxLayerWidth] and there are at most kMaxHiddenLayers of them; else the
 /// problem, with the offending index as "[i]: ..." so the caller can prefix its key.
 inline std::string hiddenSizesProblem(const std::vector<int>& sizes)

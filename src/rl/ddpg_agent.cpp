@@ -155,12 +155,8 @@ void DdpgConfig::validate() const
   checkNonNegative(critic_weight_decay, "critic_weight_decay");
   checkNonNegative(max_grad_norm, "max_grad_norm");
   checkPositive(reward_scale, "reward_scale");
-  if (buffer_size == 0 || buffer_size > detail::kMaxReplaySize)
-    bad("buffer_size", "must lie in [1, " + std::to_string(detail::kMaxReplaySize) + "], got " +
-                           std::to_string(buffer_size));
-  if (batch_size <= 0 || batch_size > detail::kMaxBatchSize)
-    bad("batch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
-                          std::to_string(batch_size));
+  if (const std::string why = detail::replaySizesProblem(buffer_size, batch_size); !why.empty())
+    throw ConfigError("agent." + why);
   if (static_cast<uint64_t>(batch_size) > buffer_size)
     bad("batch_size", std::to_string(batch_size) + " exceeds buffer_size " + std::to_string(buffer_size));
   if (policy_delay <= 0)

@@ -128,12 +128,8 @@ void DqnConfig::validate() const
   if (!(max_grad_norm >= 0.0) || !std::isfinite(max_grad_norm))
     bad("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
   requireUnit("gamma", gamma);
-  if (buffer_size == 0 || buffer_size > detail::kMaxReplaySize)
-    bad("buffer_size", "must lie in [1, " + std::to_string(detail::kMaxReplaySize) + "], got " +
-                           std::to_string(buffer_size));
-  if (batch_size <= 0 || batch_size > detail::kMaxBatchSize)
-    bad("batch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
-                          std::to_string(batch_size));
+  if (const std::string why = detail::replaySizesProblem(buffer_size, batch_size); !why.empty())
+    throw ConfigError("agent." + why);
   if (train_frequency <= 0)
     bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
   if (gradient_steps <= 0)
