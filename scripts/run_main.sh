@@ -24,9 +24,20 @@ roslaunch snake_rl train.launch total_steps:="$steps" seed:="$seed" run_dir:="$r
 launch_pid=$!
 trap 'kill -INT "$launch_pid" 2>/dev/null || true; wait "$launch_pid" 2>/dev/null || true; exit 130' INT TERM
 run=""
+learner_seen=0
 while kill -0 "$launch_pid" 2>/dev/null; do
   [ -n "$run" ] || run=$(new_run)
   if [ -n "$run" ] && [ -f "$runs/$run/result.yaml" ]; then
+    break
+  fi
+  # A learner that dies without a result (a crash, a failed start) would leave roslaunch and its sims running.
+  if pgrep -P "$launch_pid" -f snake_policy >/dev/null 2>&1; then
+    learner_seen=1
+  elif [ "$learner_seen" -eq 1 ]; then
+    sleep 2  # it may have written result.yaml just before it exited
+    [ -n "$run" ] || run=$(new_run)
+    [ -n "$run" ] && [ -f "$runs/$run/result.yaml" ] && break
+    snake_rl_log "the learner (snake_policy) exited without a result; ending the launch"
     break
   fi
   sleep 1
