@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs every test (gtest unit suites and rostest suites), then the unit
-# tests again under qemu as a CPU without AVX (scripts/check_portable.sh, x86-64 hosts).
+# tests again under qemu as a CPU without AVX (scripts/check_portable.sh) and the common and nn layers
+# cross-built for aarch64 under qemu-aarch64 (scripts/check_aarch64.sh); those two on x86-64 hosts.
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -27,6 +28,9 @@ case "$(uname -m)" in
       portable_build="$SNAKE_RL_ROOT/build_portable"
     fi
     SNAKE_RL_PORTABLE_BUILD="$portable_build" "$SNAKE_RL_ROOT/scripts/check_portable.sh" || portable_status=$?
+    # The ROS-free common and nn layers cross-built for aarch64 (robots' computers), tests under qemu-aarch64.
+    snake_rl_log "portability: common and nn cross-built for aarch64, their unit tests under qemu-aarch64"
+    "$SNAKE_RL_ROOT/scripts/check_aarch64.sh" || portable_status=$?
     ;;
 esac
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <type_traits>
 
@@ -79,6 +80,17 @@ void Adam<Scalar>::step(VectorRef<Scalar> params, const VectorCRef<Scalar>& grad
     unsigned saved = _mm_getcsr();
     FlushDenormals() { _mm_setcsr(saved | 0x8040U); }  // FTZ | DAZ
     ~FlushDenormals() { _mm_setcsr(saved); }
+  } flush_denormals;
+#elif defined(__aarch64__)
+  struct FlushDenormals  // the same through FPCR.FZ (bit 24)
+  {
+    uint64_t saved = 0;
+    FlushDenormals()
+    {
+      asm volatile("mrs %0, fpcr" : "=r"(saved));
+      asm volatile("msr fpcr, %0" : : "r"(saved | (uint64_t{1} << 24)));
+    }
+    ~FlushDenormals() { asm volatile("msr fpcr, %0" : : "r"(saved)); }
   } flush_denormals;
 #endif
   if constexpr (std::is_same<Scalar, float>::value)
