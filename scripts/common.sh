@@ -63,7 +63,14 @@ snake_rl_build() {
   mkdir -p "$SNAKE_RL_BUILD"
   cmake -S "$SNAKE_RL_ROOT" -B "$SNAKE_RL_BUILD" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release >"$SNAKE_RL_BUILD/configure.log" 2>&1 \
     || { cat "$SNAKE_RL_BUILD/configure.log"; return 1; }
-  cmake --build "$SNAKE_RL_BUILD" -j"$(nproc)" "$@"
+  cmake --build "$SNAKE_RL_BUILD" -j"$(nproc)" "$@" || return 1
+  # catkin snapshots the devel space's environment at configure time (catkin_generated/setup_cached.sh, which
+  # `make run_tests` runs every test under). On a first configure the devel space's lib/python3 does not exist
+  # yet, so the snapshot says PYTHONPATH='' and rostopic/rosservice in the tests cannot load our message types.
+  # Configure once more now that it exists.
+  if grep -q "^export PYTHONPATH=''" "$SNAKE_RL_BUILD/catkin_generated/setup_cached.sh" 2>/dev/null; then
+    cmake "$SNAKE_RL_BUILD" >>"$SNAKE_RL_BUILD/configure.log" 2>&1 || { cat "$SNAKE_RL_BUILD/configure.log"; return 1; }
+  fi
 }
 
 snake_rl_setup() {
