@@ -142,6 +142,12 @@ StepOutcome SwimmerSimCore::step(const std::vector<double>& command, unsigned st
     outcome.message = "rejected: " + check.error;
     return outcome;
   }
+  if (steps > kMaxStepsPerCall)
+  {
+    outcome.message = "rejected: " + std::to_string(steps) + " steps in one call, at most " +
+                      std::to_string(kMaxStepsPerCall) + " (the call would hold the node that long)";
+    return outcome;
+  }
   if (config_.mode != SimMode::Lockstep)
   {
     ++counters_.ignored;

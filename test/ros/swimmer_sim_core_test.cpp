@@ -147,6 +147,18 @@ TEST(SwimmerSimCore, BadCommandsAreRejectedCountedAndChangeNothing)
   EXPECT_NE(sim.checkCommand({0.1}).error.find("2"), std::string::npos);  // says what was expected
 }
 
+TEST(SwimmerSimCore, StepsPerCallAreCapped)
+{
+  // ~step holds the node for its whole call: a huge `steps` is refused, not simulated for minutes.
+  SwimmerSimCore sim(config());
+  const uint64_t stamp = sim.stampNs();
+  const StepOutcome outcome = sim.step(action(0), 4000000000u, false);
+  EXPECT_FALSE(outcome.accepted);
+  EXPECT_NE(outcome.message.find("at most 10000"), std::string::npos) << outcome.message;
+  EXPECT_EQ(sim.stampNs(), stamp);
+  EXPECT_TRUE(sim.step(action(0), SwimmerSimCore::kMaxStepsPerCall, false).accepted);
+}
+
 TEST(SwimmerSimCore, OutOfRangeEffortsAreClampedAndCounted)
 {
   SwimmerSimCore a(config());

@@ -112,7 +112,9 @@ public:
   /// Lockstep: applies `command` for max(steps, 1) control periods, stopping when the episode ends. With
   /// auto_reset a finished episode is followed at once by a new one (same stamp; the old end is in
   /// final_observation). Refused (accepted false, counted) in realtime mode, while paused or for a bad command.
+  /// At most kMaxStepsPerCall control periods per call (~0.5 s of the node's time); more is rejected.
   StepOutcome step(const std::vector<double>& command, unsigned steps, bool auto_reset);
+  static constexpr unsigned kMaxStepsPerCall = 10000;
 
   /// Realtime: checks and holds `command` from `wall_time` (s, any monotonic clock) on. Returns the check.
   CommandCheck holdCommand(const std::vector<double>& command, double wall_time);
