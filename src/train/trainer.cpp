@@ -113,6 +113,12 @@ bool Trainer::done() const
   return config_.total_steps == 0 && config_.total_episodes == 0;
 }
 
+void Trainer::markInterrupted(size_t i)
+{
+  results_[i] = env::StepResult{};
+  results_[i].interrupted = true;
+}
+
 void Trainer::stepEnv(size_t i)
 {
   const Eigen::VectorXd action = batch_.actions.col(static_cast<Eigen::Index>(i));
@@ -122,8 +128,7 @@ void Trainer::stepEnv(size_t i)
   }
   catch (const EnvUnavailable&)
   {
-    results_[i] = env::StepResult{};
-    results_[i].interrupted = true;
+    markInterrupted(i);
   }
 }
 
@@ -132,7 +137,8 @@ void Trainer::stepEnvs()
   const size_t n = envs_.size();
   // Envs that wait on other processes (sims over ROS) all get their action before any answer is awaited, so
   // their round trips overlap on this thread; the rest step on the pool (or here) as usual.
-  size_t begun = 0;
+  size_t begun = 0;  // split-phase steps in flight
+  size_t local = 0;  // envs that step here or on the pool
   std::fill(begun_.begin(), begun_.end(), 0);
   try
   {
@@ -145,12 +151,11 @@ void Trainer::stepEnvs()
       }
       catch (const EnvUnavailable&)
       {
-        results_[i] = env::StepResult{};
-        results_[i].interrupted = true;
+        markInterrupted(i);
         begun_[i] = 2;  // done: interrupted
       }
-      if (begun_[i] == 1)
-        ++begun;
+      begun += begun_[i] == 1 ? 1 : 0;
+      local += begun_[i] == 0 ? 1 : 0;
     }
   }
   catch (...)
@@ -167,18 +172,18 @@ void Trainer::stepEnvs()
         }
     throw;
   }
-  if (begun < n)
+  if (local > 0)
   {
-    const auto local = [this](size_t i)
+    const auto step_local = [this](size_t i)
     {
       if (begun_[i] == 0)
         stepEnv(i);
     };
-    if (pool_ && n - begun > 1)
-      pool_->run(n, local);
+    if (pool_ && local > 1)
+      pool_->run(n, step_local);
     else
       for (size_t i = 0; i < n; ++i)
-        local(i);
+        step_local(i);
   }
   for (size_t i = 0; i < n && begun > 0; ++i)
   {
@@ -190,8 +195,7 @@ void Trainer::stepEnvs()
     }
     catch (const EnvUnavailable&)
     {
-      results_[i] = env::StepResult{};
-      results_[i].interrupted = true;
+      markInterrupted(i);
     }
   }
 }

@@ -170,6 +170,8 @@ private:
   /// on the pool; results_ gets the outcomes, EnvUnavailable as interrupted.
   void stepEnvs();
   void stepEnv(size_t i);
+  /// results_[i] = an interrupted step (the env is unavailable: its episode is dropped).
+  void markInterrupted(size_t i);
   void evaluateEpisode(size_t env, int episode, bool deterministic);
 
   std::vector<env::EnvPtr> envs_;
