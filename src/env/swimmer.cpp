@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <utility>
 
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/env/mjcf_builder.h"
@@ -13,7 +14,8 @@ namespace snake_rl::env
 {
 namespace
 {
-constexpr const char* kStateTag = "snake_rl.env.Swimmer/1";
+constexpr const char* kStateTag = "snake_rl.env.Swimmer/2";
+constexpr const char* kStateTagV1 = "snake_rl.env.Swimmer/1";  // before tasks had state: forward only
 
 // MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the working directory (the repo, a run
 // directory); ours prints to stderr only. Installed once, and only if the process has not set its own.
@@ -51,7 +53,7 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
     robot_(robot),
     params_(params),
     model_(buildSwimmerModel(robot, params)),
-    task_(robot.numJoints(), params),
+    task_(makeTask(robot.numJoints(), params)),
     rng_(params.seed)
 {
   installWarningHandler();
@@ -59,13 +61,14 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
   if (!data_)
     throw ModelError(robot_.source + ": mj_makeData failed");
   const mjModel* m = model_.get();
-  if (m->nq != task_.nq() || m->nv != task_.nv() || m->nu != task_.numJoints())
+  if (m->nq != task_->nq() || m->nv != task_->nv() || m->nu != task_->numJoints())
     throw ModelError(robot_.source + ": compiled model has nq " + std::to_string(m->nq) + ", nv " +
                      std::to_string(m->nv) + ", nu " + std::to_string(m->nu) + ", expected " +
-                     std::to_string(task_.nq()) + ", " + std::to_string(task_.nv()) + ", " +
-                     std::to_string(task_.numJoints()));
-  observation_space_ = task_.observationSpace();
-  action_space_ = task_.actionSpace();
+                     std::to_string(task_->nq()) + ", " + std::to_string(task_->nv()) + ", " +
+                     std::to_string(task_->numJoints()));
+  observation_space_ = task_->observationSpace();
+  action_space_ = task_->actionSpace();
+  qpos_before_.assign(static_cast<size_t>(m->nq), 0.0);
   joint_lower_.resize(robot_.numJoints());
   joint_upper_.resize(robot_.numJoints());
   for (int i = 0; i < robot_.numJoints(); ++i)
@@ -90,7 +93,10 @@ int Swimmer::badStateWarnings() const
 Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
 {
   if (seed)
+  {
     rng_.seed(*seed);
+    task_->seed(*seed);
+  }
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   mj_resetData(m, d);
@@ -102,8 +108,9 @@ Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
     d->qvel[i] = uniform(rng_, -s, s);
   mj_forward(m, d);
   steps_ = 0;
-  Eigen::VectorXd obs(task_.observationSize());
-  task_.observe(d->qpos, d->qvel, obs.data());
+  task_->reset(d->qpos, d->qvel);
+  Eigen::VectorXd obs(task_->observationSize());
+  task_->observe(d->qpos, d->qvel, obs.data());
   return obs;
 }
 
@@ -114,14 +121,14 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   mjData* d = data_.get();
   for (int i = 0; i < m->nu; ++i)
     d->ctrl[i] = action[i];
-  const double x_before = d->qpos[0];
+  std::copy(d->qpos, d->qpos + m->nq, qpos_before_.begin());
   const int warnings_before = badStateWarnings();
   for (int k = 0; k < params_.frame_skip; ++k)
     mj_step(m, d);
   ++steps_;
 
   StepResult result;
-  result.observation.resize(task_.observationSize());
+  result.observation.resize(task_->observationSize());
   // MuJoCo resets the data itself on a bad qpos/qvel/qacc and only counts a warning, so the warnings are
   // the primary signal; the finiteness check catches what slipped through within the last step.
   if (badStateWarnings() != warnings_before || !allFinite(d->qpos, m->nq) || !allFinite(d->qvel, m->nv))
@@ -129,15 +136,15 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
     ++divergences_;
     mj_resetData(m, d);
     mj_forward(m, d);
-    task_.observe(d->qpos, d->qvel, result.observation.data());
+    task_->observe(d->qpos, d->qvel, result.observation.data());
     result.reward = 0.0;
     result.truncated = true;
     return result;
   }
-  task_.observe(d->qpos, d->qvel, result.observation.data());
-  result.reward = task_.reward(x_before, d->qpos[0], action);
-  result.terminated = task_.terminated();
-  result.truncated = task_.truncated(steps_);
+  task_->observe(d->qpos, d->qvel, result.observation.data());
+  result.reward = task_->advance(qpos_before_.data(), d->qpos, d->qvel, action);
+  result.terminated = task_->terminated();
+  result.truncated = task_->truncated(steps_);
   return result;
 }
 
@@ -161,12 +168,18 @@ void Swimmer::saveState(BinaryWriter& out) const
   out.write<int32_t>(steps_);
   out.write<int32_t>(divergences_);
   out.writeRng(rng_);
+  task_->saveState(out);
 }
 
 void Swimmer::loadState(BinaryReader& in)
 {
   const mjModel* m = model_.get();
-  in.expectTag(kStateTag);
+  // Version 1 states come from before tasks had a state of their own: the forward task's, which has none.
+  const bool v1 = in.readTagIf(kStateTagV1);
+  if (v1 && task_->name() != "forward")
+    in.fail(name_ + ": a state saved before tasks had states holds no " + task_->name() + " task state");
+  if (!v1)
+    in.expectTag(kStateTag);
   const auto nq = in.read<int32_t>();
   const auto nv = in.read<int32_t>();
   const auto na = in.read<int32_t>();
@@ -187,6 +200,9 @@ void Swimmer::loadState(BinaryReader& in)
   const auto divergences = in.read<int32_t>();
   Rng rng;
   in.readRng(rng);
+  TaskPtr task = task_->clone();
+  if (!v1)
+    task->loadState(in);
 
   mjData* d = data_.get();
   mj_resetData(m, d);
@@ -201,6 +217,7 @@ void Swimmer::loadState(BinaryReader& in)
   steps_ = steps;
   divergences_ = divergences;
   rng_ = rng;
+  task_ = std::move(task);
 }
 
 Eigen::VectorXd Swimmer::jointPositions() const

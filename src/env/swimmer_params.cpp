@@ -34,6 +34,34 @@ void validate(const SwimmerParams& p)
   require(std::isfinite(p.ctrl_cost_weight), "ctrl_cost_weight", "must be finite");
   require(p.max_episode_steps >= 0, "max_episode_steps", "must be >= 0 (0: no limit)");
   require(std::isfinite(p.reset_noise_scale) && p.reset_noise_scale >= 0, "reset_noise_scale", "must be >= 0");
+
+  require(p.task == "forward" || p.task == "velocity" || p.task == "goal", "task",
+          "must be forward, velocity or goal, got '" + p.task + "'");
+  const auto finite_pos = [](double x) { return std::isfinite(x) && x > 0; };
+  require(std::isfinite(p.cmd_speed_min) && std::isfinite(p.cmd_speed_max) && p.cmd_speed_min <= p.cmd_speed_max,
+          "cmd_speed_min", "must be finite and <= cmd_speed_max");
+  require(std::isfinite(p.cmd_yaw_rate_min) && std::isfinite(p.cmd_yaw_rate_max) &&
+              p.cmd_yaw_rate_min <= p.cmd_yaw_rate_max,
+          "cmd_yaw_rate_min", "must be finite and <= cmd_yaw_rate_max");
+  require(std::isfinite(p.cmd_zero_probability) && p.cmd_zero_probability >= 0 && p.cmd_zero_probability <= 1,
+          "cmd_zero_probability", "must lie in [0, 1]");
+  require(finite_pos(p.cmd_resample_min) && std::isfinite(p.cmd_resample_max) &&
+              p.cmd_resample_min <= p.cmd_resample_max,
+          "cmd_resample_min", "must be > 0 and <= cmd_resample_max");
+  require(finite_pos(p.velocity_filter_tau), "velocity_filter_tau", "must be > 0");
+  require(finite_pos(p.tracking_sigma_speed), "tracking_sigma_speed", "must be > 0");
+  require(finite_pos(p.tracking_sigma_yaw_rate), "tracking_sigma_yaw_rate", "must be > 0");
+  require(std::isfinite(p.tracking_weight_speed), "tracking_weight_speed", "must be finite");
+  require(std::isfinite(p.tracking_weight_yaw_rate), "tracking_weight_yaw_rate", "must be finite");
+  require(std::isfinite(p.tracking_settle_time) && p.tracking_settle_time >= 0, "tracking_settle_time",
+          "must be finite and >= 0");
+  require(finite_pos(p.goal_radius), "goal_radius", "must be > 0");
+  require(finite_pos(p.goal_distance_min) && std::isfinite(p.goal_distance_max) &&
+              p.goal_distance_min <= p.goal_distance_max,
+          "goal_distance_min", "must be > 0 and <= goal_distance_max");
+  require(std::isfinite(p.goal_progress_weight), "goal_progress_weight", "must be finite");
+  require(std::isfinite(p.goal_bonus), "goal_bonus", "must be finite");
+  require(p.goal_count >= 0, "goal_count", "must be >= 0 (0: no end)");
 }
 
 }  // namespace snake_rl::env

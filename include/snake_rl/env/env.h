@@ -18,6 +18,8 @@ class BinaryWriter;
 
 namespace env
 {
+struct TaskMetrics;
+
 /// An observation or action space: a box with per-dimension bounds, or `n` discrete choices.
 struct Space
 {
@@ -86,6 +88,11 @@ public:
     return false;
   }
   virtual StepResult endStep();
+
+  /// The measures of the env's task since the last clearTaskMetrics (task.h), or nullptr for an env without
+  /// one (CartPole, Pendulum, a ROS env, whose task runs in the sim).
+  virtual const TaskMetrics* taskMetrics() const { return nullptr; }
+  virtual void clearTaskMetrics() {}
 
   /// Everything needed to continue the current episode exactly: physical state, step counter, RNG.
   virtual void saveState(BinaryWriter& out) const = 0;

@@ -14,14 +14,15 @@
 #include "snake_rl/env/mujoco_ptr.h"
 #include "snake_rl/env/robot_model.h"
 #include "snake_rl/env/swimmer_params.h"
-#include "snake_rl/env/swimmer_task.h"
+#include "snake_rl/env/task.h"
 
 namespace snake_rl::env
 {
 /// Episodes: reset(seed) puts the model at its initial pose plus uniform(-scale, scale) noise on every qpos
 /// and qvel; step(action) sets ctrl = action (MuJoCo clamps it to ctrlrange), runs frame_skip physics steps
-/// and returns SwimmerTask's observation and reward. There is no terminal state; `truncated` comes at
-/// params.max_episode_steps (1000: gym's TimeLimit, so no TimeLimit wrapper is needed for the swimmer).
+/// and returns the task's observation and reward (params.task: forward, gym's Swimmer, by default; see
+/// task.h). Only the goal task has terminal states; `truncated` comes at params.max_episode_steps (1000:
+/// gym's TimeLimit, so no TimeLimit wrapper is needed for the swimmer).
 ///
 /// Divergence: if the physics blows up (MuJoCo's bad-qpos/qvel/qacc warnings, which also make MuJoCo reset
 /// the data, or a non-finite state), the step returns truncated = true, reward 0 and the observation of the
@@ -46,7 +47,10 @@ public:
   Eigen::VectorXd reset(std::optional<uint64_t> seed = std::nullopt) override;
   /// Throws InvalidArgument naming the index for an action of the wrong size, NaN or Inf.
   StepResult step(const Eigen::VectorXd& action) override;
-  /// qpos, qvel, act, qacc_warmstart, time, step counter, divergence count, RNG: continues bit-exactly.
+  const TaskMetrics* taskMetrics() const override { return &task_->metrics(); }
+  void clearTaskMetrics() override { task_->clearMetrics(); }
+  /// qpos, qvel, act, qacc_warmstart, time, step counter, divergence count, RNG, the task's state: continues
+  /// bit-exactly.
   void saveState(BinaryWriter& out) const override;
   /// Throws SerializationError if the state belongs to a model of another size.
   void loadState(BinaryReader& in) override;
@@ -56,9 +60,11 @@ public:
   const mjData* data() const { return data_.get(); }
   const RobotModel& robot() const { return robot_; }
   const SwimmerParams& params() const { return params_; }
-  const SwimmerTask& task() const { return task_; }
+  const Task& task() const { return *task_; }
+  /// For an operator's commands (Task::setCommand).
+  Task& mutableTask() { return *task_; }
 
-  int numJoints() const { return task_.numJoints(); }                          // actuated joints = nu
+  int numJoints() const { return task_->numJoints(); }                          // actuated joints = nu
   const std::vector<std::string>& jointNames() const { return joint_names_; }  // (nu) URDF order
   const Eigen::VectorXd& jointLower() const { return joint_lower_; }           // (nu) rad
   const Eigen::VectorXd& jointUpper() const { return joint_upper_; }           // (nu) rad
@@ -72,7 +78,7 @@ public:
   int headBodyId() const { return head_body_id_; }
 
   double simTime() const;                                         // s, mjData::time (0 at reset)
-  double controlPeriod() const { return task_.controlPeriod(); }  // s, timestep * frame_skip
+  double controlPeriod() const { return task_->controlPeriod(); }  // s, timestep * frame_skip
   int stepCount() const { return steps_; }                        // steps in the current episode
   int divergences() const { return divergences_; }                // episodes cut by divergence, ever
 
@@ -88,7 +94,8 @@ private:
   SwimmerParams params_;
   MjModelPtr model_;  // before task_: a bad robot fails with the builder's ModelError first
   MjDataPtr data_;
-  SwimmerTask task_;
+  TaskPtr task_;
+  std::vector<double> qpos_before_;  // (nq) scratch of step(): the state the step started from
   Space observation_space_;
   Space action_space_;
   std::vector<std::string> joint_names_;

@@ -25,10 +25,62 @@ struct SwimmerParams
   double ctrl_cost_weight = 1e-4;
   int max_episode_steps = 1000;  // truncation at this many steps (gym's TimeLimit); 0 = never
 
+  // ---- which task (task.h): forward | velocity | goal ----
+  std::string task = "forward";
+
+  // ---- velocity task (VelocityTask): commands drawn per episode and at random times ----
+  double cmd_speed_min = 0.0;            // m/s, commanded forward speed in [min, max]
+  double cmd_speed_max = 0.2;            // m/s
+  double cmd_yaw_rate_min = -0.15;       // rad/s, commanded yaw rate in [min, max] (+: counter-clockwise, left)
+  double cmd_yaw_rate_max = 0.15;        // rad/s
+  double cmd_zero_probability = 0.1;     // a drawn command is (0, 0) with this probability
+  double cmd_resample_min = 5.0;         // s until the next command: uniform in [min, max]
+  double cmd_resample_max = 15.0;        // s
+  double velocity_filter_tau = 1.0;      // s: measured speed and yaw rate are low-passes with this time constant
+  double tracking_sigma_speed = 0.1;     // m/s, width of the speed term: w exp(-(e / sigma)^2)
+  double tracking_sigma_yaw_rate = 0.3;  // rad/s: wider, so the yaw swing of a fast stroke does not veto swimming
+  double tracking_weight_speed = 1.0;
+  double tracking_weight_yaw_rate = 0.5;
+  double tracking_settle_time = 5.0;     // s after a command change (or a reset) before the settled metrics count
+
+  // ---- goal task (GoalTask): targets in the world, a new one when one is reached ----
+  double goal_radius = 0.5;           // m: reached when the head frame origin is this close
+  double goal_distance_min = 1.5;     // m from the head, uniform in [min, max], any direction
+  double goal_distance_max = 6.0;     // m
+  double goal_progress_weight = 1.0;  // reward = w * (distance before - after) / control_period + bonus
+  double goal_bonus = 10.0;           // reward for reaching a target
+  int goal_count = 0;                 // the episode ends (terminated) after this many targets; 0 = never
+
   // ---- episodes ----
   double reset_noise_scale = 0.1;  // qpos and qvel each + uniform(-scale, scale) at reset
   uint64_t seed = 0;               // the env's RNG seed until reset(seed) reseeds it
 };
+
+/// The task fields with their keys (env_options.<key> in a run config, ~<key> on the sim node): one list for both.
+template <class V>
+void visitTaskFields(SwimmerParams& p, V& v)
+{
+  v("task", p.task, "forward | velocity | goal (include/snake_rl/env/task.h)");
+  v("cmd_speed_min", p.cmd_speed_min, "velocity: commanded speed range, m/s");
+  v("cmd_speed_max", p.cmd_speed_max, "velocity: commanded speed range, m/s");
+  v("cmd_yaw_rate_min", p.cmd_yaw_rate_min, "velocity: commanded yaw rate range, rad/s (+: left)");
+  v("cmd_yaw_rate_max", p.cmd_yaw_rate_max, "velocity: commanded yaw rate range, rad/s (+: left)");
+  v("cmd_zero_probability", p.cmd_zero_probability, "velocity: probability of a (0, 0) command");
+  v("cmd_resample_min", p.cmd_resample_min, "velocity: s until the next command, uniform in [min, max]");
+  v("cmd_resample_max", p.cmd_resample_max, "velocity: s until the next command, uniform in [min, max]");
+  v("velocity_filter_tau", p.velocity_filter_tau, "velocity: low-pass time constant of the measures, s");
+  v("tracking_sigma_speed", p.tracking_sigma_speed, "velocity: width of the speed reward term, m/s");
+  v("tracking_sigma_yaw_rate", p.tracking_sigma_yaw_rate, "velocity: width of the yaw reward term, rad/s");
+  v("tracking_weight_speed", p.tracking_weight_speed, "velocity: weight of the speed reward term");
+  v("tracking_weight_yaw_rate", p.tracking_weight_yaw_rate, "velocity: weight of the yaw reward term");
+  v("tracking_settle_time", p.tracking_settle_time, "velocity: s after a command change the settled metrics skip");
+  v("goal_radius", p.goal_radius, "goal: reached within this distance, m");
+  v("goal_distance_min", p.goal_distance_min, "goal: new targets this far from the head, m");
+  v("goal_distance_max", p.goal_distance_max, "goal: new targets this far from the head, m");
+  v("goal_progress_weight", p.goal_progress_weight, "goal: reward per m/s of approach");
+  v("goal_bonus", p.goal_bonus, "goal: reward for reaching a target");
+  v("goal_count", p.goal_count, "goal: episode ends after this many targets; 0: never");
+}
 
 /// Throws InvalidArgument naming the first field outside its domain (timestep > 0, frame_skip >= 1,
 /// densities and viscosity >= 0, gear != 0, ctrl_limit > 0, max_episode_steps >= 0, noise >= 0, a known integrator).

@@ -18,6 +18,8 @@ public:
   const Space& actionSpace() const override { return inner_->actionSpace(); }
   Eigen::VectorXd reset(std::optional<uint64_t> seed = std::nullopt) override { return inner_->reset(seed); }
   StepResult step(const Eigen::VectorXd& action) override { return inner_->step(action); }
+  const TaskMetrics* taskMetrics() const override { return inner_->taskMetrics(); }
+  void clearTaskMetrics() override { inner_->clearTaskMetrics(); }
   void saveState(BinaryWriter& out) const override { inner_->saveState(out); }
   void loadState(BinaryReader& in) override { inner_->loadState(in); }
 
