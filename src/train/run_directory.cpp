@@ -44,7 +44,9 @@ RunDirectory::RunDirectory(const std::string& out, bool force) : path_(out), sta
   if (!episodes_ || !evaluations_)
     throw IoError("cannot write CSV files in '" + out + "': " + std::strerror(errno));
   episodes_ << "episode,step,return,length,terminated,truncated,wall_s\n" << std::flush;
-  evaluations_ << "step,mean_return,std_return,episodes,wall_s\n" << std::flush;
+  evaluations_ << "step,mean_return,std_return,episodes,tracking_rmse_speed,tracking_rmse_yaw_rate,success_rate,"
+                  "mean_time_to_goal,wall_s\n"
+               << std::flush;
 }
 
 void RunDirectory::writeConfig(const std::string& yaml) const
@@ -68,8 +70,22 @@ void RunDirectory::logEpisode(const EpisodeRecord& rec)
 void RunDirectory::logEvaluation(const EvalResult& result)
 {
   evaluations_ << result.step << ',' << std::setprecision(10) << result.mean_return << ',' << result.std_return << ','
-               << result.returns.size() << ',' << std::setprecision(6) << wallSeconds() << '\n'
-               << std::flush;
+               << result.returns.size();
+  // The task's measures, empty where the task has none (a CSV reader takes an empty field for a missing value).
+  const env::TaskMetrics& t = result.task;
+  const bool velocity = t.task == "velocity";
+  const bool goal = t.task == "goal";
+  const auto field = [this](bool has, double x)
+  {
+    evaluations_ << ',';
+    if (has && std::isfinite(x))
+      evaluations_ << std::setprecision(8) << x;
+  };
+  field(velocity, t.trackingRmseSpeed());
+  field(velocity, t.trackingRmseYawRate());
+  field(goal, t.successRate());
+  field(goal, t.meanTimeToGoal());
+  evaluations_ << ',' << std::setprecision(6) << wallSeconds() << '\n' << std::flush;
 }
 
 std::string RunDirectory::checkpointPath(const std::string& name) const

@@ -205,15 +205,30 @@ EvalResult Session::finish()
 }
 
 std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
-                                                  uint64_t eval_seed, RunSpec* spec_out, int threads)
+                                                  uint64_t eval_seed, RunSpec* spec_out, int threads,
+                                                  const std::vector<std::string>& env_overrides)
 {
   std::string payload;
   const RunSpec spec = readCheckpointSpec(checkpoint, &payload);
-  RunConfig config = parseRunConfig(parseYaml(spec.config_yaml, checkpoint + " (config)"), checkpoint);
+  const YAML::Node root = parseYaml(spec.config_yaml, checkpoint + " (config)");
+  RunConfig config = parseRunConfig(root, checkpoint);
   if (threads > 0)
     config.trainer.threads = threads;
   const env::EnvPtr probe = makeEnv(config, spec.seed);
   RunConfig eval_config = config;
+  if (!env_overrides.empty())
+  {
+    YAML::Node eval_root = YAML::Clone(root);
+    for (const std::string& s : env_overrides)
+    {
+      if (s.rfind("env_options.", 0) != 0)
+        throw InvalidArgument("--set '" + s + "': an evaluation changes env_options.* only (the agent is the "
+                              "checkpoint's)");
+      applyOverride(eval_root, s);
+    }
+    eval_config = parseRunConfig(eval_root, checkpoint + " with --set");
+    eval_config.trainer = config.trainer;
+  }
   if (!env_override.empty())
     eval_config.env = env_override;
   rl::AgentPtr agent = makeAgent(config, probe->observationSpace(), probe->actionSpace(), spec.seed);
@@ -221,8 +236,8 @@ std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint,
   const env::Env& eval_env = *envs.eval.front();
   if (eval_env.observationSpace().dim() != probe->observationSpace().dim() ||
       eval_env.actionSpace().dim() != probe->actionSpace().dim())
-    throw InvalidArgument("env '" + env_override + "' has other dimensions than the checkpoint's env '" + spec.env +
-                          "'");
+    throw InvalidArgument((env_override.empty() ? std::string("the env under --set") : "env '" + env_override + "'") +
+                          " has other dimensions than the checkpoint's env '" + spec.env + "'");
   auto trainer = std::make_unique<Trainer>(std::move(envs.train), std::move(envs.eval), std::move(agent),
                                            config.trainer, spec.seed, eval_seed);
   // The agent is what an evaluation needs; the training envs' states are skipped, so a run trained through a

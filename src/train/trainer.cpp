@@ -340,6 +340,8 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
   };
   for (size_t j = 0; j < m; ++j)
     start(j);
+  for (const env::EnvPtr& e : eval_envs_)
+    e->clearTaskMetrics();
   std::vector<size_t> active;
   for (;;)
   {
@@ -374,6 +376,9 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
         start(j);
     }
   }
+  for (const env::EnvPtr& e : eval_envs_)
+    if (const env::TaskMetrics* metrics = e->taskMetrics())
+      result.task.add(*metrics);
   const double n = static_cast<double>(result.returns.size());
   result.mean_return = std::accumulate(result.returns.begin(), result.returns.end(), 0.0) / n;
   double var = 0.0;

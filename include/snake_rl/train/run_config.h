@@ -44,6 +44,7 @@ struct EnvConfig
     v("frame_skip", swimmer.frame_skip, "swimmer: physics steps per control step");
     v("ctrl_cost_weight", swimmer.ctrl_cost_weight, "swimmer: control cost weight");
     v("reset_noise_scale", swimmer.reset_noise_scale, "swimmer: uniform reset noise on qpos and qvel");
+    env::visitTaskFields(swimmer, v);
   }
 };
 

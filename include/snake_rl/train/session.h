@@ -74,8 +74,11 @@ private:
 /// Builds a trainer for a checkpoint's spec (optionally on another env of the same dimensions) and loads
 /// it; for evaluation without a run directory. `eval_seed` seeds the evaluation episodes; `threads` > 0
 /// overrides the checkpoint's trainer.threads (how many evaluation episodes run at once; no effect on results).
+/// `env_overrides` ("env_options.key=value", as --set) change the evaluation envs only: another fluid, another
+/// command range. Other sections are refused (InvalidArgument), and so is a change of the observation size.
 std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint, const std::string& env_override,
-                                                  uint64_t eval_seed, RunSpec* spec_out = nullptr, int threads = 0);
+                                                  uint64_t eval_seed, RunSpec* spec_out = nullptr, int threads = 0,
+                                                  const std::vector<std::string>& env_overrides = {});
 
 /// The envs of a trainer: config.trainer.num_envs training envs (env i from `factory` if given, else makeEnv
 /// with seed + i) and the evaluation envs (as many as the trainer's threads when the agent's evaluation

@@ -15,6 +15,7 @@
 
 #include "snake_rl/common/worker_pool.h"
 #include "snake_rl/env/env.h"
+#include "snake_rl/env/task.h"
 #include "snake_rl/rl/agent.h"
 
 namespace snake_rl::train
@@ -77,6 +78,7 @@ struct EvalResult
   std::vector<double> returns;
   std::vector<uint64_t> lengths;
   uint64_t cut_episodes = 0;  // episodes cut at trainer.eval_max_episode_steps
+  env::TaskMetrics task;      // the task's measures over every step of every episode (task empty: none)
 };
 
 /// One training env's episode in flight.
