@@ -6,10 +6,14 @@
      exit_when_done it then exits, which ends the whole launch (the node is then required, and roslaunch says so
      in its REQUIRED banner; scripts/run_main.sh instead ends the launch itself once result.yaml appears).
      roslaunch snake_rl train.launch total_steps:=1000000 exit_when_done:=true
+     roslaunch snake_rl train.launch task:=velocity     (track commanded speeds and yaw rates; task:=goal: targets)
      Params, services and topics: docs/ROS_API.md. -->
 <launch>
   <arg name="algorithm" default="ppo" doc="ppo | ddpg | dqn | random | wave"/>
-  <arg name="config" default="" doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml"/>
+  <arg name="task" default="forward" doc="forward | velocity | goal: what the snake learns (env_options.task); the
+       sim runs the same task with its default params, as the shipped task configs do"/>
+  <arg name="config" default="$(eval '' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml')"
+       doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml"/>
   <arg name="config_overrides" default="" doc="YAML text applied after the config, e.g. 'agent: {n_steps: 2046}'
        (PPO: agent.n_steps must be a multiple of the number of sims)"/>
   <arg name="total_steps" default="0" doc="training env steps; 0: the config's trainer.total_steps"/>
@@ -26,6 +30,7 @@
   <include file="$(find snake_rl)/launch/sim.launch">
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="use_sim_time" value="$(arg use_sim_time)"/>
+    <arg name="task" value="$(arg task)"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">

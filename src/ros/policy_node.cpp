@@ -7,11 +7,15 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
+#include <map>
 #include <sstream>
 
 #include "snake_rl/common/error.h"
+#include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
+#include "snake_rl/train/config.h"
 
 namespace snake_rl::ros
 {
@@ -51,6 +55,43 @@ std::string defaultRunDir()
   const char* home = std::getenv("HOME");
   return std::string(home && *home ? home : ".") + "/.ros/snake_rl/runs";
 }
+/// ", tracking_rmse_speed 0.03, ..." for a task with measures, else empty.
+std::string taskMeasures(const env::TaskMetrics& t)
+{
+  std::ostringstream out;
+  if (t.task == "velocity")
+    out << ", tracking_rmse_speed " << t.trackingRmseSpeed() << " m/s, tracking_rmse_yaw_rate "
+        << t.trackingRmseYawRate() << " rad/s";
+  if (t.task == "goal")
+    out << ", success_rate " << t.successRate() << ", mean_time_to_goal " << t.meanTimeToGoal() << " s";
+  return out.str();
+}
+
+/// Reads the task fields a sim node has as private params (the others keep their defaults, as in the sim).
+struct SimParamReader
+{
+  ::ros::NodeHandle pnh;
+  std::string error;
+  template <typename T>
+  void operator()(const char* key, T& field, const char* /*doc*/)
+  {
+    if (pnh.hasParam(key) && !pnh.getParam(key, field))
+      error += (error.empty() ? "" : ", ") + std::string(key) + " of the wrong type";
+  }
+};
+
+/// The task fields as text, for comparing two configs and naming what differs.
+struct FieldText
+{
+  std::map<std::string, std::string> values;
+  template <typename T>
+  void operator()(const char* key, T& field, const char* /*doc*/)
+  {
+    std::ostringstream out;
+    out << std::setprecision(17) << field;
+    values[key] = out.str();
+  }
+};
 }  // namespace
 
 PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
@@ -283,6 +324,11 @@ bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Eva
     res.std_return = r.std_return;
     res.returns = r.returns;
     res.lengths.assign(r.lengths.begin(), r.lengths.end());
+    res.task = r.task.task;
+    res.tracking_rmse_speed = r.task.trackingRmseSpeed();
+    res.tracking_rmse_yaw_rate = r.task.trackingRmseYawRate();
+    res.success_rate = r.task.successRate();
+    res.mean_time_to_goal = r.task.meanTimeToGoal();
   }
   return true;
 }
@@ -351,6 +397,24 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
       << ", " << max_steps << " (env_options): launch the sim with the run's physics";
     throw ConfigError(m.str());
   }
+  // The task too: its name from the sim, its fields from the sim's params (unset: the defaults, as the sim has them).
+  if (d.task != p.task)
+    throw ConfigError("the sim " + ns + " runs the " + d.task + " task; the run's config says " + p.task +
+                      " (env_options.task): launch the sim with the run's task");
+  env::SwimmerParams sim_params;
+  SimParamReader reader{::ros::NodeHandle(ns + "/" + o.sim_node), {}};
+  env::visitTaskFields(sim_params, reader);
+  FieldText sim_text, run_text;
+  env::SwimmerParams run_params = p;
+  env::visitTaskFields(sim_params, sim_text);
+  env::visitTaskFields(run_params, run_text);
+  std::string differences = reader.error;
+  for (const auto& [key, value] : run_text.values)
+    if (sim_text.values[key] != value)
+      differences += (differences.empty() ? "" : ", ") + key + " " + sim_text.values[key] + " (the run: " + value + ")";
+  if (!differences.empty())
+    throw ConfigError("the sim " + ns + " runs its task with " + differences +
+                      " (env_options): launch the sim with the run's task params");
   return env;
 }
 
@@ -398,8 +462,10 @@ void PolicyNode::setupDeploy()
       static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
     throw ConfigError("~mode deploy: the sim's dims (obs " + std::to_string(info.response.observation_dim) + ", act " +
                       std::to_string(info.response.action_dim) + ") differ from the checkpoint's");
-  env::SwimmerParams params;  // the observation needs only the joint count; the defaults validate
-  task_ = std::make_unique<env::SwimmerTask>(static_cast<int>(joint_names_.size()), params);
+  // The checkpoint's own task, with its params: the observation the policy was trained on.
+  const train::RunConfig run = train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint),
+                                                     config_.checkpoint);
+  task_ = env::makeTask(static_cast<int>(joint_names_.size()), run.env_options.swimmer);
   tracker_ = std::make_unique<StateTracker>(joint_names_);
 
   ::ros::NodeHandle robot(config_.sim_ns);
@@ -465,7 +531,7 @@ void PolicyNode::onDone(const RunSummary& s)
 {
   ROS_INFO_STREAM("snake_policy: run " << s.run_id << " done; final evaluation over " << s.evaluation.returns.size()
                                        << " episodes: mean " << s.evaluation.mean_return << ", std "
-                                       << s.evaluation.std_return);
+                                       << s.evaluation.std_return << taskMeasures(s.evaluation.task));
   ROS_INFO_STREAM("snake_policy: run dir " << s.run_dir);
   ROS_INFO_STREAM("snake_policy: checkpoint " << s.checkpoint);
   ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());

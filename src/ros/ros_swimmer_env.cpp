@@ -21,7 +21,7 @@
 
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/env/swimmer_params.h"
-#include "snake_rl/env/swimmer_task.h"
+#include "snake_rl/env/task.h"
 
 namespace snake_rl::ros
 {
@@ -142,7 +142,7 @@ struct RosSwimmerEnv::Impl
   std::string node;  // <ns>/<sim_node>, for messages
   std::string srv_prefix;
   SimDescription description;
-  std::unique_ptr<env::SwimmerTask> task;  // the sim's task: spaces and the control cost check
+  env::TaskPtr task;  // the sim's task: spaces and the control cost check
   env::Space observation_space;
   env::Space action_space;
   int obs_dim = 0;
@@ -242,13 +242,24 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   if (info.mode != "lockstep")
     throw ConfigError(name + ": " + node + " runs with ~mode " + info.mode + "; the ROS env needs ~mode lockstep");
   const size_t n = info.joint_names.size();
-  if (n < 1 || info.action_dim != n || info.observation_dim != 2 * n + 4 || info.lower_limits.size() != n ||
-      info.upper_limits.size() != n)
+  const std::string task_name = info.task.empty() ? "forward" : info.task;
+  int task_obs = -1;
+  try
+  {
+    task_obs = env::taskObservationSize(task_name, static_cast<int>(n));
+  }
+  catch (const InvalidArgument& e)
+  {
+    throw ModelError(name + ": " + node + " runs a task this env does not know: " + e.what());
+  }
+  if (n < 1 || info.action_dim != n || static_cast<int>(info.observation_dim) != task_obs ||
+      info.lower_limits.size() != n || info.upper_limits.size() != n)
     throw ModelError(name + ": " + node + " reports " + std::to_string(n) + " joint names, action dim " +
                      std::to_string(info.action_dim) + ", observation dim " + std::to_string(info.observation_dim) +
                      ", " + std::to_string(info.lower_limits.size()) + " and " +
                      std::to_string(info.upper_limits.size()) +
-                     " joint limits; expected n >= 1 joints, action dim n, observation dim 2 n + 4, n limits");
+                     " joint limits; expected n >= 1 joints, action dim n, observation dim " + std::to_string(task_obs) +
+                     " (the " + task_name + " task's), n limits");
   SimDescription& d = description;
   d.joint_names = info.joint_names;
   d.lower_limits = view(info.lower_limits);
@@ -269,9 +280,11 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   p.max_episode_steps = static_cast<int>(info.max_episode_steps);
   p.viscosity = info.viscosity;
   p.density = info.density;
+  p.task = task_name;
+  d.task = task_name;
   try
   {
-    task = std::make_unique<env::SwimmerTask>(static_cast<int>(n), p);
+    task = env::makeTask(static_cast<int>(n), p);
   }
   catch (const InvalidArgument& e)
   {

@@ -51,6 +51,16 @@ void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value)
   if (!pnh.getParam(name, value))
     throw ConfigError("~" + name + " must be " + typeName<T>());
 }
+/// Reads every task field that is set as a private param of the same name.
+struct TaskParamReader
+{
+  const ::ros::NodeHandle& pnh;
+  template <typename T>
+  void operator()(const char* name, T& field, const char* /*doc*/)
+  {
+    readParam(pnh, name, field);
+  }
+};
 }  // namespace
 
 SimConfig SwimmerSim::readConfig(const ::ros::NodeHandle& nh, const ::ros::NodeHandle& pnh)
@@ -80,6 +90,8 @@ SimConfig SwimmerSim::readConfig(const ::ros::NodeHandle& nh, const ::ros::NodeH
     throw ConfigError("~seed must be >= 0, got " + std::to_string(seed));
   c.swimmer.seed = static_cast<uint64_t>(seed);
   readParam(pnh, "max_episode_steps", c.swimmer.max_episode_steps);
+  TaskParamReader task_params{pnh};
+  env::visitTaskFields(c.swimmer, task_params);
   readParam(pnh, "publish_tf", c.publish_tf);
   bool use_sim_time = false;
   readParam(nh, "/use_sim_time", use_sim_time);
@@ -241,6 +253,7 @@ bool SwimmerSim::getInfoService(snake_rl::GetInfo::Request& /*req*/, snake_rl::G
   res.max_episode_steps = static_cast<uint32_t>(c.swimmer.max_episode_steps);
   res.viscosity = c.swimmer.viscosity;
   res.density = c.swimmer.density;
+  res.task = core_.swimmer().task().name();
   res.world_frame = world_frame_;
   res.head_frame = head_frame_;
   res.paused = core_.paused();

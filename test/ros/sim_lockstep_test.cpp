@@ -63,7 +63,7 @@ std::vector<std::vector<double>> topicRun(int64_t seed, int n)
 }
 
 /// The observation a ROS-side env rebuilds from the pair, with SwimmerTask.
-Eigen::VectorXd rebuild(const snake_rl::env::SwimmerTask& task, const sensor_msgs::JointState& js,
+Eigen::VectorXd rebuild(const snake_rl::env::Task& task, const sensor_msgs::JointState& js,
                         const nav_msgs::Odometry& od, const std::vector<std::string>& names, double* yaw)
 {
   const GeneralizedCoordinates q = fromMessages(js, od, names, *yaw);
@@ -259,7 +259,7 @@ TEST(SimLockstep, ObservationRebuiltFromMessagesEqualsTheStepObservation)
 {
   const snake_rl::GetInfo::Response info = client->info();
   snake_rl::env::Swimmer reference(info.model, paramsOf(info));
-  const snake_rl::env::SwimmerTask& task = reference.task();
+  const snake_rl::env::Task& task = reference.task();
   const int n = kMaxEpisodeSteps - 1;
 
   // The service path, against the in-process env from the same seed.

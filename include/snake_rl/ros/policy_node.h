@@ -23,7 +23,7 @@
 #include "snake_rl/StartTraining.h"
 #include "snake_rl/StepInfo.h"
 #include "snake_rl/TrainingStatus.h"
-#include "snake_rl/env/swimmer_task.h"
+#include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/policy_controller.h"
 
@@ -103,7 +103,7 @@ private:
   // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
   std::unique_ptr<train::Trainer> deploy_trainer_;
   train::RunSpec deploy_spec_;
-  std::unique_ptr<env::SwimmerTask> task_;
+  env::TaskPtr task_;
   std::vector<std::string> joint_names_;
   ::ros::Subscriber joint_state_sub_;
   ::ros::Subscriber odom_sub_;
