@@ -109,6 +109,14 @@ if(CATKIN_ENABLE_TESTING)
     SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>")
   target_link_libraries(snake_rl_test_deploy snake_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(snake_rl_test_deploy swimmer_sim snake_policy train)
+
+  # The same for the command tasks: cmd_vel steers a velocity policy, a goal draws a goal policy.
+  add_rostest_gtest(snake_rl_test_deploy_commands test/ros/deploy_commands.test test/ros/deploy_commands_test.cpp)
+  target_compile_options(snake_rl_test_deploy_commands PRIVATE ${SNAKE_RL_WARNINGS})
+  target_compile_definitions(snake_rl_test_deploy_commands PRIVATE TRAIN_BIN="$<TARGET_FILE:train>"
+    SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>" SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(snake_rl_test_deploy_commands snake_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(snake_rl_test_deploy_commands swimmer_sim snake_policy train)
 endif()
 
 # ---- training through ROS: snake_policy with ~env ros on two sims, one of them killed mid-run ----

@@ -3,6 +3,8 @@
 
 #include <std_msgs/Float64MultiArray.h>
 
+#include <Eigen/Geometry>
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +14,7 @@
 #include <sstream>
 
 #include "snake_rl/common/error.h"
+#include "snake_rl/env/goal_task.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
@@ -121,6 +124,9 @@ PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
   readParam(pnh, "sim_ns", c.sim_ns, "a string");
   readParam(pnh, "sim_connect_timeout", c.sim_connect_timeout, "a number (s)");
   readParam(pnh, "sim_step_timeout", c.sim_step_timeout, "a number (s)");
+  readParam(pnh, "cmd_timeout", c.cmd_timeout, "a number (s)");
+  if (!std::isfinite(c.cmd_timeout) || c.cmd_timeout <= 0)
+    throw ConfigError("~cmd_timeout must be finite and > 0 s, got " + std::to_string(c.cmd_timeout));
   // env ros drives as many sims as were launched: one unless ~num_envs says otherwise, whatever the config says.
   int num_envs = o.env == "ros" ? 1 : 0;
   readParam(pnh, "num_envs", num_envs, "an integer");
@@ -458,15 +464,44 @@ void PolicyNode::setupDeploy()
   if (!::ros::service::call(get_info, info))
     throw ConfigError("~mode deploy: " + get_info + " failed");
   joint_names_ = info.response.joint_names;
-  if (static_cast<int>(info.response.observation_dim) != deploy_spec_.observation_dim ||
-      static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
-    throw ConfigError("~mode deploy: the sim's dims (obs " + std::to_string(info.response.observation_dim) + ", act " +
-                      std::to_string(info.response.action_dim) + ") differ from the checkpoint's");
+  if (static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
+    throw ConfigError("~mode deploy: the sim's robot has " + std::to_string(info.response.action_dim) +
+                      " actuated joints, the checkpoint's policy drives " + std::to_string(deploy_spec_.action_dim));
   // The checkpoint's own task, with its params: the observation the policy was trained on.
   const train::RunConfig run = train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint),
                                                      config_.checkpoint);
+  // The node builds the observation itself, so the sim's own ~task does not matter here.
   task_ = env::makeTask(static_cast<int>(joint_names_.size()), run.env_options.swimmer);
+  if (task_->observationSize() != deploy_spec_.observation_dim)
+    throw ConfigError("~mode deploy: the checkpoint's " + task_->name() + " task on this robot observes " +
+                      std::to_string(task_->observationSize()) + " values, its policy " +
+                      std::to_string(deploy_spec_.observation_dim) + ": another robot than it was trained on");
   tracker_ = std::make_unique<StateTracker>(joint_names_);
+  world_frame_ = info.response.world_frame;
+  last_action_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_names_.size()));
+  // The operator's commands, in the node's namespace (remappable): cmd_vel for a velocity policy, goal and
+  // RViz's 2D Nav Goal for a goal policy. A policy of the forward task needs none and swims at once.
+  ::ros::NodeHandle nh;
+  if (task_->name() == "velocity")
+  {
+    cmd_vel_sub_ = nh.subscribe("cmd_vel", 10, &PolicyNode::cmdVelCallback, this);
+    task_->setCommand(Eigen::Vector2d::Zero());  // held, not drawn; the snake waits for a cmd_vel
+    ROS_INFO_STREAM("snake_policy: velocity policy: send geometry_msgs/Twist on " << cmd_vel_sub_.getTopic()
+                                                                               << " (linear.x m/s, angular.z rad/s; "
+                                                                               << "zero effort after ~cmd_timeout "
+                                                                               << config_.cmd_timeout << " s)");
+  }
+  if (task_->name() == "goal")
+  {
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_);
+    goal_sub_ = nh.subscribe("goal", 10, &PolicyNode::goalCallback, this);
+    nav_goal_sub_ = nh.subscribe("/move_base_simple/goal", 10, &PolicyNode::goalCallback, this);
+    active_goal_pub_ = pnh_.advertise<geometry_msgs::PoseStamped>("active_goal", 1, true);
+    ROS_INFO_STREAM("snake_policy: goal policy: send geometry_msgs/PoseStamped on "
+                    << goal_sub_.getTopic() << " or click RViz's 2D Nav Goal (/move_base_simple/goal)");
+  }
+  stopped_ = task_->commandSize() > 0;
 
   ::ros::NodeHandle robot(config_.sim_ns);
   command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
@@ -514,10 +549,29 @@ void PolicyNode::actIfPaired()
   {
     const bool episode_start = last_step_info_ && last_step_info_->episode_step == 0;
     const GeneralizedCoordinates q = tracker_->update(*last_joint_state_, *last_odom_, episode_start);
-    const Eigen::VectorXd obs = task_->observation(q.qpos, q.qvel);
-    const Eigen::VectorXd action = deploy_trainer_->agent().act(obs, false);
+    // The task's own state (the velocity task's filters) follows the robot as in training: advanced from the
+    // state before under the action sent, restarted when the sim starts an episode (the body jumps back).
+    if (!has_previous_ || episode_start)
+    {
+      if (task_->name() == "velocity")
+        task_->reset(q.qpos.data(), q.qvel.data());
+    }
+    else
+      task_->advance(previous_qpos_.data(), q.qpos.data(), q.qvel.data(), last_action_);
+    previous_qpos_ = q.qpos;
+    has_previous_ = true;
+    const bool active = commandActive();
+    if (active)
+      last_action_ = deploy_trainer_->agent().act(task_->observation(q.qpos, q.qvel), false);
+    else
+      last_action_.setZero();
+    if (stopped_ == active)
+    {
+      stopped_ = !active;
+      ROS_INFO_STREAM("snake_policy: " << (active ? "following the command" : "stopped: zero effort"));
+    }
     std_msgs::Float64MultiArray cmd;
-    cmd.data = toStdVector(action);
+    cmd.data = toStdVector(last_action_);
     command_pub_.publish(cmd);
     ++commands_sent_;
   }
@@ -525,6 +579,89 @@ void PolicyNode::actIfPaired()
   {
     ROS_WARN_STREAM_THROTTLE(1.0, "snake_policy: deploy: " << e.what());
   }
+}
+
+bool PolicyNode::commandActive()
+{
+  if (task_->name() == "velocity")
+    return has_command_ &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - last_command_).count() <= config_.cmd_timeout;
+  if (task_->name() == "goal")
+  {
+    const auto* goal = dynamic_cast<const env::GoalTask*>(task_.get());
+    return has_command_ && goal && !goal->reached();
+  }
+  return true;
+}
+
+void PolicyNode::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
+{
+  const Eigen::Vector2d command(msg->linear.x, msg->angular.z);
+  if (!command.allFinite())
+  {
+    ROS_WARN_STREAM_THROTTLE(1.0, "snake_policy: cmd_vel ignored: linear.x " << msg->linear.x << ", angular.z "
+                                                                             << msg->angular.z << " (not finite)");
+    return;
+  }
+  const bool clamped = task_->setCommand(command);
+  if (clamped && !warned_clamp_)
+  {
+    const Eigen::Vector2d c = task_->command();
+    ROS_WARN_STREAM("snake_policy: cmd_vel (" << command[0] << " m/s, " << command[1]
+                                              << " rad/s) lies outside the trained range; clamped to (" << c[0]
+                                              << ", " << c[1] << "). Said once; later commands are clamped too.");
+    warned_clamp_ = true;
+  }
+  has_command_ = true;
+  last_command_ = std::chrono::steady_clock::now();
+}
+
+void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
+{
+  geometry_msgs::PoseStamped goal = *msg;
+  const std::string frame = goal.header.frame_id.empty() ? world_frame_ : goal.header.frame_id;
+  if (frame != world_frame_)
+  {
+    try
+    {
+      // The latest transform: a clicked goal is a place, not a moment.
+      const geometry_msgs::TransformStamped t =
+          tf_buffer_->lookupTransform(world_frame_, frame, ::ros::Time(0), ::ros::Duration(0.2));
+      const auto& r = t.transform.rotation;
+      const Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
+      const Eigen::Vector3d p = q.normalized() * Eigen::Vector3d(goal.pose.position.x, goal.pose.position.y,
+                                                                 goal.pose.position.z) +
+                                Eigen::Vector3d(t.transform.translation.x, t.transform.translation.y,
+                                                t.transform.translation.z);
+      goal.pose.position.x = p.x();
+      goal.pose.position.y = p.y();
+      goal.pose.position.z = p.z();
+      const auto& o = goal.pose.orientation;
+      const Eigen::Quaterniond w = q.normalized() * Eigen::Quaterniond(o.w, o.x, o.y, o.z);
+      goal.pose.orientation.w = w.w();
+      goal.pose.orientation.x = w.x();
+      goal.pose.orientation.y = w.y();
+      goal.pose.orientation.z = w.z();
+    }
+    catch (const tf2::TransformException& e)
+    {
+      ROS_WARN_STREAM("snake_policy: goal ignored: no transform from " << frame << " to " << world_frame_ << ": "
+                                                                      << e.what());
+      return;
+    }
+  }
+  const Eigen::Vector2d target(goal.pose.position.x, goal.pose.position.y);
+  if (!target.allFinite())
+  {
+    ROS_WARN("snake_policy: goal ignored: its position is not finite");
+    return;
+  }
+  task_->setCommand(target);
+  has_command_ = true;
+  goal.header.frame_id = world_frame_;
+  goal.header.stamp = ::ros::Time::now();
+  active_goal_pub_.publish(goal);
+  ROS_INFO_STREAM("snake_policy: new goal (" << target[0] << ", " << target[1] << ") in " << world_frame_);
 }
 
 void PolicyNode::onDone(const RunSummary& s)

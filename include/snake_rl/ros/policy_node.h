@@ -3,10 +3,14 @@
 // PolicyController. Params, services and topics are documented in docs/ROS_API.md.
 #pragma once
 
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include <atomic>
 #include <memory>
@@ -44,6 +48,7 @@ struct PolicyNodeConfig
                                    // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
   double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
   double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost
+  double cmd_timeout = 0.5;  // deploy, velocity task: wall s after the last cmd_vel before the snake stops
 };
 
 class PolicyNode
@@ -76,6 +81,12 @@ private:
   void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
   void odomCallback(const nav_msgs::Odometry::ConstPtr& msg);
   void stepInfoCallback(const StepInfo::ConstPtr& msg);
+  /// deploy, velocity task: the operator's (linear.x, angular.z), clamped to the trained range.
+  void cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg);
+  /// deploy, goal task: a target pose in any frame tf knows, taken as a 2-D point in the sim's world frame.
+  void goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg);
+  /// deploy: whether the policy drives now; false: zero effort (no command yet, a stale one, a goal reached).
+  bool commandActive();
   /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
   void actIfPaired();
   PolicyStatus currentStatus() const;
@@ -116,6 +127,21 @@ private:
   std::unique_ptr<StateTracker> tracker_;
   uint64_t commands_sent_ = 0;
   std::chrono::steady_clock::time_point deploy_start_;
+  // deploy, command tasks: what the operator asked for, and the task state it drives
+  std::string world_frame_;  // the sim's odom frame: goals are resolved into it
+  ::ros::Subscriber cmd_vel_sub_;
+  ::ros::Subscriber goal_sub_;
+  ::ros::Subscriber nav_goal_sub_;
+  ::ros::Publisher active_goal_pub_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  bool has_command_ = false;
+  std::chrono::steady_clock::time_point last_command_;
+  bool warned_clamp_ = false;
+  bool stopped_ = true;  // zero effort was sent last (logged on each change)
+  bool has_previous_ = false;  // the state before: the task's filters advance from it
+  Eigen::VectorXd previous_qpos_;
+  Eigen::VectorXd last_action_;
 };
 
 }  // namespace snake_rl::ros
