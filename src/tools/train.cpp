@@ -1,6 +1,6 @@
 // `train`: headless training without a ROS master.
 //
-//   train --algorithm {dqn,ddpg,ppo} --env {cartpole,pendulum,swimmer,<urdf>} [--config F] [--set k=v]...
+//   train --algorithm {dqn,ddpg,ppo,wave,steer_wave,random} --env {cartpole,pendulum,swimmer,<urdf>} [--config F] [--set k=v]...
 //         (--steps N | --episodes N) --seed S --out DIR [--checkpoint-every N] [--resume CKPT] [--force] [--quiet]
 //
 // Writes OUT/config.yaml, OUT/episodes.csv, OUT/evaluations.csv, OUT/checkpoints/{step_N,final}.ckpt and
@@ -23,7 +23,7 @@ void onSignal(int)
 }
 
 const char* const kUsage =
-    "usage: train --algorithm {dqn,ddpg,ppo} --env {cartpole,pendulum,swimmer,<path.urdf>}\n"
+    "usage: train --algorithm {dqn,ddpg,ppo,wave,steer_wave,random} --env {cartpole,pendulum,swimmer,<path.urdf>}\n"
     "             (--steps N | --episodes N) --seed S --out DIR\n"
     "             [--config FILE] [--set section.key=value]... [--checkpoint-every N]\n"
     "             [--resume CKPT] [--force] [--quiet]\n"

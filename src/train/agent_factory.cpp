@@ -6,6 +6,7 @@
 #include "snake_rl/rl/dqn_agent.h"
 #include "snake_rl/rl/ppo_agent.h"
 #include "snake_rl/rl/random_agent.h"
+#include "snake_rl/rl/steer_wave_agent.h"
 #include "snake_rl/rl/wave_agent.h"
 #include "snake_rl/train/config.h"
 #include "snake_rl/train/run_config.h"
@@ -62,6 +63,12 @@ rl::AgentPtr makeAgent(const RunConfig& config, const env::Space& observation_sp
   {
     rl::WaveConfig cfg = readAgentConfig<rl::WaveConfig>(config, effective_yaml);
     return std::make_unique<rl::WaveAgent>(cfg, action_space, seed);
+  }
+  if (config.algorithm == "steer_wave")
+  {
+    rl::SteerWaveConfig cfg = readAgentConfig<rl::SteerWaveConfig>(config, effective_yaml);
+    return std::make_unique<rl::SteerWaveAgent>(cfg, config.env_options.swimmer.task, observation_space, action_space,
+                                                seed);
   }
   throw ConfigError("algorithm: unknown '" + config.algorithm + "'");
 }

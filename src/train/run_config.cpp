@@ -38,7 +38,7 @@ bool isUrdfPath(const std::string& env)
 
 const std::vector<std::string>& algorithmNames()
 {
-  static const std::vector<std::string> kNames{"dqn", "ddpg", "ppo", "random", "wave"};
+  static const std::vector<std::string> kNames{"dqn", "ddpg", "ppo", "random", "wave", "steer_wave"};
   return kNames;
 }
 
