@@ -1,14 +1,16 @@
 # PPO on the 3-link swimmer, goal task: swim to targets in the world (env/goal_task.h).
 # train --algorithm ppo --env swimmer --config config/ppo_swimmer_goal.yaml
+# evaluate --checkpoint RUN/checkpoints/final.ckpt --episodes 100 --set env_options.goal_count=1   # one target each
 algorithm: ppo
 env: swimmer
 trainer:
-  total_steps: 2000000
+  total_steps: 3000000
   eval_every: 100000
   eval_episodes: 10
   num_envs: 2
   threads: 0
 env_options:
+  max_episode_steps: 2000  # 80 s: time to reach several targets, and a U-turn's worth of slack for each
   task: goal
   goal_radius: 0.5
   goal_distance_min: 1.5
@@ -24,12 +26,12 @@ agent:
   lr_actor: 0.0003
   lr_critic: 0.0003
   anneal_lr: false
-  anneal_steps: 2000000
+  anneal_steps: 3000000
   adam_epsilon: 0.00001
   n_epochs: 10
   minibatch_size: 64
-  gamma: 0.995
-  gae_lambda: 0.95
+  gamma: 0.999            # with 0.99 or 0.995 every run stalls at a slow gait (success 0.3-0.5)
+  gae_lambda: 0.99
   clip_range: 0.2
   clip_range_vf: 0.0
   ent_coef: 0.0

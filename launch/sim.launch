@@ -7,6 +7,7 @@
   <arg name="model" default="$(find snake_rl)/urdf/swimmer3.urdf" doc="URDF of the snake"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/swimmer.rviz"/>
   <arg name="ns" default="swimmer" doc="robot namespace of the topics"/>
+  <arg name="max_episode_steps" default="1000" doc="the sim's ~max_episode_steps: the episode's time limit (0: none)"/>
   <arg name="task" default="forward" doc="forward | velocity | goal: the observation and reward the sim computes (~task)"/>
   <arg name="use_sim_time" default="false"
        doc="true: set /use_sim_time so every node (RViz, robot_state_publisher) follows the sim's /clock"/>
@@ -22,6 +23,7 @@
       <param name="model" value="$(arg model)"/>
       <param name="mode" value="$(arg mode)"/>
       <param name="task" value="$(arg task)"/>
+      <param name="max_episode_steps" value="$(arg max_episode_steps)"/>
     </node>
 
     <!-- The link frames below the head, from joint_states; the head itself comes from swimmer_sim's tf. -->

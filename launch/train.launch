@@ -31,6 +31,8 @@
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="use_sim_time" value="$(arg use_sim_time)"/>
     <arg name="task" value="$(arg task)"/>
+    <!-- the shipped configs' episode lengths: the goal task's episodes are 2000 steps (80 s), the others 1000 -->
+    <arg name="max_episode_steps" value="$(eval 2000 if task == 'goal' else 1000)"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">

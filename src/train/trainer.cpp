@@ -338,10 +338,11 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
       agent_->evaluationEpisodeStart();
     }
   };
-  for (size_t j = 0; j < m; ++j)
-    start(j);
+  // Before the first resets: a reset hands out the goal task's first target.
   for (const env::EnvPtr& e : eval_envs_)
     e->clearTaskMetrics();
+  for (size_t j = 0; j < m; ++j)
+    start(j);
   std::vector<size_t> active;
   for (;;)
   {

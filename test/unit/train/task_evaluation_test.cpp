@@ -87,6 +87,13 @@ TEST(TaskEvaluation, GoalRunsReportSuccessAndTimeToGoal)
   EXPECT_GE(r.task.successRate(), 0.0);
   EXPECT_LE(r.task.successRate(), 1.0);
   EXPECT_TRUE(std::isnan(r.task.trackingRmseSpeed()));
+
+  // One target per episode (goal_count 1): every episode's target is counted, the first one included.
+  const auto one = loadTrainerForEvaluation(out + "/checkpoints/final.ckpt", "", 0, nullptr, 0,
+                                            {"env_options.goal_count=1", "env_options.goal_distance_min=3",
+                                             "env_options.goal_distance_max=4"});
+  const EvalResult e = one->evaluate(4);
+  EXPECT_EQ(e.task.goals_given, 4u);
   fs::remove_all(out);
 }
 
