@@ -141,8 +141,9 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
     result.truncated = true;
     return result;
   }
-  task_->observe(d->qpos, d->qvel, result.observation.data());
+  // The task advances first: the observation shows its new state (filters, a new command or target).
   result.reward = task_->advance(qpos_before_.data(), d->qpos, d->qvel, action);
+  task_->observe(d->qpos, d->qvel, result.observation.data());
   result.terminated = task_->terminated();
   result.truncated = task_->truncated(steps_);
   return result;

@@ -1,15 +1,17 @@
 // `rollout`: one deterministic episode of a checkpoint's policy on its swimmer, written step by step as CSV
 // (time, head pose, joint angles, actions, reward), for gait pictures (scripts/plot_gait.py).
 //
-//   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E]
+//   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E] [--set env_options.k=v]...
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "cli_args.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/swimmer.h"
+#include "snake_rl/env/velocity_task.h"
 #include "snake_rl/env/wrapper.h"
 #include "snake_rl/train/config.h"
 #include "snake_rl/train/session.h"
@@ -17,9 +19,11 @@
 namespace
 {
 const char* const kUsage =
-    "usage: rollout --checkpoint FILE --out CSV [--seed S] [--env ENV]\n"
+    "usage: rollout --checkpoint FILE --out CSV [--seed S] [--env ENV] [--set env_options.KEY=VALUE]...\n"
     "One deterministic episode (seed S, default 0) of the checkpoint's policy on its swimmer (or ENV, a swimmer\n"
-    "or URDF of the same dimensions); columns: step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward.\n";
+    "or URDF of the same dimensions; --set: under changed env options, as evaluate); columns:\n"
+    "step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward, then the task's: velocity cmd_speed,cmd_yaw_rate,speed,yaw_rate\n"
+    "(the measured low-passes), goal goal_x,goal_y.\n";
 
 }  // namespace
 
@@ -29,6 +33,7 @@ int main(int argc, char** argv)
   std::string out;
   std::string env_name;
   uint64_t seed = 0;
+  std::vector<std::string> overrides;
   try
   {
     const bool run = snake_rl::tools::Flags()
@@ -36,6 +41,7 @@ int main(int argc, char** argv)
                          .text("--out", out)
                          .count("--seed", seed)
                          .text("--env", env_name)
+                         .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
                          .parse(argc, argv);
     if (!run)
     {
@@ -54,8 +60,11 @@ int main(int argc, char** argv)
   {
     using namespace snake_rl;
     train::RunSpec spec;
-    auto trainer = train::loadTrainerForEvaluation(checkpoint, env_name, seed, &spec);
-    train::RunConfig config = train::parseRunConfig(train::parseYaml(spec.config_yaml, checkpoint), checkpoint);
+    auto trainer = train::loadTrainerForEvaluation(checkpoint, env_name, seed, &spec, 0, overrides);
+    YAML::Node root = train::parseYaml(spec.config_yaml, checkpoint);
+    for (const std::string& o : overrides)
+      train::applyOverride(root, o);  // env_options only: loadTrainerForEvaluation has refused the rest
+    train::RunConfig config = train::parseRunConfig(root, checkpoint);
     if (!env_name.empty())
       config.env = env_name;
     env::EnvPtr e = train::makeEnv(config, seed);
@@ -76,7 +85,13 @@ int main(int argc, char** argv)
       csv << ",q_" << j + 1;
     for (int j = 0; j < n; ++j)
       csv << ",a_" << j + 1;
-    csv << ",reward\n" << std::setprecision(10);
+    const std::string task = swimmer->task().name();
+    csv << ",reward";
+    if (task == "velocity")
+      csv << ",cmd_speed,cmd_yaw_rate,speed,yaw_rate";
+    if (task == "goal")
+      csv << ",goal_x,goal_y";
+    csv << "\n" << std::setprecision(10);
     Eigen::VectorXd obs = e->reset(seed);
     agent.evaluationEpisodeStart();
     double total = 0.0;
@@ -89,7 +104,16 @@ int main(int argc, char** argv)
         csv << "," << q[j];
       for (int j = 0; j < n; ++j)
         csv << "," << (action.size() == n ? action[j] : 0.0);
-      csv << "," << reward << "\n";
+      csv << "," << reward;
+      const Eigen::Vector2d c = swimmer->task().command();
+      if (task == "velocity")
+      {
+        const Eigen::Vector2d m = static_cast<const env::VelocityTask&>(swimmer->task()).measured();
+        csv << "," << c[0] << "," << c[1] << "," << m[0] << "," << m[1];
+      }
+      if (task == "goal")
+        csv << "," << c[0] << "," << c[1];
+      csv << "\n";
     };
     row(0, Eigen::VectorXd(), 0.0);
     for (int k = 1;; ++k)

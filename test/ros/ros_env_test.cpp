@@ -91,7 +91,8 @@ void expectSameTrace(const Trace& a, const Trace& b, const std::string& what)
   ASSERT_EQ(a.observations.size(), b.observations.size()) << what;
   for (size_t k = 0; k < a.observations.size(); ++k)
   {
-    EXPECT_TRUE(same(a.observations[k], b.observations[k])) << what << ", entry " << k;
+    EXPECT_TRUE(same(a.observations[k], b.observations[k]))
+        << what << ", entry " << k << ": " << a.observations[k].transpose() << " vs " << b.observations[k].transpose();
     EXPECT_EQ(a.rewards[k], b.rewards[k]) << what << ", entry " << k;
     EXPECT_EQ(a.flags[k], b.flags[k]) << what << ", entry " << k;
   }
@@ -155,6 +156,40 @@ TEST(RosEnv, SameSeedAndActionsGiveBitIdenticalEpisodesAcrossAutomaticResets)
   expectSameTrace(again, remote, "seed 11 again");
   const Trace other = run(env, 12, 3);
   EXPECT_FALSE(same(other.observations[0], remote.observations[0]));
+}
+
+TEST(RosEnv, TheCommandTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
+{
+  // The sims' task params, as ros_env.test sets them.
+  snake_rl::train::RunConfig config;
+  config.algorithm = "ppo";
+  config.env = "swimmer";
+  config.env_options.max_episode_steps = kMaxEpisodeSteps;
+  snake_rl::env::SwimmerParams& p = config.env_options.swimmer;
+  for (const std::string task : {"velocity", "goal"})
+  {
+    p.task = task;
+    p.cmd_resample_min = 0.2;
+    p.cmd_resample_max = 0.5;
+    p.goal_distance_min = 0.6;
+    p.goal_distance_max = 0.9;
+    p.goal_radius = 0.8;
+    RosSwimmerEnv env("swimmer_" + task);
+    EXPECT_EQ(env.description().task, task);
+    const snake_rl::env::EnvPtr local = snake_rl::train::makeEnv(config, 0);
+    ASSERT_EQ(env.observationSpace().dim(), local->observationSpace().dim()) << task;
+    const int n = 3 * kMaxEpisodeSteps + 4;
+    const Trace remote = run(env, 21, n);
+    const Trace inprocess = run(*local, 21, n);
+    expectSameTrace(remote, inprocess, task + ", seed 21");
+    // The task's own state travels with the sim's: a saved state continues exactly.
+    snake_rl::BinaryWriter w;
+    env.saveState(w);
+    const Trace after = run(env, std::nullopt, 30, 500);
+    snake_rl::BinaryReader r(w.buffer(), "ros env state");
+    env.loadState(r);
+    expectSameTrace(run(env, std::nullopt, 30, 500), after, task + ", after load");
+  }
 }
 
 TEST(RosEnv, ResetAfterTheSimsAutomaticResetNeedsNoRoundTripButASeededOneCallsIt)

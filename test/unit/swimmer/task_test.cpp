@@ -393,3 +393,20 @@ TEST(Tasks, BadParamsNameTheField)
   p.goal_count = -2;
   expectField(p, "goal_count");
 }
+
+TEST(Tasks, AStepsObservationShowsTheTasksStateAfterTheStep)
+{
+  // The observation a step returns is what observe() gives afterwards: the updated filters, the new target.
+  for (const SwimmerParams& p : {velocityParams(), goalParams()})
+  {
+    Swimmer env(urdfPath("swimmer3"), p);
+    env.reset(4);
+    for (int k = 0; k < 50; ++k)
+    {
+      const StepResult r = env.step(travellingWave(2, k, 0.04));
+      const Eigen::Map<const Eigen::VectorXd> qpos(env.data()->qpos, env.model()->nq);
+      const Eigen::Map<const Eigen::VectorXd> qvel(env.data()->qvel, env.model()->nv);
+      ASSERT_EQ(r.observation, env.task().observation(qpos, qvel)) << p.task << " step " << k;
+    }
+  }
+}
