@@ -13,6 +13,7 @@ trainer:
   total_steps: 20000      # 100 episodes
   eval_every: 2000        # every 10 episodes
   eval_episodes: 10
+  checkpoint_every: 250000   # checkpoints/step_N.ckpt (with the 1M replay buffer: about 160 MB each), the newest 3 kept
 env_options: {}
 agent:
   actor_hidden: [128, 128]

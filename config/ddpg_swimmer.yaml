@@ -14,6 +14,7 @@ trainer:
   eval_every: 50000
   eval_episodes: 5
   threads: 0                # 0: the twin critics step on two threads (same numbers on one)
+  checkpoint_every: 250000   # checkpoints/step_N.ckpt (with the 1M replay buffer: about 160 MB each), the newest 3 kept
 env_options: {}
 agent:
   actor_hidden: [128, 128]

@@ -7,6 +7,7 @@ trainer:
   total_steps: 50000
   eval_every: 5000
   eval_episodes: 10
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options:
   max_episode_steps: -1      # CartPole-v0's own 200
 agent:

@@ -7,6 +7,7 @@ trainer:
   total_steps: 40000
   eval_every: 5000
   eval_episodes: 10
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options:
   discretize_bins: 11      # torques -2, -1.6, ..., 2
   max_episode_steps: -1    # Pendulum's own 200

@@ -6,6 +6,7 @@ trainer:
   total_steps: 200000
   eval_every: 10000
   eval_episodes: 10
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options: {}
 agent:
   actor_hidden_sizes: [64, 64]

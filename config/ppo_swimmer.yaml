@@ -8,6 +8,7 @@ trainer:
   eval_episodes: 10
   num_envs: 2            # two swimmers stepped together on two threads: both cores, the same numbers on one
   threads: 0             # one per env, up to the cores (results do not depend on it)
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options: {}
 agent:
   actor_hidden_sizes: [64, 64]

@@ -9,6 +9,7 @@ trainer:
   eval_episodes: 10
   num_envs: 2
   threads: 0
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options:
   max_episode_steps: 2000  # 80 s: time to reach several targets, and a U-turn's worth of slack for each
   task: goal

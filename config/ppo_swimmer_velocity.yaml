@@ -8,6 +8,7 @@ trainer:
   eval_episodes: 10
   num_envs: 2
   threads: 0
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 env_options:
   task: velocity
   cmd_speed_min: 0.0

@@ -7,6 +7,7 @@ trainer:
   total_steps: 600000
   eval_every: 0
   eval_episodes: 10
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
 agent:
   control_period: 0.04
   population: 24

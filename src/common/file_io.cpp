@@ -1,10 +1,13 @@
 // Whole-file reads, atomic writes and the checked container format.
 #include "snake_rl/common/file_io.h"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -28,6 +31,34 @@ std::string parentDir(const std::string& path)
     return "/";
   return path.substr(0, slash);
 }
+/// Removes `path`.tmp.<pid>.<n> files of processes that no longer exist: what a write cut short by SIGKILL or
+/// a power loss leaves behind. Files of live processes (a write in progress elsewhere) stay.
+void removeStaleTemporaries(const std::string& path)
+{
+  const std::string dir = parentDir(path);
+  const auto slash = path.find_last_of('/');
+  const std::string prefix = (slash == std::string::npos ? path : path.substr(slash + 1)) + ".tmp.";
+  DIR* d = ::opendir(dir.c_str());
+  if (!d)
+    return;
+  while (const dirent* e = ::readdir(d))
+  {
+    const std::string name = e->d_name;
+    if (name.compare(0, prefix.size(), prefix) != 0)
+      continue;
+    const std::string rest = name.substr(prefix.size());
+    const auto dot = rest.find('.');
+    if (dot == std::string::npos || dot == 0)
+      continue;
+    char* end = nullptr;
+    const long pid = std::strtol(rest.substr(0, dot).c_str(), &end, 10);
+    if (!end || *end != '\0' || pid <= 0)
+      continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)
+      ::unlink((dir + "/" + name).c_str());
+  }
+  ::closedir(d);
+}
 }  // namespace
 
 std::string readFile(const std::string& path)
@@ -44,6 +75,7 @@ std::string readFile(const std::string& path)
 
 void writeFileAtomic(const std::string& path, const std::string& bytes)
 {
+  removeStaleTemporaries(path);
   std::random_device rd;
   const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(rd());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);

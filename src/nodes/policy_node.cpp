@@ -1,18 +1,38 @@
-// Node snake_policy: trains (and later deploys) a policy behind services and topics (docs/ROS_API.md).
+// Node snake_policy: trains or deploys a policy behind services and topics (docs/ROS_API.md).
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 
+#include <csignal>
 #include <exception>
 
 #include "snake_rl/ros/policy_node.h"
 
+namespace
+{
+volatile std::sig_atomic_t g_signal = 0;
+
+void onSignal(int signal)
+{
+  g_signal = signal;
+}
+}  // namespace
+
 int main(int argc, char** argv)
 {
-  ros::init(argc, argv, "snake_policy");
+  // Our own SIGINT/SIGTERM handling: a run in progress is saved before the node goes (roscpp's handler would
+  // shut ROS down first, and the sims with it).
+  ros::init(argc, argv, "snake_policy", ros::init_options::NoSigintHandler);
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
   ros::NodeHandle pnh("~");
   try
   {
     snake_rl::ros::PolicyNode node(pnh);
-    ros::spin();
+    ros::CallbackQueue* queue = ros::getGlobalCallbackQueue();
+    while (ros::ok() && g_signal == 0)
+      queue->callAvailable(ros::WallDuration(0.05));
+    node.onExit(g_signal == SIGINT ? "SIGINT" : g_signal == SIGTERM ? "SIGTERM" : "ROS shutdown");
+    ros::shutdown();
   }
   catch (const std::exception& e)
   {

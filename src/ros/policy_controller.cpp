@@ -202,6 +202,36 @@ ControlResult PolicyController::saveCheckpoint(const std::string& name, std::str
   }
 }
 
+ControlResult PolicyController::interrupt(const std::string& why, std::string* path)
+{
+  if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::WaitingForSim)
+    return {true, "nothing to save (" + toString(state_) + ")"};
+  std::string written;
+  const ControlResult saved = saveCheckpoint("interrupted", &written);
+  std::ostringstream y;
+  y << "# written by snake_policy when the run ended\n";
+  y << "run_id: " << run_id_ << "\n";
+  y << "state: interrupted\n";
+  y << "signal: " << why << "\n";
+  y << "step: " << session_->trainer().state().step << "\n";
+  y << "episodes: " << session_->trainer().state().episode << "\n";
+  if (saved.success)
+    y << "checkpoint: " << written << "\n";
+  else
+    y << "error: \"" << saved.message << "\"\n";
+  try
+  {
+    writeFileAtomic((fs::path(run_dir_) / "result.yaml").string(), y.str());
+  }
+  catch (const std::exception&)
+  {
+    // The checkpoint is what matters; the message below says where it is.
+  }
+  if (path)
+    *path = written;
+  return saved;
+}
+
 ControlResult PolicyController::loadCheckpoint(const std::string& path)
 {
   if (!hasRun() || state_ == PolicyState::Evaluating)

@@ -581,6 +581,24 @@ void PolicyNode::actIfPaired()
   }
 }
 
+void PolicyNode::onExit(const std::string& why)
+{
+  if (deploy_trainer_)
+  {
+    ROS_INFO_STREAM("snake_policy: " << why << ": deploy ends");
+    return;
+  }
+  // env ros: the sims may be going too; a sim that no longer answers is saved as lost (its episode restarts).
+  allowSimWait(2.0);
+  std::string path;
+  const ControlResult r = controller_.interrupt(why, &path);
+  if (!path.empty())
+    ROS_WARN_STREAM("snake_policy: " << why << ": run saved as " << path
+                                     << "; continue it with ~start resume_checkpoint:=" << path);
+  else if (!r.success)
+    ROS_ERROR_STREAM("snake_policy: " << why << ": " << r.message);
+}
+
 bool PolicyNode::commandActive()
 {
   if (task_->name() == "velocity")

@@ -1,11 +1,18 @@
 // Training sessions: config resolution, construction, checkpoints.
 #include "snake_rl/train/session.h"
 
+#include <algorithm>
+#include <filesystem>
+#include <utility>
+#include <vector>
+
 #include "snake_rl/common/file_io.h"
 #include "snake_rl/train/config.h"
 
 namespace snake_rl::train
 {
+namespace fs = std::filesystem;
+
 namespace
 {
 // Evaluation episodes use seeds far from the training seed's stream.
@@ -169,7 +176,11 @@ void Session::attachHooks()
 {
   trainer_->on_episode = [this](const EpisodeRecord& rec) { dir_->logEpisode(rec); };
   trainer_->on_evaluation = [this](const EvalResult& r) { dir_->logEvaluation(r); };
-  trainer_->on_checkpoint_due = [this](uint64_t step) { saveCheckpoint("step_" + std::to_string(step)); };
+  trainer_->on_checkpoint_due = [this](uint64_t step)
+  {
+    saveCheckpoint("step_" + std::to_string(step));
+    pruneCheckpoints();
+  };
 }
 
 std::string Session::saveCheckpoint(const std::string& name) const
@@ -177,6 +188,29 @@ std::string Session::saveCheckpoint(const std::string& name) const
   const std::string path = dir_->checkpointPath(name);
   train::saveCheckpoint(path, spec_, *trainer_);
   return path;
+}
+
+void Session::pruneCheckpoints() const
+{
+  const int keep = trainer_->config().keep_checkpoints;
+  if (keep <= 0)
+    return;
+  // step_<N>.ckpt, newest (largest N) first; final, interrupted and named ones are never touched.
+  std::vector<std::pair<uint64_t, fs::path>> periodic;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(dir_->path()) / "checkpoints", ec))
+  {
+    const std::string name = e.path().filename().string();
+    if (name.size() <= 10 || name.compare(0, 5, "step_") != 0 || name.compare(name.size() - 5, 5, ".ckpt") != 0)
+      continue;
+    const std::string digits = name.substr(5, name.size() - 10);
+    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    periodic.emplace_back(std::stoull(digits), e.path());
+  }
+  std::sort(periodic.begin(), periodic.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (size_t k = static_cast<size_t>(keep); k < periodic.size(); ++k)
+    fs::remove(periodic[k].second, ec);
 }
 
 void Session::loadCheckpoint(const std::string& path)

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "snake_rl/common/error.h"
@@ -336,6 +337,38 @@ TEST_F(PolicyControllerTest, SaveLoadEvaluateGivesTheSameResult)
   EXPECT_EQ(c.status().step, 300u);
   runToDone();
   EXPECT_EQ(c.status().step, 600u);
+}
+
+TEST_F(PolicyControllerTest, AnInterruptSavesTheRunInProgressAndSaysSoInResultYaml)
+{
+  PolicyController& c = *controller_;
+  // Nothing to save while idle.
+  std::string path;
+  EXPECT_TRUE(c.interrupt("SIGINT", &path).success);
+  EXPECT_TRUE(path.empty());
+
+  ASSERT_TRUE(c.start(smallRun(300)).success);
+  ASSERT_TRUE(c.stepFor(150, 5.0).success);
+  const uint64_t step = c.status().step;
+  ASSERT_GT(step, 0u);
+  ASSERT_TRUE(c.interrupt("SIGTERM", &path).success);
+  EXPECT_EQ(path, (fs::path(c.runDir()) / "checkpoints" / "interrupted.ckpt").string());
+  ASSERT_TRUE(fs::is_regular_file(path));
+  std::ifstream in(fs::path(c.runDir()) / "result.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_NE(ss.str().find("state: interrupted"), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("signal: SIGTERM"), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("checkpoint: " + path), std::string::npos) << ss.str();
+
+  // The saved run continues where it stopped.
+  StartRequest r;
+  r.resume_checkpoint = path;
+  ControllerOptions o;
+  o.run_dir_root = (root_ / "resumed").string();
+  PolicyController resumed(o);
+  ASSERT_TRUE(resumed.start(r).success);
+  EXPECT_EQ(resumed.status().step, step);
 }
 
 }  // namespace

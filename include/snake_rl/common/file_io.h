@@ -11,7 +11,9 @@ namespace snake_rl
 /// Reads a whole file; throws IoError naming the path.
 std::string readFile(const std::string& path);
 
-/// Writes `bytes` to `path` atomically (temp file, fsync, rename, fsync of the directory); throws IoError.
+/// Writes `bytes` to `path` atomically (temp file `path`.tmp.<pid>.<n>, fsync, rename, fsync of the directory);
+/// throws IoError. First removes the temp files of `path` that processes no longer alive left behind (a write
+/// cut short by SIGKILL).
 void writeFileAtomic(const std::string& path, const std::string& bytes);
 
 /// A self-checking container: magic (8 bytes), format version, kind string, payload size, CRC-32 of the

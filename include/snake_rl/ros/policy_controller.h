@@ -107,6 +107,10 @@ public:
   ControlResult stop();
   /// training, paused or done: writes run_dir/checkpoints/<name>.ckpt (`name` a plain file name).
   ControlResult saveCheckpoint(const std::string& name, std::string* path = nullptr);
+  /// The process is being stopped (`why`: "SIGINT", "SIGTERM", ...). A run in progress (training, paused, waiting
+  /// for a sim) is saved as checkpoints/interrupted.ckpt, and result.yaml says `state: interrupted` with that
+  /// checkpoint, so `~start` with `resume_checkpoint` (or `train --resume`) continues it. Anything else: no-op.
+  ControlResult interrupt(const std::string& why, std::string* path = nullptr);
   /// training, paused, done or error: replaces the run's trainer by an existing checkpoint file's state (same
   /// algorithm and dims); a bad file leaves everything as it was. A done run whose loaded state has budget
   /// left becomes paused, an errored one paused.

@@ -61,6 +61,8 @@ public:
   static TrainingStatus toMessage(const PolicyStatus& status);
 
   const PolicyController& controller() const { return controller_; }
+  /// The node is going (a signal or a ROS shutdown): saves a run in progress (PolicyController::interrupt).
+  void onExit(const std::string& why);
 
 private:
   bool startService(snake_rl::StartTraining::Request& req, snake_rl::StartTraining::Response& res);

@@ -49,6 +49,8 @@ public:
 
   /// Saves OUT/checkpoints/<name>.ckpt and returns its path; `name` must be a plain file name.
   std::string saveCheckpoint(const std::string& name) const;
+  /// Deletes the periodic checkpoints (step_N.ckpt) beyond the newest trainer.keep_checkpoints (0: keeps all).
+  void pruneCheckpoints() const;
 
   /// Replaces the trainer's state by a checkpoint of the same algorithm and dimensions; on any error the
   /// current trainer is untouched and the error is thrown.

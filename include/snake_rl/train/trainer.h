@@ -30,6 +30,7 @@ struct TrainerConfig
   uint64_t eval_max_episode_steps = 100000;  // an evaluation episode is cut (as truncated) after this many steps:
                                              // an env without a time limit cannot hang an evaluation
   uint64_t checkpoint_every = 0;    // steps between checkpoints in OUT/checkpoints (0: only final)
+  int keep_checkpoints = 3;         // periodic checkpoints kept (the newest); 0: all
   bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
   double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
   int num_envs = 1;                 // training envs stepped together (the agent sees one column per env)
@@ -47,6 +48,7 @@ struct TrainerConfig
     v("eval_max_episode_steps", eval_max_episode_steps,
       "steps after which an evaluation episode is cut, as truncated (an env without a time limit)");
     v("checkpoint_every", checkpoint_every, "steps between checkpoints (0: only the final one)");
+    v("keep_checkpoints", keep_checkpoints, "periodic checkpoints kept, the newest (0: all)");
     v("save_replay", save_replay, "include the replay buffer in off-policy checkpoints");
     v("progress_interval", progress_interval, "seconds between progress-line refreshes");
     v("num_envs", num_envs, "training envs stepped together (env i's first reset uses seed + i)");

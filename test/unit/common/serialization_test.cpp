@@ -1,7 +1,9 @@
 // Round trips and failure modes of the binary serialization and the checked container.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
+#include <fstream>
 #include <random>
 
 #include "snake_rl/common/error.h"
@@ -101,4 +103,23 @@ TEST(FileIo, AtomicWriteReplacesContentAndMissingFileThrows)
   std::remove(path.c_str());
   EXPECT_THROW(readFile(path), IoError);
   EXPECT_THROW(writeFileAtomic("/nonexistent_dir_snake_rl/x.bin", "x"), IoError);
+}
+
+TEST(FileIo, AtomicWriteRemovesTheTemporariesOfDeadWritersOnly)
+{
+  const std::string path = ::testing::TempDir() + "snake_rl_file_io_stale.ckpt";
+  // A writer that was SIGKILLed: a pid that does not exist (above the kernel's pid_max of 2^22).
+  const std::string dead = path + ".tmp.4999999.123";
+  // A write in progress in a live process: this one.
+  const std::string live = path + ".tmp." + std::to_string(::getpid()) + ".456";
+  const std::string other = path + "x.tmp.4999999.1";  // another file's temporary
+  for (const std::string& f : {dead, live, other})
+    std::ofstream(f) << "partial";
+  writeFileAtomic(path, "whole");
+  EXPECT_EQ(readFile(path), "whole");
+  EXPECT_FALSE(std::ifstream(dead).good()) << "the dead writer's temporary was left";
+  EXPECT_TRUE(std::ifstream(live).good()) << "a live writer's temporary was removed";
+  EXPECT_TRUE(std::ifstream(other).good()) << "another file's temporary was removed";
+  for (const std::string& f : {path, live, other})
+    std::remove(f.c_str());
 }

@@ -4,6 +4,7 @@
 // short warm-ups make sure updates (and, for off-policy agents, the replay buffer) matter before step 2000.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -150,3 +151,29 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"wave", "swimmer", {"agent.population=3", "agent.elites=1", "env_options.max_episode_steps=250"}}),
     [](const ::testing::TestParamInfo<Case>& info)
     { return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index); });
+
+TEST(Checkpoints, OnlyTheNewestPeriodicCheckpointsAreKept)
+{
+  const std::string out = tempDir("keep");
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = "pendulum";
+  o.total_steps = 1000;
+  o.checkpoint_every = 200;
+  o.seed = 2;
+  o.out = out;
+  o.overrides = {"agent.n_steps=100", "agent.minibatch_size=50", "trainer.keep_checkpoints=2",
+                 "trainer.eval_every=0", "trainer.eval_episodes=1"};
+  {
+    Session s(o);
+    s.saveCheckpoint("best");  // a named one: never pruned
+    s.trainer().run();
+    s.finish();
+  }
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(out + "/checkpoints"))
+    names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"best.ckpt", "final.ckpt", "step_1000.ckpt", "step_800.ckpt"}));
+  fs::remove_all(out);
+}
