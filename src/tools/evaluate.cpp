@@ -3,6 +3,7 @@
 //
 //   evaluate --checkpoint F --episodes N [--seed S] [--env E] [--set env_options.k=v]... [--stochastic]
 //            [--per-episode]
+#include <exception>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -98,6 +99,11 @@ int main(int argc, char** argv)
   catch (const snake_rl::Error& e)
   {
     std::cerr << "evaluate: error: " << e.what() << "\n";
+    return 1;
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "evaluate: unexpected error: " << e.what() << "\n";
     return 1;
   }
 }

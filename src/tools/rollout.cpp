@@ -4,6 +4,7 @@
 //   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E] [--set env_options.k=v]...
 #include <fstream>
 #include <iomanip>
+#include <exception>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -136,6 +137,11 @@ int main(int argc, char** argv)
   catch (const snake_rl::Error& e)
   {
     std::cerr << "rollout: error: " << e.what() << "\n";
+    return 1;
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "rollout: unexpected error: " << e.what() << "\n";
     return 1;
   }
 }

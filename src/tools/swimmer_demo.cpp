@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <exception>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -214,6 +215,11 @@ int main(int argc, char** argv)
   catch (const snake_rl::Error& e)
   {
     std::cerr << "swimmer_demo: " << e.what() << "\n";
+    return 1;
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "swimmer_demo: unexpected error: " << e.what() << "\n";
     return 1;
   }
   return 0;
