@@ -2,7 +2,9 @@
 """Draws learning curves of snake_rl runs to a PNG.
 
   plot_progress.py RUN_DIR [RUN_DIR ...] -o curve.png [--label NAME] [--metric episodes|evaluations]
-                   [--group NAME=DIR,DIR,...]... [--smooth N] [--title T]
+                   [--column COL] [--group NAME=DIR,DIR,...]... [--smooth N] [--title T]
+
+--column picks another column of evaluations.csv (tracking_rmse_speed, success_rate, ...) than mean_return.
 
 Each RUN_DIR holds episodes.csv (training episodes) and evaluations.csv (deterministic evaluations), as
 written by `train`. Several runs of one group are drawn as their mean with a band (min to max over runs),
@@ -20,14 +22,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-def read_curve(run_dir, metric, smooth):
+def read_curve(run_dir, metric, smooth, column="mean_return"):
     path = os.path.join(run_dir, "episodes.csv" if metric == "episodes" else "evaluations.csv")
     steps, values = [], []
     try:
         with open(path, newline="") as f:
             for row in csv.DictReader(f):
+                value = row["return"] if metric == "episodes" else row[column]
+                if value == "":
+                    continue  # a task measure the row does not have
                 steps.append(float(row["step"]))
-                values.append(float(row["return"] if metric == "episodes" else row["mean_return"]))
+                values.append(float(value))
     except FileNotFoundError:
         sys.exit(f"plot_progress: no {os.path.basename(path)} in {run_dir}")
     except (KeyError, ValueError) as e:
@@ -47,6 +52,7 @@ def main():
     p.add_argument("--label", default=None, help="label of the positional runs")
     p.add_argument("--group", action="append", default=[], help="NAME=DIR,DIR,... (repeatable)")
     p.add_argument("--metric", choices=["episodes", "evaluations"], default="episodes")
+    p.add_argument("--column", default="mean_return", help="evaluations.csv column (with --metric evaluations)")
     p.add_argument("--smooth", type=int, default=10, help="moving average over N episodes (episodes metric)")
     p.add_argument("--title", default=None)
     p.add_argument("--hline", type=float, action="append", default=[], help="reference level(s), e.g. 360")
@@ -66,7 +72,7 @@ def main():
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
     smooth = args.smooth if args.metric == "episodes" else 1
     for name, dirs in groups:
-        curves = [read_curve(d, args.metric, smooth) for d in dirs]
+        curves = [read_curve(d, args.metric, smooth, args.column) for d in dirs]
         curves = [c for c in curves if len(c[0]) > 0]
         if not curves:
             continue
@@ -81,7 +87,8 @@ def main():
     for h in args.hline:
         ax.axhline(h, color="grey", linestyle="--", linewidth=1)
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return" if args.metric == "episodes" else "evaluation return (deterministic)")
+    ax.set_ylabel("episode return" if args.metric == "episodes" else
+                  "evaluation return (deterministic)" if args.column == "mean_return" else args.column)
     if args.title:
         ax.set_title(args.title)
     ax.grid(alpha=0.3)
