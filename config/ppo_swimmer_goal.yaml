@@ -24,9 +24,9 @@ agent:
   log_std_init: 0.0
   n_steps: 2048          # the rollout over both envs: 1024 steps each
   rollout_episodes: 0
-  lr_actor: 0.0003
-  lr_critic: 0.0003
-  anneal_lr: false
+  lr_actor: 0.0001       # with 3e-4 the runs peaked early and fell back (success 0.31-0.75 over 5 seeds)
+  lr_critic: 0.0001
+  anneal_lr: true        # to 0 at anneal_steps
   anneal_steps: 3000000
   adam_epsilon: 0.00001
   n_epochs: 10

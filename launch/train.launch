@@ -12,6 +12,8 @@
   <arg name="algorithm" default="ppo" doc="ppo | ddpg | dqn | random | wave"/>
   <arg name="task" default="forward" doc="forward | velocity | goal: what the snake learns (env_options.task); the
        sim runs the same task with its default params, as the shipped task configs do"/>
+  <arg name="model" default="" doc="URDF of the snake (empty: urdf/swimmer3.urdf), for the sim and the learner's
+       evaluation env, e.g. the package's urdf/snake5.urdf; the swimmer configs drive any snake"/>
   <arg name="config" default="$(eval '' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml')"
        doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml"/>
   <arg name="config_overrides" default="" doc="YAML text applied after the config, e.g. 'agent: {n_steps: 2046}'
@@ -28,6 +30,7 @@
        follows it, so they accept the sim's stamps"/>
 
   <include file="$(find snake_rl)/launch/sim.launch">
+    <arg name="model" value="$(eval model if model else find('snake_rl') + '/urdf/swimmer3.urdf')"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="use_sim_time" value="$(arg use_sim_time)"/>
     <arg name="task" value="$(arg task)"/>
@@ -42,6 +45,7 @@
     <param name="total_steps" value="$(arg total_steps)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="env" value="$(arg env)"/>
+    <param if="$(eval model != '')" name="task" value="$(arg model)"/>
     <param name="run_dir" value="$(arg run_dir)"/>
     <param name="autostart" value="$(arg autostart)"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
