@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
 
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/rl/cross_entropy.h"
 
 namespace snake_rl::rl
 {
@@ -122,20 +122,8 @@ void SteerWaveAgent::observe(const Eigen::VectorXd&, const Eigen::VectorXd&, dou
 
 void SteerWaveAgent::endGeneration()
 {
-  std::vector<size_t> order(generation_.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](size_t a, size_t b) { return generation_returns_[a] > generation_returns_[b]; });
-  Params m = Params::Zero();
-  for (int e = 0; e < config_.elites; ++e)
-    m += generation_[order[e]];
-  m /= config_.elites;
-  Params var = Params::Zero();
-  for (int e = 0; e < config_.elites; ++e)
-    var += (generation_[order[e]] - m).cwiseAbs2();
-  var /= config_.elites;
-  mean_ = m;
-  spread_ = var.cwiseSqrt().cwiseMax(config_.min_spread * (box_high_ - box_low_));
+  crossEntropyUpdate(generation_, generation_returns_, config_.elites,
+                     Params(config_.min_spread * (box_high_ - box_low_)), &mean_, &spread_);
   generation_.clear();
   generation_returns_.clear();
   ++generations_;

@@ -10,10 +10,6 @@
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
-#include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -26,6 +22,7 @@
 #include <vector>
 
 #include "snake_rl/TrainingStatus.h"
+#include "child_process.h"
 
 namespace
 {
@@ -58,66 +55,7 @@ double yawOf(const nav_msgs::Odometry& m)
   return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
 }
 
-/// snake_policy as a child process (SIGINT, then SIGKILL, at the end; dies with the test).
-class PolicyProcess
-{
-public:
-  bool start(const std::vector<std::string>& args)
-  {
-    std::vector<char*> argv;
-    for (const auto& a : args)
-      argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ < 0)
-      return false;
-    if (pid_ == 0)
-    {
-      prctl(PR_SET_PDEATHSIG, SIGTERM);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    return true;
-  }
-
-  bool exited()
-  {
-    int status = 0;
-    if (pid_ <= 0)
-      return true;
-    if (waitpid(pid_, &status, WNOHANG) == pid_)
-    {
-      pid_ = -1;
-      return true;
-    }
-    return false;
-  }
-
-  void stop()
-  {
-    if (pid_ <= 0)
-      return;
-    kill(pid_, SIGINT);
-    int status = 0;
-    for (int i = 0; i < 100; ++i)
-    {
-      if (waitpid(pid_, &status, WNOHANG) == pid_)
-      {
-        pid_ = -1;
-        return;
-      }
-      ::ros::WallDuration(0.1).sleep();
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-
-  ~PolicyProcess() { stop(); }
-
-private:
-  pid_t pid_ = -1;
-};
+using PolicyProcess = snake_rl::test::ChildProcess;
 
 /// Trains `config` for `steps` into dir/name; returns the checkpoint or an error in *error.
 fs::path train(const fs::path& dir, const std::string& name, const std::string& config, int steps, std::string* error)

@@ -6,10 +6,6 @@
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
-#include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +18,7 @@
 
 #include "snake_rl/GetStatus.h"
 #include "snake_rl/TrainingStatus.h"
+#include "child_process.h"
 
 namespace
 {
@@ -49,68 +46,7 @@ std::string tail(const fs::path& file, size_t max_chars = 2000)
   return s.size() > max_chars ? s.substr(s.size() - max_chars) : s;
 }
 
-/// snake_policy as a child process; SIGINT (then SIGKILL) when the suite ends, and PR_SET_PDEATHSIG so that a
-/// test killed by rostest's time limit does not leave it behind.
-class PolicyProcess
-{
-public:
-  bool start(const std::vector<std::string>& args)
-  {
-    // argv before fork: the child of a threaded process may only make async-signal-safe calls (no malloc).
-    std::vector<char*> argv;
-    for (const auto& a : args)
-      argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ < 0)
-      return false;
-    if (pid_ == 0)
-    {
-      prctl(PR_SET_PDEATHSIG, SIGTERM);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    return true;
-  }
-
-  /// True (and the exit status in *status) if the child has already ended.
-  bool exited(int* status)
-  {
-    if (pid_ <= 0)
-      return true;
-    if (waitpid(pid_, status, WNOHANG) == pid_)
-    {
-      pid_ = -1;
-      return true;
-    }
-    return false;
-  }
-
-  void stop()
-  {
-    if (pid_ <= 0)
-      return;
-    kill(pid_, SIGINT);
-    int status = 0;
-    for (int i = 0; i < 100; ++i)  // 10 s for a clean shutdown
-    {
-      if (waitpid(pid_, &status, WNOHANG) == pid_)
-      {
-        pid_ = -1;
-        return;
-      }
-      ::ros::WallDuration(0.1).sleep();
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-
-  ~PolicyProcess() { stop(); }
-
-private:
-  pid_t pid_ = -1;
-};
+using PolicyProcess = snake_rl::test::ChildProcess;
 
 class DeployTest : public ::testing::Test
 {

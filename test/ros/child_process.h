@@ -1,0 +1,81 @@
+// A node started by a test as a child process: SIGINT (then SIGKILL after 10 s) when the test ends, and
+// PR_SET_PDEATHSIG so that a test killed by rostest's time limit does not leave it behind.
+#pragma once
+
+#include <ros/ros.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <string>
+#include <vector>
+
+namespace snake_rl::test
+{
+class ChildProcess
+{
+public:
+  /// execv(args[0], args); false if fork failed.
+  bool start(const std::vector<std::string>& args)
+  {
+    // argv before fork: the child of a threaded process may only make async-signal-safe calls (no malloc).
+    std::vector<char*> argv;
+    for (const auto& a : args)
+      argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    pid_ = fork();
+    if (pid_ < 0)
+      return false;
+    if (pid_ == 0)
+    {
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    return true;
+  }
+
+  /// True (and the exit status in *status, if given) if the child has ended or never started.
+  bool exited(int* status = nullptr)
+  {
+    if (pid_ <= 0)
+      return true;
+    int s = 0;
+    if (waitpid(pid_, &s, WNOHANG) == pid_)
+    {
+      pid_ = -1;
+      if (status)
+        *status = s;
+      return true;
+    }
+    return false;
+  }
+
+  void stop()
+  {
+    if (pid_ <= 0)
+      return;
+    kill(pid_, SIGINT);
+    int status = 0;
+    for (int i = 0; i < 100; ++i)  // 10 s for a clean shutdown
+    {
+      if (waitpid(pid_, &status, WNOHANG) == pid_)
+      {
+        pid_ = -1;
+        return;
+      }
+      ::ros::WallDuration(0.1).sleep();
+    }
+    kill(pid_, SIGKILL);
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+
+  ~ChildProcess() { stop(); }
+
+private:
+  pid_t pid_ = -1;
+};
+
+}  // namespace snake_rl::test
