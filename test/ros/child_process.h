@@ -1,5 +1,6 @@
-// A node started by a test as a child process: SIGINT (then SIGKILL after 10 s) when the test ends, and
-// PR_SET_PDEATHSIG so that a test killed by rostest's time limit does not leave it behind.
+// What the rostests that start nodes themselves share: the node as a child process (SIGINT, then SIGKILL
+// after 10 s, when the test ends; PR_SET_PDEATHSIG so that a test killed by rostest's time limit does not
+// leave it behind), a wait with a deadline, and the tail of a log file.
 #pragma once
 
 #include <ros/ros.h>
@@ -8,11 +9,38 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 namespace snake_rl::test
 {
+/// Spins (an async spinner does the callbacks) until `done` or the wall-clock timeout; true if done.
+inline bool waitFor(const std::function<bool()>& done, double timeout)
+{
+  const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
+  while (!done())
+  {
+    if (::ros::WallTime::now() > end || !::ros::ok())
+      return false;
+    ::ros::WallDuration(0.01).sleep();
+  }
+  return true;
+}
+
+/// The last `max_chars` characters of a file (a log, for a failure message).
+inline std::string tail(const std::filesystem::path& file, size_t max_chars = 2000)
+{
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string s = ss.str();
+  return s.size() > max_chars ? s.substr(s.size() - max_chars) : s;
+}
+
 class ChildProcess
 {
 public:

@@ -28,34 +28,15 @@ namespace
 {
 namespace fs = std::filesystem;
 
-bool waitFor(const std::function<bool()>& done, double timeout)
-{
-  const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
-  while (!done())
-  {
-    if (::ros::WallTime::now() > end || !::ros::ok())
-      return false;
-    ::ros::WallDuration(0.01).sleep();
-  }
-  return true;
-}
-
-std::string tail(const fs::path& file, size_t max_chars = 1500)
-{
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string s = ss.str();
-  return s.size() > max_chars ? s.substr(s.size() - max_chars) : s;
-}
+using snake_rl::test::tail;
+using snake_rl::test::waitFor;
+using PolicyProcess = snake_rl::test::ChildProcess;
 
 double yawOf(const nav_msgs::Odometry& m)
 {
   const auto& q = m.pose.pose.orientation;
   return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
 }
-
-using PolicyProcess = snake_rl::test::ChildProcess;
 
 /// Trains `config` for `steps` into dir/name; returns the checkpoint or an error in *error.
 fs::path train(const fs::path& dir, const std::string& name, const std::string& config, int steps, std::string* error)

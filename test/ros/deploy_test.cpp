@@ -24,28 +24,8 @@ namespace
 {
 namespace fs = std::filesystem;
 
-/// Spins (the async spinner does the callbacks) until `done` or the wall-clock timeout; true if done.
-bool waitFor(const std::function<bool()>& done, double timeout)
-{
-  const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
-  while (!done())
-  {
-    if (::ros::WallTime::now() > end || !::ros::ok())
-      return false;
-    ::ros::WallDuration(0.01).sleep();
-  }
-  return true;
-}
-
-std::string tail(const fs::path& file, size_t max_chars = 2000)
-{
-  std::ifstream in(file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string s = ss.str();
-  return s.size() > max_chars ? s.substr(s.size() - max_chars) : s;
-}
-
+using snake_rl::test::tail;
+using snake_rl::test::waitFor;
 using PolicyProcess = snake_rl::test::ChildProcess;
 
 class DeployTest : public ::testing::Test
