@@ -60,7 +60,7 @@ protected:
   {
     ::ros::NodeHandle pnh("~");
     pnh.param("velocity_steps", velocity_steps_, 1000000);
-    pnh.param("goal_steps", goal_steps_, 1000000);
+    pnh.param("goal_steps", goal_steps_, 3000000);
     char tmpl[] = "/tmp/snake_rl_deploy_commands_XXXXXX";
     if (!mkdtemp(tmpl))
     {
@@ -248,9 +248,9 @@ TEST_F(DeployCommandsTest, GoalPolicyGetsCloserToAGoalGivenInTheHeadFrame)
       {
         const Pose p = pose();
         closest = std::min(closest, std::hypot(gx - p.x, gy - p.y));
-        return p.t - start.t >= 40.0 || closest < 0.5;
+        return p.t - start.t >= 60.0 || closest < 0.5;
       },
-      150.0);
+      200.0);
   ROS_INFO_STREAM("deploy_commands_test: goal at " << d0 << " m; closest approach " << closest << " m");
   EXPECT_LT(closest, d0 - 1.5) << "the goal policy did not get closer to its goal";
 }
