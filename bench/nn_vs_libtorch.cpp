@@ -425,9 +425,9 @@ int main(int argc, char** argv)
         "kernels OpenBLAS picks for this CPU)\n",
         core);
   const char* forced = std::getenv("SNAKE_RL_SIMD");
-  std::printf("ours: nn::Mlp<float> on the %s SIMD path (%s; this CPU has:", nn::simdPath(),
-              forced != nullptr && *forced != '\0' ? (std::string("SNAKE_RL_SIMD=") + forced).c_str()
-                                                   : "chosen at run time");
+  std::printf(
+      "ours: nn::Mlp<float> on the %s SIMD path (%s; this CPU has:", nn::simdPath(),
+      forced != nullptr && *forced != '\0' ? (std::string("SNAKE_RL_SIMD=") + forced).c_str() : "chosen at run time");
   for (const std::string& p : nn::supportedSimdPaths())
     std::printf(" %s", p.c_str());
   std::printf("); Adam<float> and mseLoss<float> as the agents call them\n");

@@ -762,14 +762,16 @@ int runScaling(const Options& opt, const fs::path& tmp, std::vector<std::unique_
     std::fflush(stdout);
   }
   const double one = ros.front().rate();
-  std::printf("\n== PPO training through N lockstep sims (one learner thread, every command out before any reply is "
-              "awaited); medians of %d rounds, load average now %s\n",
-              opt.rounds, loadAverage().c_str());
+  std::printf(
+      "\n== PPO training through N lockstep sims (one learner thread, every command out before any reply is "
+      "awaited); medians of %d rounds, load average now %s\n",
+      opt.rounds, loadAverage().c_str());
   std::printf("in-process training: 1 env %.0f steps/s, 2 envs on 2 threads %.0f steps/s\n", local1.rate(),
               local2.rate());
-  std::printf("| sims | steps/s | vs %d sim(s) | per sim vs %d sim(s) (target >= 0.8 until the in-process rate) | vs "
-              "in-process 1 env | learner CPU us/step | sims CPU us/step |\n",
-              opt.scaling.front(), opt.scaling.front());
+  std::printf(
+      "| sims | steps/s | vs %d sim(s) | per sim vs %d sim(s) (target >= 0.8 until the in-process rate) | vs "
+      "in-process 1 env | learner CPU us/step | sims CPU us/step |\n",
+      opt.scaling.front(), opt.scaling.front());
   std::printf("|---|---|---|---|---|---|---|\n");
   for (size_t k = 0; k < opt.scaling.size(); ++k)
   {

@@ -20,7 +20,10 @@ namespace snake_rl
 {
 namespace
 {
-std::string errnoText() { return std::strerror(errno); }
+std::string errnoText()
+{
+  return std::strerror(errno);
+}
 
 std::string parentDir(const std::string& path)
 {
@@ -117,7 +120,8 @@ void writeFileAtomic(const std::string& path, const std::string& bytes)
   }
 }
 
-std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind, const std::string& payload)
+std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind,
+                          const std::string& payload)
 {
   if (magic.size() != 8)
     throw InvalidArgument("container magic must be 8 bytes, got '" + magic + "'");
@@ -131,8 +135,8 @@ std::string wrapContainer(const std::string& magic, uint32_t version, const std:
   return w.release();
 }
 
-std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version, const std::string& kind,
-                            const std::string& context)
+std::string unwrapContainer(const std::string& bytes, const std::string& magic, uint32_t version,
+                            const std::string& kind, const std::string& context)
 {
   return unwrapContainer(bytes, magic, version, version, kind, context, nullptr);
 }

@@ -12,9 +12,7 @@ namespace
 constexpr const char* kStateTag = "snake_rl.env.GoalTask/1";
 }  // namespace
 
-GoalTask::GoalTask(int n_joints, const SwimmerParams& params) : Task(n_joints, params), rng_(taskSeed(params.seed))
-{
-}
+GoalTask::GoalTask(int n_joints, const SwimmerParams& params) : Task(n_joints, params), rng_(taskSeed(params.seed)) {}
 
 double GoalTask::distance(const double* qpos) const
 {

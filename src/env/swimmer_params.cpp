@@ -45,9 +45,9 @@ void validate(const SwimmerParams& p)
           "cmd_yaw_rate_min", "must be finite and <= cmd_yaw_rate_max");
   require(std::isfinite(p.cmd_zero_probability) && p.cmd_zero_probability >= 0 && p.cmd_zero_probability <= 1,
           "cmd_zero_probability", "must lie in [0, 1]");
-  require(finite_pos(p.cmd_resample_min) && std::isfinite(p.cmd_resample_max) &&
-              p.cmd_resample_min <= p.cmd_resample_max,
-          "cmd_resample_min", "must be > 0 and <= cmd_resample_max");
+  require(
+      finite_pos(p.cmd_resample_min) && std::isfinite(p.cmd_resample_max) && p.cmd_resample_min <= p.cmd_resample_max,
+      "cmd_resample_min", "must be > 0 and <= cmd_resample_max");
   require(finite_pos(p.velocity_filter_tau), "velocity_filter_tau", "must be > 0");
   require(finite_pos(p.tracking_sigma_speed), "tracking_sigma_speed", "must be > 0");
   require(finite_pos(p.tracking_sigma_yaw_rate), "tracking_sigma_yaw_rate", "must be > 0");

@@ -128,8 +128,7 @@ bool initialize()
                    "available, %s\n",
                    requested.c_str(), pathName(p));
     else if (!supported(want))
-      std::fprintf(stderr,
-                   "snake_rl: SNAKE_RL_SIMD=%s, but this %s; using the best path available, %s\n",
+      std::fprintf(stderr, "snake_rl: SNAKE_RL_SIMD=%s, but this %s; using the best path available, %s\n",
                    requested.c_str(),
                    (want == Path::Avx512 ? avx512Kernels() : avx2Kernels()) == nullptr
                        ? "build has no such kernels (not an x86-64 target)"

@@ -22,11 +22,11 @@ namespace detail
 // Stated limits of the sizes that configs and checkpoints (whose embedded config goes through the same checks)
 // may ask for, checked before anything is allocated: a typo such as 2000000000 must be a ConfigError naming the
 // key, not a std::bad_alloc. They are far above anything that trains on this package's robots.
-constexpr int kMaxLayerWidth = 16384;       // units per hidden layer
-constexpr size_t kMaxHiddenLayers = 16;     // hidden layers per network
+constexpr int kMaxLayerWidth = 16384;          // units per hidden layer
+constexpr size_t kMaxHiddenLayers = 16;        // hidden layers per network
 constexpr uint64_t kMaxReplaySize = 50000000;  // transitions in a replay buffer
-constexpr int kMaxBatchSize = 1 << 20;     // transitions per gradient step (batch, minibatch)
-constexpr int kMaxRolloutSteps = 1 << 24;  // PPO's n_steps
+constexpr int kMaxBatchSize = 1 << 20;         // transitions per gradient step (batch, minibatch)
+constexpr int kMaxRolloutSteps = 1 << 24;      // PPO's n_steps
 
 /// "" when lo <= value <= hi, else "must lie in [lo, hi], got value".
 inline std::string rangeProblem(uint64_t value, uint64_t lo, uint64_t hi)

@@ -25,7 +25,7 @@ namespace rl
 namespace
 {
 constexpr char kTag[] = "snake_rl::rl::DdpgAgent";
-constexpr uint32_t kVersion = 2;  // 2: TD3 options (twin critic, smoothing noise stream)
+constexpr uint32_t kVersion = 2;       // 2: TD3 options (twin critic, smoothing noise stream)
 constexpr double kNormEpsilon = 1e-8;  // added to the running variance before the square root
 
 std::string num(double x)
@@ -432,9 +432,10 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
       }
   }
   // Q'_1(s', a') into q_next_ and, with twin critics, Q'_2(s', a') into q_next2_: on two threads if there are.
-  forEachCritic([this](size_t k) {
-    (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
-  });
+  forEachCritic(
+      [this](size_t k) {
+        (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
+      });
   if (config_.twin_critics)
     q_next_ = q_next_.cwiseMin(q_next2_);  // clipped double Q
   targets.resize(1, b);
@@ -510,12 +511,14 @@ void DdpgAgent::update(const Batch& batch)
   normalizeInto(batch.obs, obs_n_);
 
   const Batch* shared = &batch;
-  forEachCritic([this, shared](size_t k) {
-    if (k == 0)
-      q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
-    else
-      q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
-  });
+  forEachCritic(
+      [this, shared](size_t k)
+      {
+        if (k == 0)
+          q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
+        else
+          q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
+      });
   ++updates_;
   if (updates_ % static_cast<uint64_t>(config_.policy_delay) != 0)
     return;

@@ -7,11 +7,11 @@
 #include <string>
 #include <utility>
 
+#include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/parameters.h"
-#include "checks.h"
 
 namespace snake_rl::rl
 {

@@ -11,18 +11,18 @@
 #include <string>
 #include <utility>
 
+#include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/nn/gaussian_head.h"
 #include "snake_rl/nn/parameters.h"
-#include "checks.h"
 
 namespace snake_rl::rl
 {
 namespace
 {
 constexpr char kTag[] = "ppo";
-constexpr uint32_t kVersion = 2;  // 2: parallel envs
+constexpr uint32_t kVersion = 2;                        // 2: parallel envs
 constexpr double kNormEpsilon = 1e-8;                   // VecNormalize's epsilon under the square root
 constexpr double kAdvantageEpsilon = 1e-8;              // SB3's advantage normalization epsilon
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 log(2 pi)
@@ -200,8 +200,7 @@ void PpoConfig::validate() const
   if (!std::isfinite(log_std_init))
     bad("log_std_init", "must be finite, got " + num(log_std_init));
   if (n_steps <= 0 || n_steps > detail::kMaxRolloutSteps)
-    bad("n_steps", "must lie in [1, " + std::to_string(detail::kMaxRolloutSteps) + "], got " +
-                       std::to_string(n_steps));
+    bad("n_steps", "must lie in [1, " + std::to_string(detail::kMaxRolloutSteps) + "], got " + std::to_string(n_steps));
   if (rollout_episodes < 0)
     bad("rollout_episodes", "must be >= 0 (0: update every n_steps), got " + std::to_string(rollout_episodes));
   requirePositive("lr_actor", lr_actor);
@@ -212,8 +211,8 @@ void PpoConfig::validate() const
   if (n_epochs <= 0)
     bad("n_epochs", "must be positive, got " + std::to_string(n_epochs));
   if (minibatch_size <= 0 || minibatch_size > detail::kMaxBatchSize)
-    bad("minibatch_size", "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " +
-                              std::to_string(minibatch_size));
+    bad("minibatch_size",
+        "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " + std::to_string(minibatch_size));
   requireUnit("gamma", gamma);
   requireUnit("gae_lambda", gae_lambda);
   requirePositive("clip_range", clip_range);
@@ -371,11 +370,11 @@ void PpoAgent::setParallelEnvs(int n)
   if (pending_ || steps_ > 0 || buffer_.steps() > 0)
     throw ConfigError("trainer.num_envs: the ppo agent's number of envs is fixed once it has seen a transition");
   if (n >= 1 && config_.n_steps % n != 0)
-    bad("n_steps", "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " +
-                       std::to_string(config_.n_steps));
+    bad("n_steps",
+        "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " + std::to_string(config_.n_steps));
   Agent::setParallelEnvs(n);
-  buffer_ = RolloutBuffer(static_cast<size_t>(config_.n_steps / n), obs_dim_, act_dim_, buffer_seed_,
-                          static_cast<size_t>(n));
+  buffer_ =
+      RolloutBuffer(static_cast<size_t>(config_.n_steps / n), obs_dim_, act_dim_, buffer_seed_, static_cast<size_t>(n));
   resizeEnvState();
 }
 
@@ -508,8 +507,7 @@ void PpoAgent::sampleTrajectoryStd(int env)
 {
   if (std_mode_ == StdMode::Uniform)
   {
-    traj_log_std_[env] =
-        static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
+    traj_log_std_[env] = static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
   }
   else if (std_mode_ == StdMode::Normal)
   {

@@ -20,8 +20,9 @@ void SteerWaveConfig::validate() const
     throw ConfigError("agent.elites: must be in [1, population]");
   if (!(amplitude_low <= amplitude_high) || !(amplitude_gain_low <= amplitude_gain_high) ||
       !(frequency_low <= frequency_high) || !(phase_low <= phase_high) || !(steer_gain_low <= steer_gain_high))
-    throw ConfigError("agent: each search box needs low <= high (amplitude, amplitude_gain, frequency, phase, "
-                      "steer_gain)");
+    throw ConfigError(
+        "agent: each search box needs low <= high (amplitude, amplitude_gain, frequency, phase, "
+        "steer_gain)");
   if (!(min_spread > 0))
     throw ConfigError("agent.min_spread: must be positive");
 }
@@ -131,9 +132,12 @@ void SteerWaveAgent::endGeneration()
 
 Metrics SteerWaveAgent::metrics() const
 {
-  return {{"charts/best_return", best_return_},   {"charts/amplitude", best_[0]},
-          {"charts/amplitude_gain", best_[1]},    {"charts/frequency", best_[2]},
-          {"charts/phase_lag", best_[3]},         {"charts/steer_gain", best_[4]},
+  return {{"charts/best_return", best_return_},
+          {"charts/amplitude", best_[0]},
+          {"charts/amplitude_gain", best_[1]},
+          {"charts/frequency", best_[2]},
+          {"charts/phase_lag", best_[3]},
+          {"charts/steer_gain", best_[4]},
           {"charts/generations", static_cast<double>(generations_)}};
 }
 

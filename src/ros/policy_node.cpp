@@ -200,8 +200,8 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
   train_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
   status_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
   if (config_.progress_every > 0.0 && config_.mode == "train")
-    progress_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(config_.progress_every),
-                                             &PolicyNode::progressTimerCallback, this);
+    progress_timer_ =
+        pnh_.createSteadyTimer(::ros::WallDuration(config_.progress_every), &PolicyNode::progressTimerCallback, this);
 
   if (config_.mode == "deploy")
   {
@@ -391,8 +391,8 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   // Training runs on the sim's physics, evaluation on the run's in-process copy: they must be the same.
   const SimDescription& d = env->description();
   const env::SwimmerParams& p = config.env_options.swimmer;
-  const int max_steps = config.env_options.max_episode_steps < 0 ? p.max_episode_steps
-                                                                 : config.env_options.max_episode_steps;
+  const int max_steps =
+      config.env_options.max_episode_steps < 0 ? p.max_episode_steps : config.env_options.max_episode_steps;
   if (d.timestep != p.timestep || d.frame_skip != p.frame_skip || d.viscosity != p.viscosity ||
       d.density != p.density || d.max_episode_steps != max_steps)
   {
@@ -468,8 +468,8 @@ void PolicyNode::setupDeploy()
     throw ConfigError("~mode deploy: the sim's robot has " + std::to_string(info.response.action_dim) +
                       " actuated joints, the checkpoint's policy drives " + std::to_string(deploy_spec_.action_dim));
   // The checkpoint's own task, with its params: the observation the policy was trained on.
-  const train::RunConfig run = train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint),
-                                                     config_.checkpoint);
+  const train::RunConfig run =
+      train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint), config_.checkpoint);
   // The node builds the observation itself, so the sim's own ~task does not matter here.
   task_ = env::makeTask(static_cast<int>(joint_names_.size()), run.env_options.swimmer);
   if (task_->observationSize() != deploy_spec_.observation_dim)
@@ -486,10 +486,9 @@ void PolicyNode::setupDeploy()
   {
     cmd_vel_sub_ = nh.subscribe("cmd_vel", 10, &PolicyNode::cmdVelCallback, this);
     task_->setCommand(Eigen::Vector2d::Zero());  // held, not drawn; the snake waits for a cmd_vel
-    ROS_INFO_STREAM("snake_policy: velocity policy: send geometry_msgs/Twist on " << cmd_vel_sub_.getTopic()
-                                                                               << " (linear.x m/s, angular.z rad/s; "
-                                                                               << "zero effort after ~cmd_timeout "
-                                                                               << config_.cmd_timeout << " s)");
+    ROS_INFO_STREAM("snake_policy: velocity policy: send geometry_msgs/Twist on "
+                    << cmd_vel_sub_.getTopic() << " (linear.x m/s, angular.z rad/s; "
+                    << "zero effort after ~cmd_timeout " << config_.cmd_timeout << " s)");
   }
   if (task_->name() == "goal")
   {
@@ -602,8 +601,8 @@ void PolicyNode::onExit(const std::string& why)
 bool PolicyNode::commandActive()
 {
   if (task_->name() == "velocity")
-    return has_command_ &&
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - last_command_).count() <= config_.cmd_timeout;
+    return has_command_ && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_command_).count() <=
+                               config_.cmd_timeout;
   if (task_->name() == "goal")
   {
     const auto* goal = dynamic_cast<const env::GoalTask*>(task_.get());
@@ -626,8 +625,8 @@ void PolicyNode::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
   {
     const Eigen::Vector2d c = task_->command();
     ROS_WARN_STREAM("snake_policy: cmd_vel (" << command[0] << " m/s, " << command[1]
-                                              << " rad/s) lies outside the trained range; clamped to (" << c[0]
-                                              << ", " << c[1] << "). Said once; later commands are clamped too.");
+                                              << " rad/s) lies outside the trained range; clamped to (" << c[0] << ", "
+                                              << c[1] << "). Said once; later commands are clamped too.");
     warned_clamp_ = true;
   }
   has_command_ = true;
@@ -647,10 +646,9 @@ void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
           tf_buffer_->lookupTransform(world_frame_, frame, ::ros::Time(0), ::ros::Duration(0.2));
       const auto& r = t.transform.rotation;
       const Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
-      const Eigen::Vector3d p = q.normalized() * Eigen::Vector3d(goal.pose.position.x, goal.pose.position.y,
-                                                                 goal.pose.position.z) +
-                                Eigen::Vector3d(t.transform.translation.x, t.transform.translation.y,
-                                                t.transform.translation.z);
+      const Eigen::Vector3d p =
+          q.normalized() * Eigen::Vector3d(goal.pose.position.x, goal.pose.position.y, goal.pose.position.z) +
+          Eigen::Vector3d(t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
       goal.pose.position.x = p.x();
       goal.pose.position.y = p.y();
       goal.pose.position.z = p.z();
@@ -664,7 +662,7 @@ void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
     catch (const tf2::TransformException& e)
     {
       ROS_WARN_STREAM("snake_policy: goal ignored: no transform from " << frame << " to " << world_frame_ << ": "
-                                                                      << e.what());
+                                                                       << e.what());
       return;
     }
   }

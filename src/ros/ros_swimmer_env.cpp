@@ -258,8 +258,8 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
                      std::to_string(info.action_dim) + ", observation dim " + std::to_string(info.observation_dim) +
                      ", " + std::to_string(info.lower_limits.size()) + " and " +
                      std::to_string(info.upper_limits.size()) +
-                     " joint limits; expected n >= 1 joints, action dim n, observation dim " + std::to_string(task_obs) +
-                     " (the " + task_name + " task's), n limits");
+                     " joint limits; expected n >= 1 joints, action dim n, observation dim " +
+                     std::to_string(task_obs) + " (the " + task_name + " task's), n limits");
   SimDescription& d = description;
   d.joint_names = info.joint_names;
   d.lower_limits = view(info.lower_limits);

@@ -351,8 +351,8 @@ void SwimmerSim::publishState(const StepOutcome* outcome, const std::string& mes
   if (tf_broadcaster_)
     tf_broadcaster_->sendTransform(toTransform(s, world_frame_, head_frame_));
   const double wall = ::ros::SteadyTime::now().toSec();
-  if (clock_pub_ && (outcome == nullptr || core_.config().mode != SimMode::Lockstep ||
-                     wall - last_clock_wall_ >= clock_period_))
+  if (clock_pub_ &&
+      (outcome == nullptr || core_.config().mode != SimMode::Lockstep || wall - last_clock_wall_ >= clock_period_))
   {
     last_clock_wall_ = wall;
     rosgraph_msgs::Clock clock;

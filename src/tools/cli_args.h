@@ -45,11 +45,13 @@ public:
   template <typename T>
   Flags& count(const std::string& name, T& out, bool* given = nullptr)
   {
-    return value(name, [&out, given](const std::string& flag, const std::string& v) {
-      out = parseCount(flag, v);
-      if (given != nullptr)
-        *given = true;
-    });
+    return value(name,
+                 [&out, given](const std::string& flag, const std::string& v)
+                 {
+                   out = parseCount(flag, v);
+                   if (given != nullptr)
+                     *given = true;
+                 });
   }
   /// `--name` without a value sets `out`.
   Flags& on(const std::string& name, bool& out)

@@ -37,16 +37,17 @@ int main(int argc, char** argv)
   try
   {
     bool threads_given = false;
-    const bool run = snake_rl::tools::Flags()
-                         .text("--checkpoint", checkpoint)
-                         .count("--episodes", episodes)
-                         .count("--seed", seed)
-                         .text("--env", env)
-                         .on("--stochastic", stochastic)
-                         .on("--per-episode", per_episode)
-                         .count("--threads", threads, &threads_given)
-                         .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
-                         .parse(argc, argv);
+    const bool run =
+        snake_rl::tools::Flags()
+            .text("--checkpoint", checkpoint)
+            .count("--episodes", episodes)
+            .count("--seed", seed)
+            .text("--env", env)
+            .on("--stochastic", stochastic)
+            .on("--per-episode", per_episode)
+            .count("--threads", threads, &threads_given)
+            .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
+            .parse(argc, argv);
     if (!run)
     {
       std::cout << kUsage;
@@ -67,8 +68,8 @@ int main(int argc, char** argv)
   try
   {
     snake_rl::train::RunSpec spec;
-    auto trainer = snake_rl::train::loadTrainerForEvaluation(checkpoint, env, seed, &spec, static_cast<int>(threads),
-                                                                 overrides);
+    auto trainer =
+        snake_rl::train::loadTrainerForEvaluation(checkpoint, env, seed, &spec, static_cast<int>(threads), overrides);
     const auto result = trainer->evaluate(static_cast<int>(episodes), !stochastic);
     std::cout << "algorithm: " << spec.algorithm << "\n"
               << "env: " << (env.empty() ? spec.env : env) << "\n"

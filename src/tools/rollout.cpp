@@ -2,9 +2,9 @@
 // (time, head pose, joint angles, actions, reward), for gait pictures (scripts/plot_gait.py).
 //
 //   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E] [--set env_options.k=v]...
+#include <exception>
 #include <fstream>
 #include <iomanip>
-#include <exception>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -37,13 +37,14 @@ int main(int argc, char** argv)
   std::vector<std::string> overrides;
   try
   {
-    const bool run = snake_rl::tools::Flags()
-                         .text("--checkpoint", checkpoint)
-                         .text("--out", out)
-                         .count("--seed", seed)
-                         .text("--env", env_name)
-                         .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
-                         .parse(argc, argv);
+    const bool run =
+        snake_rl::tools::Flags()
+            .text("--checkpoint", checkpoint)
+            .text("--out", out)
+            .count("--seed", seed)
+            .text("--env", env_name)
+            .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
+            .parse(argc, argv);
     if (!run)
     {
       std::cout << kUsage;

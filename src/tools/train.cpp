@@ -1,6 +1,7 @@
 // `train`: headless training without a ROS master.
 //
-//   train --algorithm {dqn,ddpg,ppo,wave,steer_wave,random} --env {cartpole,pendulum,swimmer,<urdf>} [--config F] [--set k=v]...
+//   train --algorithm {dqn,ddpg,ppo,wave,steer_wave,random} --env {cartpole,pendulum,swimmer,<urdf>} [--config F]
+//   [--set k=v]...
 //         (--steps N | --episodes N) --seed S --out DIR [--checkpoint-every N] [--resume CKPT] [--force] [--quiet]
 //
 // Writes OUT/config.yaml, OUT/episodes.csv, OUT/evaluations.csv, OUT/checkpoints/{step_N,final}.ckpt and
@@ -38,21 +39,20 @@ int main(int argc, char** argv)
   bool have_seed = false;
   try
   {
-    const bool run =
-        snake_rl::tools::Flags()
-            .text("--algorithm", o.algorithm)
-            .text("--env", o.env)
-            .text("--config", o.config_path)
-            .value("--set", [&o](const std::string&, const std::string& v) { o.overrides.push_back(v); })
-            .count("--steps", o.total_steps)
-            .count("--episodes", o.total_episodes)
-            .count("--seed", o.seed, &have_seed)
-            .text("--out", o.out)
-            .count("--checkpoint-every", o.checkpoint_every)
-            .text("--resume", o.resume)
-            .on("--force", o.force)
-            .on("--quiet", quiet)
-            .parse(argc, argv);
+    const bool run = snake_rl::tools::Flags()
+                         .text("--algorithm", o.algorithm)
+                         .text("--env", o.env)
+                         .text("--config", o.config_path)
+                         .value("--set", [&o](const std::string&, const std::string& v) { o.overrides.push_back(v); })
+                         .count("--steps", o.total_steps)
+                         .count("--episodes", o.total_episodes)
+                         .count("--seed", o.seed, &have_seed)
+                         .text("--out", o.out)
+                         .count("--checkpoint-every", o.checkpoint_every)
+                         .text("--resume", o.resume)
+                         .on("--force", o.force)
+                         .on("--quiet", quiet)
+                         .parse(argc, argv);
     if (!run)
     {
       std::cout << kUsage;

@@ -57,8 +57,7 @@ RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out)
   return spec;
 }
 
-void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer,
-                        bool skip_env_states)
+void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer, bool skip_env_states)
 {
   BinaryReader r(payload, path);
   readSpec(r);

@@ -72,8 +72,8 @@ RunConfig resolveConfig(const SessionOptions& o, const RunSpec* resumed)
     // A swimmer config drives any snake URDF: the default config of a URDF env is the swimmer's, and an
     // explicit swimmer config may be pointed at a URDF too.
     const bool urdf_on_swimmer_config = is_env && root[key] && root[key].IsScalar() &&
-                                        root[key].Scalar() == "swimmer" && cli != "swimmer" &&
-                                        cli.size() > 5 && cli.compare(cli.size() - 5, 5, ".urdf") == 0;
+                                        root[key].Scalar() == "swimmer" && cli != "swimmer" && cli.size() > 5 &&
+                                        cli.compare(cli.size() - 5, 5, ".urdf") == 0;
     if (root[key] && root[key].IsScalar() && root[key].Scalar() != cli && !urdf_on_swimmer_config)
       throw ConfigError(source + ": " + key + " is '" + root[key].Scalar() + "' but '" + cli + "' was asked for");
     root[key] = cli;
@@ -140,7 +140,8 @@ Session::Session(const SessionOptions& options)
 }
 
 TrainerEnvs makeTrainerEnvs(const RunConfig& config, const RunConfig& eval_config, uint64_t seed, uint64_t eval_seed,
-                            bool interleaved_evaluation, const std::function<env::EnvPtr(const RunConfig&, int)>& factory)
+                            bool interleaved_evaluation,
+                            const std::function<env::EnvPtr(const RunConfig&, int)>& factory)
 {
   if (config.trainer.num_envs < 1 || config.trainer.num_envs > rl::kMaxParallelEnvs)
     throw ConfigError("trainer.num_envs: must lie in [1, " + std::to_string(rl::kMaxParallelEnvs) + "], got " +
@@ -256,7 +257,8 @@ std::unique_ptr<Trainer> loadTrainerForEvaluation(const std::string& checkpoint,
     for (const std::string& s : env_overrides)
     {
       if (s.rfind("env_options.", 0) != 0)
-        throw InvalidArgument("--set '" + s + "': an evaluation changes env_options.* only (the agent is the "
+        throw InvalidArgument("--set '" + s +
+                              "': an evaluation changes env_options.* only (the agent is the "
                               "checkpoint's)");
       applyOverride(eval_root, s);
     }

@@ -29,8 +29,8 @@ std::vector<env::EnvPtr> single(env::EnvPtr env)
 
 bool sameSpace(const env::Space& a, const env::Space& b)
 {
-  return a.kind == b.kind && a.n == b.n && a.low.size() == b.low.size() &&
-         (a.low.array() == b.low.array()).all() && (a.high.array() == b.high.array()).all();
+  return a.kind == b.kind && a.n == b.n && a.low.size() == b.low.size() && (a.low.array() == b.low.array()).all() &&
+         (a.high.array() == b.high.array()).all();
 }
 }  // namespace
 

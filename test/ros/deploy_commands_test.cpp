@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "snake_rl/TrainingStatus.h"
 #include "child_process.h"
+#include "snake_rl/TrainingStatus.h"
 
 namespace
 {
@@ -204,10 +204,9 @@ TEST_F(DeployCommandsTest, VelocityPolicyTurnsAsTheTwistSaysAndSwimsFasterWhenAs
   const double turn_right = right.second.yaw - right.first.yaw;
   const auto dist = [](const std::pair<Pose, Pose>& p)
   { return std::hypot(p.second.x - p.first.x, p.second.y - p.first.y); };
-  ROS_INFO_STREAM("deploy_commands_test: yaw change over 20 s: left " << turn_left << " rad, right " << turn_right
-                                                                      << " rad; travel over 20 s: 0.05 m/s "
-                                                                      << dist(slow) << " m, 0.2 m/s " << dist(fast)
-                                                                      << " m");
+  ROS_INFO_STREAM("deploy_commands_test: yaw change over 20 s: left "
+                  << turn_left << " rad, right " << turn_right << " rad; travel over 20 s: 0.05 m/s " << dist(slow)
+                  << " m, 0.2 m/s " << dist(fast) << " m");
   EXPECT_GT(turn_left, 0.5) << "angular.z +0.12 rad/s for 20 s should turn the heading left";
   EXPECT_LT(turn_right, -0.5) << "angular.z -0.12 rad/s for 20 s should turn the heading right";
   EXPECT_GT(dist(fast), dist(slow) + 1.0) << "linear.x 0.2 should swim farther than 0.05";

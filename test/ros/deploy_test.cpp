@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "child_process.h"
 #include "snake_rl/GetStatus.h"
 #include "snake_rl/TrainingStatus.h"
-#include "child_process.h"
 
 namespace
 {

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "node_pid.h"
 #include "snake_rl/GetStatus.h"
 #include "snake_rl/StartTraining.h"
-#include "node_pid.h"
 #include "snake_rl/train/session.h"
 
 namespace fs = std::filesystem;
@@ -133,7 +133,8 @@ TEST_F(RosTrainingTest, TrainsThroughTwoSimsExactlyAsInProcessAndImproves)
   ASSERT_EQ(ros_rows.size(), steps / 250);
 
   // The same run with in-process envs.
-  const std::string out = (fs::temp_directory_path() / ("snake_rl_ros_training_inproc_" + std::to_string(getpid()))).string();
+  const std::string out =
+      (fs::temp_directory_path() / ("snake_rl_ros_training_inproc_" + std::to_string(getpid()))).string();
   fs::remove_all(out);
   {
     snake_rl::train::SessionOptions o;

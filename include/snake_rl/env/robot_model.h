@@ -43,8 +43,8 @@ struct JointModel
 
 struct RobotModel
 {
-  std::string name;                // the URDF's robot name
-  std::string source;              // file path, or the context given to parseRobotModel
+  std::string name;    // the URDF's robot name
+  std::string source;  // file path, or the context given to parseRobotModel
   // The URDF's root when it is a frame-only base link (no geometry, no mass, fixed to the head at the head
   // frame's origin), as KDL wants; empty when the head is the root. Not simulated: it is the head frame.
   std::string base_link;

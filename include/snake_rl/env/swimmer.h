@@ -64,7 +64,7 @@ public:
   /// For an operator's commands (Task::setCommand).
   Task& mutableTask() { return *task_; }
 
-  int numJoints() const { return task_->numJoints(); }                          // actuated joints = nu
+  int numJoints() const { return task_->numJoints(); }                         // actuated joints = nu
   const std::vector<std::string>& jointNames() const { return joint_names_; }  // (nu) URDF order
   const Eigen::VectorXd& jointLower() const { return joint_lower_; }           // (nu) rad
   const Eigen::VectorXd& jointUpper() const { return joint_upper_; }           // (nu) rad
@@ -77,10 +77,10 @@ public:
   /// Body id of the head link (its xpos/xquat are the head frame, for odom and tf).
   int headBodyId() const { return head_body_id_; }
 
-  double simTime() const;                                         // s, mjData::time (0 at reset)
+  double simTime() const;                                          // s, mjData::time (0 at reset)
   double controlPeriod() const { return task_->controlPeriod(); }  // s, timestep * frame_skip
-  int stepCount() const { return steps_; }                        // steps in the current episode
-  int divergences() const { return divergences_; }                // episodes cut by divergence, ever
+  int stepCount() const { return steps_; }                         // steps in the current episode
+  int divergences() const { return divergences_; }                 // episodes cut by divergence, ever
 
   /// Changes the fluid at run time (MuJoCo reads opt.viscosity and opt.density every step).
   void setFluid(double viscosity, double density);

@@ -41,7 +41,7 @@ struct SwimmerParams
   double tracking_sigma_yaw_rate = 0.3;  // rad/s: wider, so the yaw swing of a fast stroke does not veto swimming
   double tracking_weight_speed = 1.0;
   double tracking_weight_yaw_rate = 0.5;
-  double tracking_settle_time = 5.0;     // s after a command change (or a reset) before the settled metrics count
+  double tracking_settle_time = 5.0;  // s after a command change (or a reset) before the settled metrics count
 
   // ---- goal task (GoalTask): targets in the world, a new one when one is reached ----
   double goal_radius = 0.5;           // m: reached when the head frame origin is this close

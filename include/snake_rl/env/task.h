@@ -28,18 +28,18 @@ namespace snake_rl::env
 /// before an evaluation; not part of the saved state.
 struct TaskMetrics
 {
-  std::string task;              // the task's name; empty for an env without a task (CartPole, Pendulum)
-  uint64_t tracking_steps = 0;   // velocity: control steps measured
-  double speed_sq_error = 0.0;   // velocity: sum of (measured speed - commanded speed)^2, (m/s)^2
-  double yaw_sq_error = 0.0;     // velocity: sum of (measured yaw rate - commanded yaw rate)^2, (rad/s)^2
-  uint64_t settled_steps = 0;          // velocity: steps at least tracking_settle_time after a command change
+  std::string task;                     // the task's name; empty for an env without a task (CartPole, Pendulum)
+  uint64_t tracking_steps = 0;          // velocity: control steps measured
+  double speed_sq_error = 0.0;          // velocity: sum of (measured speed - commanded speed)^2, (m/s)^2
+  double yaw_sq_error = 0.0;            // velocity: sum of (measured yaw rate - commanded yaw rate)^2, (rad/s)^2
+  uint64_t settled_steps = 0;           // velocity: steps at least tracking_settle_time after a command change
   double settled_speed_sq_error = 0.0;  // velocity: the squared errors of those steps
   double settled_yaw_sq_error = 0.0;
-  double speed_sum = 0.0;        // velocity: sum of the measured speeds, m/s
-  double yaw_rate_sum = 0.0;     // velocity: sum of the measured yaw rates, rad/s
-  uint64_t goals_given = 0;      // goal: targets handed out
-  uint64_t goals_reached = 0;    // goal: targets reached
-  double time_to_goal_sum = 0.0; // goal: s from a target's start to its reaching, summed over the reached ones
+  double speed_sum = 0.0;         // velocity: sum of the measured speeds, m/s
+  double yaw_rate_sum = 0.0;      // velocity: sum of the measured yaw rates, rad/s
+  uint64_t goals_given = 0;       // goal: targets handed out
+  uint64_t goals_reached = 0;     // goal: targets reached
+  double time_to_goal_sum = 0.0;  // goal: s from a target's start to its reaching, summed over the reached ones
 
   /// Adds another env's measures of the same task (the task name is taken if this one has none).
   void add(const TaskMetrics& other);

@@ -70,8 +70,8 @@ private:
   bool external_ = false;  // setCommand was called: no more draws
   Eigen::Matrix<double, kFilterSize, 1> stage1_ = Eigen::Matrix<double, kFilterSize, 1>::Zero();
   Eigen::Matrix<double, kFilterSize, 1> stage2_ = Eigen::Matrix<double, kFilterSize, 1>::Zero();
-  double speed_ = 0.0;     // from stage2_
-  double yaw_rate_ = 0.0;  // from stage2_
+  double speed_ = 0.0;           // from stage2_
+  double yaw_rate_ = 0.0;        // from stage2_
   double until_resample_ = 0.0;  // s
   double since_change_ = 0.0;    // s since the command last changed (or the episode started)
 };

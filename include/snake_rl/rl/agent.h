@@ -32,10 +32,10 @@ constexpr int kMaxParallelEnvs = 256;
 /// Agent::observeParallel. Storage is reused from step to step.
 struct ParallelStep
 {
-  Eigen::MatrixXd obs;       // (obs_dim x n) what actParallel saw
-  Eigen::MatrixXd actions;   // (act_dim x n) what it returned (discrete: 1 x n indices)
-  Eigen::VectorXd rewards;   // (n)
-  Eigen::MatrixXd next_obs;  // (obs_dim x n) the observation after the step (an ended episode's final one)
+  Eigen::MatrixXd obs;               // (obs_dim x n) what actParallel saw
+  Eigen::MatrixXd actions;           // (act_dim x n) what it returned (discrete: 1 x n indices)
+  Eigen::VectorXd rewards;           // (n)
+  Eigen::MatrixXd next_obs;          // (obs_dim x n) the observation after the step (an ended episode's final one)
   std::vector<uint8_t> terminated;   // (n) 0/1
   std::vector<uint8_t> truncated;    // (n) 0/1
   std::vector<uint8_t> interrupted;  // (n) 1: the env failed in this step (see env::StepResult::interrupted);

@@ -213,7 +213,7 @@ private:
   nn::Mlp<float> critic_;  // (obs; action at layer 1) -> Q
   nn::Mlp<float> actor_target_;
   nn::Mlp<float> critic_target_;
-  nn::Mlp<float> critic2_;          // twin_critics: the second critic (trained, never acts)
+  nn::Mlp<float> critic2_;  // twin_critics: the second critic (trained, never acts)
   nn::Mlp<float> critic2_target_;
   nn::Mlp<float> perturbed_actor_;  // parameter noise: acts while exploring
   nn::Mlp<float> adaptive_actor_;   // parameter noise: scratch copy for measuring the distance (not state)
@@ -225,8 +225,8 @@ private:
   std::unique_ptr<ActionNoise> action_noise_;  // ou / gaussian
   AdaptiveParamNoise param_noise_;             // used when noise == param
   RunningMeanStd obs_rms_;
-  Rng rng_;         // random actions of the warm-up phase
-  Rng target_rng_;  // target policy smoothing noise
+  Rng rng_;                     // random actions of the warm-up phase
+  Rng target_rng_;              // target policy smoothing noise
   WorkerPool* pool_ = nullptr;  // the trainer's, for the twin critics (not owned, not state)
 
   uint64_t steps_observed_ = 0;
@@ -243,22 +243,22 @@ private:
   Eigen::VectorXf norm_mean_;     // (obs_dim) float copy of the normalizer's mean
   Eigen::VectorXf norm_inv_std_;  // (obs_dim) 1 / sqrt(var + 1e-8)
   Batch batch_;
-  Eigen::MatrixXf obs_n_;        // (obs_dim x B)
-  Eigen::MatrixXf next_obs_n_;   // (obs_dim x B)
-  Eigen::MatrixXf targets_;      // (1 x B)
-  Eigen::MatrixXf next_actions_; // (act_dim x B) the target actions a'
-  Eigen::MatrixXf q_next_;       // (1 x B) the target critics' value of (s', a')
-  Eigen::MatrixXf q_next2_;      // (1 x B) the second target critic's, when computed on another thread
-  Eigen::MatrixXf q_grad2_;      // (1 x B) the second critic's loss gradient
-  Eigen::MatrixXf q_grad_;       // (1 x B)
-  Eigen::MatrixXf dq_da_;        // (act_dim x B)
-  Eigen::MatrixXf actions_a_;    // (act_dim x B) param-noise distance: the actor's actions
-  Eigen::MatrixXf obs1_;         // (obs_dim x 1) acting
-  Eigen::MatrixXf obs1_n_;       // (obs_dim x 1)
-  Eigen::VectorXf obs_f_;        // (obs_dim) observe(): float copies
-  Eigen::VectorXf next_obs_f_;   // (obs_dim)
-  Eigen::VectorXf action_f_;     // (act_dim) in [-1, 1]
-  Eigen::VectorXf saved_grads_;  // actorLoss(): the actor's gradients, restored afterwards
+  Eigen::MatrixXf obs_n_;         // (obs_dim x B)
+  Eigen::MatrixXf next_obs_n_;    // (obs_dim x B)
+  Eigen::MatrixXf targets_;       // (1 x B)
+  Eigen::MatrixXf next_actions_;  // (act_dim x B) the target actions a'
+  Eigen::MatrixXf q_next_;        // (1 x B) the target critics' value of (s', a')
+  Eigen::MatrixXf q_next2_;       // (1 x B) the second target critic's, when computed on another thread
+  Eigen::MatrixXf q_grad2_;       // (1 x B) the second critic's loss gradient
+  Eigen::MatrixXf q_grad_;        // (1 x B)
+  Eigen::MatrixXf dq_da_;         // (act_dim x B)
+  Eigen::MatrixXf actions_a_;     // (act_dim x B) param-noise distance: the actor's actions
+  Eigen::MatrixXf obs1_;          // (obs_dim x 1) acting
+  Eigen::MatrixXf obs1_n_;        // (obs_dim x 1)
+  Eigen::VectorXf obs_f_;         // (obs_dim) observe(): float copies
+  Eigen::VectorXf next_obs_f_;    // (obs_dim)
+  Eigen::VectorXf action_f_;      // (act_dim) in [-1, 1]
+  Eigen::VectorXf saved_grads_;   // actorLoss(): the actor's gradients, restored afterwards
 };
 
 }  // namespace rl

@@ -276,20 +276,20 @@ private:
   double ret_count_ = 1e-4;
 
   Eigen::VectorXf traj_log_std_;  // (n_envs) sampled modes: log std of each env's current trajectory
-  Eigen::VectorXd ret_;            // (n_envs) running discounted return of the reward scaler, per env
-  uint64_t buffer_seed_ = 0;       // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
+  Eigen::VectorXd ret_;           // (n_envs) running discounted return of the reward scaler, per env
+  uint64_t buffer_seed_ = 0;      // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
 
   // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
   bool pending_ = false;
-  Eigen::MatrixXd pending_obs_;      // (obs_dim x n_envs) raw
-  Eigen::MatrixXf pending_norm_;     // (obs_dim x n_envs) what the networks saw
-  Eigen::MatrixXf pending_sample_;   // (act_dim x n_envs) unclipped samples
-  Eigen::MatrixXf pending_log_std_;  // (act_dim x n_envs)
-  Eigen::VectorXf pending_value_;    // (n_envs)
-  Eigen::VectorXf pending_log_prob_; // (n_envs)
+  Eigen::MatrixXd pending_obs_;       // (obs_dim x n_envs) raw
+  Eigen::MatrixXf pending_norm_;      // (obs_dim x n_envs) what the networks saw
+  Eigen::MatrixXf pending_sample_;    // (act_dim x n_envs) unclipped samples
+  Eigen::MatrixXf pending_log_std_;   // (act_dim x n_envs)
+  Eigen::VectorXf pending_value_;     // (n_envs)
+  Eigen::VectorXf pending_log_prob_;  // (n_envs)
 
-  Eigen::MatrixXd last_next_obs_;  // (obs_dim x n_envs) raw next_obs of each env's last stored transition
-  std::vector<uint8_t> last_done_; // (n_envs) it ended an episode: no bootstrap at the update
+  Eigen::MatrixXd last_next_obs_;   // (obs_dim x n_envs) raw next_obs of each env's last stored transition
+  std::vector<uint8_t> last_done_;  // (n_envs) it ended an episode: no bootstrap at the update
 
   uint64_t steps_ = 0;
   uint64_t updates_ = 0;

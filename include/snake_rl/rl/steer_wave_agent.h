@@ -25,11 +25,11 @@ struct SteerWaveConfig
   int population = 24;           // candidates per generation, one training episode each
   int elites = 6;
   // search boxes of the five gains
-  double amplitude_low = 0.0, amplitude_high = 2.0;         // A0
+  double amplitude_low = 0.0, amplitude_high = 2.0;             // A0
   double amplitude_gain_low = 0.0, amplitude_gain_high = 10.0;  // A1, per m/s of commanded speed
-  double frequency_low = 0.05, frequency_high = 2.0;        // Hz
-  double phase_low = 0.0, phase_high = 6.283185307179586;   // rad between neighbouring joints
-  double steer_gain_low = -10.0, steer_gain_high = 10.0;    // k, per rad/s (velocity) or per rad (goal)
+  double frequency_low = 0.05, frequency_high = 2.0;            // Hz
+  double phase_low = 0.0, phase_high = 6.283185307179586;       // rad between neighbouring joints
+  double steer_gain_low = -10.0, steer_gain_high = 10.0;        // k, per rad/s (velocity) or per rad (goal)
   double min_spread = 0.02;
 
   template <class V>

@@ -41,14 +41,14 @@ struct PolicyNodeConfig
   std::string checkpoint;      // train: resume from it at autostart; deploy: the policy to run
   std::string config_text;     // ~config_overrides: YAML overrides for the autostart run
   bool autostart = false;
-  bool exit_when_done = false;     // shut the node down once the run is done (with required="true": the launch)
-  double slice = 0.05;             // s of training per timer callback: the longest a service call waits
-  double progress_every = 5.0;     // s between progress log lines while training; 0: none
-  std::string sim_ns = "swimmer";  // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
-                                   // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
+  bool exit_when_done = false;        // shut the node down once the run is done (with required="true": the launch)
+  double slice = 0.05;                // s of training per timer callback: the longest a service call waits
+  double progress_every = 5.0;        // s between progress log lines while training; 0: none
+  std::string sim_ns = "swimmer";     // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
+                                      // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
   double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
   double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost
-  double cmd_timeout = 0.5;  // deploy, velocity task: wall s after the last cmd_vel before the snake stops
+  double cmd_timeout = 0.5;           // deploy, velocity task: wall s after the last cmd_vel before the snake stops
 };
 
 class PolicyNode
@@ -140,7 +140,7 @@ private:
   bool has_command_ = false;
   std::chrono::steady_clock::time_point last_command_;
   bool warned_clamp_ = false;
-  bool stopped_ = true;  // zero effort was sent last (logged on each change)
+  bool stopped_ = true;        // zero effort was sent last (logged on each change)
   bool has_previous_ = false;  // the state before: the task's filters advance from it
   Eigen::VectorXd previous_qpos_;
   Eigen::VectorXd last_action_;

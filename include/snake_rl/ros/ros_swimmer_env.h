@@ -50,7 +50,8 @@ struct SimDescription
   std::string task;  // the sim's task (env/task.h): forward, velocity or goal
 };
 
-/// Episodes and spaces. Observation: the sim's task's (env/task.h; the forward task's 2 nu + 4), box of +-inf; action: nu normalized efforts, box
+/// Episodes and spaces. Observation: the sim's task's (env/task.h; the forward task's 2 nu + 4), box of +-inf; action:
+/// nu normalized efforts, box
 /// [-1, 1]^nu: exactly env::Swimmer's spaces, so agents and checkpoints move between the in-process env and this
 /// one. step() sends the action as it is (no clipping; the sim's motors clamp it, the reward charges it as sent,
 /// as in-process). Same seed and actions give bit-identical observations and rewards to env::Swimmer built

@@ -22,21 +22,21 @@ namespace snake_rl::train
 {
 struct TrainerConfig
 {
-  uint64_t total_steps = 1000000;   // stop after this many training env steps, summed over the envs (0: no step
-                                    // limit); with num_envs > 1 the last step may overshoot by num_envs - 1
-  uint64_t total_episodes = 0;      // stop after this many training episodes (0: no episode limit)
-  uint64_t eval_every = 50000;      // steps between deterministic evaluations (0: only at the end)
-  int eval_episodes = 10;           // episodes per periodic evaluation
+  uint64_t total_steps = 1000000;  // stop after this many training env steps, summed over the envs (0: no step
+                                   // limit); with num_envs > 1 the last step may overshoot by num_envs - 1
+  uint64_t total_episodes = 0;     // stop after this many training episodes (0: no episode limit)
+  uint64_t eval_every = 50000;     // steps between deterministic evaluations (0: only at the end)
+  int eval_episodes = 10;          // episodes per periodic evaluation
   uint64_t eval_max_episode_steps = 100000;  // an evaluation episode is cut (as truncated) after this many steps:
                                              // an env without a time limit cannot hang an evaluation
-  uint64_t checkpoint_every = 0;    // steps between checkpoints in OUT/checkpoints (0: only final)
-  int keep_checkpoints = 3;         // periodic checkpoints kept (the newest); 0: all
-  bool save_replay = true;          // off-policy checkpoints include the replay buffer (exact resume)
-  double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
-  int num_envs = 1;                 // training envs stepped together (the agent sees one column per env)
-  int threads = 0;                  // threads stepping them, the evaluation episodes and the agent's own parallel
-                                    // work (0: one per env, or as many as the agent can use if more, at most the
-                                    // hardware threads); never changes the results, only the wall time
+  uint64_t checkpoint_every = 0;             // steps between checkpoints in OUT/checkpoints (0: only final)
+  int keep_checkpoints = 3;                  // periodic checkpoints kept (the newest); 0: all
+  bool save_replay = true;                   // off-policy checkpoints include the replay buffer (exact resume)
+  double progress_interval = 0.25;           // seconds between progress-line refreshes (terminal only)
+  int num_envs = 1;                          // training envs stepped together (the agent sees one column per env)
+  int threads = 0;  // threads stepping them, the evaluation episodes and the agent's own parallel
+                    // work (0: one per env, or as many as the agent can use if more, at most the
+                    // hardware threads); never changes the results, only the wall time
 
   template <class V>
   void visit(V& v)
@@ -112,8 +112,8 @@ public:
   /// saved state). `envs` holds config.num_envs training envs with equal spaces; `eval_envs` at least one
   /// evaluation env (several run evaluation episodes at once on the threads). Episode k's result must not
   /// depend on which evaluation env runs it: reset(seed) must fix the episode (true for every core env).
-  Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_envs, rl::AgentPtr agent,
-          TrainerConfig config, uint64_t seed, uint64_t eval_seed);
+  Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_envs, rl::AgentPtr agent, TrainerConfig config,
+          uint64_t seed, uint64_t eval_seed);
   /// One training env and one evaluation env.
   Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
           uint64_t eval_seed);

@@ -21,10 +21,12 @@ TEST(WorkerPool, RunsEveryItemOnceOnItsOwnThread)
   {
     std::vector<int> hits(n, 0);
     std::vector<std::thread::id> ids(n);
-    pool.run(n, [&](size_t i) {
-      ++hits[i];
-      ids[i] = std::this_thread::get_id();
-    });
+    pool.run(n,
+             [&](size_t i)
+             {
+               ++hits[i];
+               ids[i] = std::this_thread::get_id();
+             });
     for (size_t i = 0; i < n; ++i)
     {
       EXPECT_EQ(hits[i], 1) << "item " << i << " of " << n;
@@ -43,11 +45,13 @@ TEST(WorkerPool, RethrowsTheLowestFailingItemAfterAllFinished)
   std::atomic<int> ran{0};
   try
   {
-    pool.run(6, [&](size_t i) {
-      ++ran;
-      if (i == 3 || i == 4)
-        throw snake_rl::InvalidArgument("item " + std::to_string(i));
-    });
+    pool.run(6,
+             [&](size_t i)
+             {
+               ++ran;
+               if (i == 3 || i == 4)
+                 throw snake_rl::InvalidArgument("item " + std::to_string(i));
+             });
     FAIL() << "expected a throw";
   }
   catch (const snake_rl::InvalidArgument& e)

@@ -270,7 +270,7 @@ TEST(DdpgAgent, TwinCriticsTargetTakesTheSmallerTargetValue)
 TEST(DdpgAgent, TargetSmoothingNoiseIsClippedAndTheActionStaysInTheBox)
 {
   DdpgConfig c = smoothConfig();
-  c.gamma = 1.0;  // with zero rewards, y_j = Q'(s', a'_j): the target shows the smoothed action directly
+  c.gamma = 1.0;         // with zero rewards, y_j = Q'(s', a'_j): the target shows the smoothed action directly
   c.target_noise = 1e3;  // huge noise: a draw inside +-0.3 has odds 2.4e-4 (and the seed is fixed)
   c.target_noise_clip = 0.3;
   DdpgAgent agent(c, box(3, -1, 1), box(1, -2, 2), 8);
@@ -282,7 +282,8 @@ TEST(DdpgAgent, TargetSmoothingNoiseIsClippedAndTheActionStaysInTheBox)
   nn::Mlp<float> actor_target = agent.actorTarget();
   nn::Mlp<float> critic_target = agent.criticTarget();
   const float mu = actor_target.forward(b.next_obs.col(0))(0, 0);
-  auto q_at = [&](float a) {
+  auto q_at = [&](float a)
+  {
     Eigen::MatrixXf act(1, 1);
     act(0, 0) = a;
     return critic_target.forward(b.next_obs.col(0), act)(0, 0);

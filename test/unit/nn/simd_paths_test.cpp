@@ -108,8 +108,9 @@ Buffer randomBuffer(Index rows, Index cols, Index ld, Rng& rng, float pad, doubl
   }
   if (worst <= kTolerance * scale)
     return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << what << ": max |diff| " << worst << " at (" << wi << ", " << wj << "): "
-                                       << a.at(wi, wj) << " vs generic " << ref.at(wi, wj) << ", scale " << scale;
+  return ::testing::AssertionFailure() << what << ": max |diff| " << worst << " at (" << wi << ", " << wj
+                                       << "): " << a.at(wi, wj) << " vs generic " << ref.at(wi, wj) << ", scale "
+                                       << scale;
 }
 
 ::testing::AssertionResult agree(const float* a, const float* ref, Index n, const std::string& what)
@@ -133,11 +134,11 @@ struct Shape
 // path's 64-column chunks; then random shapes.
 std::vector<Shape> kernelShapes(Rng& rng)
 {
-  std::vector<Shape> shapes = {{1, 1, 1},     {1, 200, 32},   {2, 200, 32},   {200, 202, 32}, {200, 8, 32},
-                               {200, 200, 1}, {200, 202, 33}, {7, 5, 3},      {8, 8, 8},      {9, 17, 15},
-                               {15, 16, 17},  {16, 15, 49},   {17, 33, 31},   {31, 47, 2},    {33, 65, 13},
-                               {47, 3, 100},  {48, 48, 48},   {49, 50, 65},   {100, 100, 64}, {129, 17, 7},
-                               {5, 300, 130}, {24, 23, 6},    {40, 41, 20},   {20, 4, 20},    {2, 20, 20}};
+  std::vector<Shape> shapes = {{1, 1, 1},     {1, 200, 32},   {2, 200, 32}, {200, 202, 32}, {200, 8, 32},
+                               {200, 200, 1}, {200, 202, 33}, {7, 5, 3},    {8, 8, 8},      {9, 17, 15},
+                               {15, 16, 17},  {16, 15, 49},   {17, 33, 31}, {31, 47, 2},    {33, 65, 13},
+                               {47, 3, 100},  {48, 48, 48},   {49, 50, 65}, {100, 100, 64}, {129, 17, 7},
+                               {5, 300, 130}, {24, 23, 6},    {40, 41, 20}, {20, 4, 20},    {2, 20, 20}};
   for (int i = 0; i < 25; ++i)
     shapes.push_back({1 + static_cast<Index>(uniformIndex(rng, 130)), 1 + static_cast<Index>(uniformIndex(rng, 130)),
                       1 + static_cast<Index>(uniformIndex(rng, 70))});

@@ -120,7 +120,8 @@ TEST(RobotModel, HeadRootedUrdfReadsAsTheSameChain)
 TEST(RobotModel, BaseLinkMustBeFixedAtTheHeadFrame)
 {
   const std::string offset = replaced(swimmerText(), R"(<origin xyz="0 0 0" rpy="0 0 0"/>
-  </joint>)", R"(<origin xyz="0.1 0 0" rpy="0 0 0"/>
+  </joint>)",
+                                      R"(<origin xyz="0.1 0 0" rpy="0 0 0"/>
   </joint>)");
   const std::string m1 = loadError("offset_base.urdf", offset);
   EXPECT_TRUE(contains(m1, "base_joint")) << m1;
@@ -166,7 +167,8 @@ TEST(RobotModel, CycleThroughTheRootIsRefused)
 
 TEST(RobotModel, UnconnectedLinkIsRefusedNamingIt)
 {
-  const std::string stray = R"(  <link name="stray"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
+  const std::string stray =
+      R"(  <link name="stray"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
 </robot>)";
   const std::string m = loadError("stray.urdf", replaced(swimmerText(), "</robot>", stray));
   EXPECT_TRUE(contains(m, "stray")) << m;
@@ -174,7 +176,8 @@ TEST(RobotModel, UnconnectedLinkIsRefusedNamingIt)
 
 TEST(RobotModel, DuplicateLinkNameIsRefusedNamingIt)
 {
-  const std::string twin = R"(  <link name="link_3"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
+  const std::string twin =
+      R"(  <link name="link_3"><collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision></link>
 </robot>)";
   const std::string m = loadError("twin.urdf", replaced(swimmerText(), "</robot>", twin));
   EXPECT_TRUE(contains(m, "link_3")) << m;

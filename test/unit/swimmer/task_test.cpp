@@ -84,10 +84,10 @@ TEST(Tasks, TheBodyObservationIsRotationInvariant)
   observeBody(2, s2.qpos.data(), s2.qvel.data(), b);
   for (int i = 0; i < 7; ++i)
     EXPECT_NEAR(a[i], b[i], 1e-12) << i;
-  EXPECT_DOUBLE_EQ(a[0], 0.4);  // joint 1
-  EXPECT_DOUBLE_EQ(a[2], 0.3);  // forward speed
-  EXPECT_DOUBLE_EQ(a[3], 0.1);  // lateral speed
-  EXPECT_DOUBLE_EQ(a[4], 0.2);  // yaw rate
+  EXPECT_DOUBLE_EQ(a[0], 0.4);   // joint 1
+  EXPECT_DOUBLE_EQ(a[2], 0.3);   // forward speed
+  EXPECT_DOUBLE_EQ(a[3], 0.1);   // lateral speed
+  EXPECT_DOUBLE_EQ(a[4], 0.2);   // yaw rate
   EXPECT_DOUBLE_EQ(a[6], -1.0);  // joint 2 rate
 }
 

@@ -98,7 +98,8 @@ TEST(CliFlags, BadArgumentsNameTheFlag)
   EXPECT_EQ(errorOf(flags, {"--bogus"}), "unknown argument '--bogus'");
   EXPECT_EQ(errorOf(flags, {"--out"}), "--out needs a value");
   EXPECT_EQ(errorOf(flags, {"--steps", "-3"}), "--steps expects a non-negative integer, got '-3'");
-  EXPECT_EQ(errorOf(flags, {"--steps", "99999999999999999999999"}), "--steps: '99999999999999999999999' is out of range");
+  EXPECT_EQ(errorOf(flags, {"--steps", "99999999999999999999999"}),
+            "--steps: '99999999999999999999999' is out of range");
   EXPECT_EQ(errorOf(flags, {"--force=1"}), "unknown argument '--force=1'");
   EXPECT_EQ(errorOf(flags, {"--steps", "12", "--out", "x"}), "<no error>");
   EXPECT_EQ(n, 12u);

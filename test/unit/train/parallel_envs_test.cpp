@@ -46,9 +46,14 @@ SessionOptions ppoPendulum(const std::string& out, int num_envs, int threads)
   o.total_steps = 6000;
   o.seed = 5;
   o.out = out;
-  o.overrides = {"agent.actor_hidden_sizes=[16, 16]", "agent.critic_hidden_sizes=[16, 16]", "agent.n_steps=512",
-                 "agent.n_epochs=2", "trainer.eval_every=2000", "trainer.eval_episodes=4",
-                 "trainer.num_envs=" + std::to_string(num_envs), "trainer.threads=" + std::to_string(threads)};
+  o.overrides = {"agent.actor_hidden_sizes=[16, 16]",
+                 "agent.critic_hidden_sizes=[16, 16]",
+                 "agent.n_steps=512",
+                 "agent.n_epochs=2",
+                 "trainer.eval_every=2000",
+                 "trainer.eval_episodes=4",
+                 "trainer.num_envs=" + std::to_string(num_envs),
+                 "trainer.threads=" + std::to_string(threads)};
   return o;
 }
 

@@ -146,8 +146,8 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"ddpg",
              "pendulum",
              {"agent.actor_hidden=[32, 32]", "agent.critic_hidden=[32, 32]", "agent.learning_starts=300",
-              "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=gaussian",
-              "agent.twin_critics=true", "agent.policy_delay=2", "agent.target_noise=0.2"}},
+              "agent.random_steps=300", "agent.buffer_size=10000", "agent.noise=gaussian", "agent.twin_critics=true",
+              "agent.policy_delay=2", "agent.target_noise=0.2"}},
         Case{"wave", "swimmer", {"agent.population=3", "agent.elites=1", "env_options.max_episode_steps=250"}}),
     [](const ::testing::TestParamInfo<Case>& info)
     { return info.param.algorithm + "_" + info.param.env + "_" + std::to_string(info.index); });
@@ -162,8 +162,8 @@ TEST(Checkpoints, OnlyTheNewestPeriodicCheckpointsAreKept)
   o.checkpoint_every = 200;
   o.seed = 2;
   o.out = out;
-  o.overrides = {"agent.n_steps=100", "agent.minibatch_size=50", "trainer.keep_checkpoints=2",
-                 "trainer.eval_every=0", "trainer.eval_episodes=1"};
+  o.overrides = {"agent.n_steps=100", "agent.minibatch_size=50", "trainer.keep_checkpoints=2", "trainer.eval_every=0",
+                 "trainer.eval_episodes=1"};
   {
     Session s(o);
     s.saveCheckpoint("best");  // a named one: never pruned

@@ -34,8 +34,8 @@ TEST(SteerWaveAgent, GaitScalesWithTheCommandedSpeedAndSteersWithTheYawRateOrBea
   rl::SteerWaveAgent::Params p;
   p << 0.2, 2.0, 0.5, 1.0, 3.0;  // A0, A1, f, phi, k
   Eigen::VectorXd obs = Eigen::VectorXd::Zero(11);
-  obs[7] = 0.1;   // commanded speed
-  obs[8] = -0.1;  // commanded yaw rate
+  obs[7] = 0.1;                                      // commanded speed
+  obs[8] = -0.1;                                     // commanded yaw rate
   const Eigen::VectorXd a = agent.gait(p, obs, 10);  // t = 0.4 s
   const double amplitude = 0.2 + 2.0 * 0.1;
   EXPECT_DOUBLE_EQ(a[0], -0.3 + amplitude * std::sin(2 * M_PI * 0.5 * 0.4));
@@ -74,8 +74,8 @@ TEST(SteerWaveAgent, SearchLearnsToFollowTheCommandedSpeed)
   // open-loop wave tracks poorly at best: measured 0.140 -> 0.124 m/s here, see docs/RESULTS.md).
   EXPECT_LT(after.trackingRmseSpeed(), before.trackingRmseSpeed())
       << "best " << dynamic_cast<rl::SteerWaveAgent&>(t.agent()).best().transpose();
-  std::printf("steer_wave speed-only search: return %.1f -> %.1f, tracking RMSE %.4f -> %.4f m/s\n",
-              start.mean_return, end.mean_return, before.trackingRmseSpeed(), after.trackingRmseSpeed());
+  std::printf("steer_wave speed-only search: return %.1f -> %.1f, tracking RMSE %.4f -> %.4f m/s\n", start.mean_return,
+              end.mean_return, before.trackingRmseSpeed(), after.trackingRmseSpeed());
 }
 
 TEST(SteerWaveAgent, SaveLoadContinuesTheSearchExactly)
@@ -119,10 +119,12 @@ TEST(SteerWaveAgent, SaveLoadContinuesTheSearchExactly)
 TEST(SteerWaveAgent, RefusesTheForwardTaskOtherObservationsAndBadConfigs)
 {
   env::Swimmer forward(swimmerUrdf());
-  EXPECT_THROW(rl::SteerWaveAgent(rl::SteerWaveConfig{}, "forward", forward.observationSpace(), forward.actionSpace(), 1),
-               InvalidArgument);
-  EXPECT_THROW(rl::SteerWaveAgent(rl::SteerWaveConfig{}, "velocity", forward.observationSpace(), forward.actionSpace(), 1),
-               InvalidArgument);
+  EXPECT_THROW(
+      rl::SteerWaveAgent(rl::SteerWaveConfig{}, "forward", forward.observationSpace(), forward.actionSpace(), 1),
+      InvalidArgument);
+  EXPECT_THROW(
+      rl::SteerWaveAgent(rl::SteerWaveConfig{}, "velocity", forward.observationSpace(), forward.actionSpace(), 1),
+      InvalidArgument);
   rl::SteerWaveConfig cfg;
   cfg.steer_gain_low = 1;
   cfg.steer_gain_high = -1;

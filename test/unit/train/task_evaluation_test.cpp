@@ -34,10 +34,17 @@ std::string trainShort(const std::string& out, const std::string& task, EvalResu
   o.total_steps = 1000;
   o.seed = 3;
   o.out = out;
-  o.overrides = {"env_options.task=" + task, "env_options.max_episode_steps=100", "agent.n_steps=500",
-                 "agent.minibatch_size=100", "trainer.eval_every=0", "trainer.eval_episodes=3",
-                 "env_options.goal_distance_min=0.2", "env_options.goal_distance_max=0.6",
-                 "env_options.goal_radius=0.5", "env_options.cmd_resample_min=1", "env_options.cmd_resample_max=2"};
+  o.overrides = {"env_options.task=" + task,
+                 "env_options.max_episode_steps=100",
+                 "agent.n_steps=500",
+                 "agent.minibatch_size=100",
+                 "trainer.eval_every=0",
+                 "trainer.eval_episodes=3",
+                 "env_options.goal_distance_min=0.2",
+                 "env_options.goal_distance_max=0.6",
+                 "env_options.goal_radius=0.5",
+                 "env_options.cmd_resample_min=1",
+                 "env_options.cmd_resample_max=2"};
   Session s(o);
   s.trainer().run();
   *final_eval = s.finish();
@@ -67,8 +74,9 @@ TEST(TaskEvaluation, VelocityRunsReportTrackingErrorsInTheResultAndTheCsv)
   EXPECT_TRUE(std::isnan(r.task.successRate()));
   const std::vector<std::string> csv = lines(out + "/evaluations.csv");
   ASSERT_GE(csv.size(), 2u);
-  EXPECT_EQ(csv[0], "step,mean_return,std_return,episodes,tracking_rmse_speed,tracking_rmse_yaw_rate,success_rate,"
-                    "mean_time_to_goal,wall_s");
+  EXPECT_EQ(csv[0],
+            "step,mean_return,std_return,episodes,tracking_rmse_speed,tracking_rmse_yaw_rate,success_rate,"
+            "mean_time_to_goal,wall_s");
   // step, mean, std, episodes, two RMSEs, two empty goal columns, wall.
   const std::string& last = csv.back();
   EXPECT_NE(last.find(",,"), std::string::npos) << last;
@@ -89,9 +97,9 @@ TEST(TaskEvaluation, GoalRunsReportSuccessAndTimeToGoal)
   EXPECT_TRUE(std::isnan(r.task.trackingRmseSpeed()));
 
   // One target per episode (goal_count 1): every episode's target is counted, the first one included.
-  const auto one = loadTrainerForEvaluation(out + "/checkpoints/final.ckpt", "", 0, nullptr, 0,
-                                            {"env_options.goal_count=1", "env_options.goal_distance_min=3",
-                                             "env_options.goal_distance_max=4"});
+  const auto one = loadTrainerForEvaluation(
+      out + "/checkpoints/final.ckpt", "", 0, nullptr, 0,
+      {"env_options.goal_count=1", "env_options.goal_distance_min=3", "env_options.goal_distance_max=4"});
   const EvalResult e = one->evaluate(4);
   EXPECT_EQ(e.task.goals_given, 4u);
   fs::remove_all(out);
@@ -111,8 +119,8 @@ TEST(TaskEvaluation, ACheckpointCarriesItsTaskAndEvaluatesUnderChangedEnvOptions
   EXPECT_EQ(again->evaluate(2).returns, a.returns);
 
   // Another command range and fluid: other numbers, no retraining.
-  const auto changed =
-      loadTrainerForEvaluation(ckpt, "", 0, nullptr, 0, {"env_options.cmd_speed_min=0.15", "env_options.viscosity=0.2"});
+  const auto changed = loadTrainerForEvaluation(ckpt, "", 0, nullptr, 0,
+                                                {"env_options.cmd_speed_min=0.15", "env_options.viscosity=0.2"});
   const EvalResult b = changed->evaluate(2);
   EXPECT_EQ(b.task.task, "velocity");
   EXPECT_NE(b.returns, a.returns);
