@@ -96,12 +96,13 @@ snake_rl_layer(env PUBLIC_DEPS snake_rl_common PRIVATE_DEPS ${urdfdom_LIBRARIES}
 target_include_directories(snake_rl_env PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_link_libraries(snake_rl_env PUBLIC snake_rl_mujoco)
 
+snake_rl_layer(sim PUBLIC_DEPS snake_rl_env)  # what the sim node does on top of the env, without ROS
 snake_rl_layer(rl PUBLIC_DEPS snake_rl_nn snake_rl_env)
-snake_rl_layer(train PUBLIC_DEPS snake_rl_rl yaml-cpp)
+snake_rl_layer(train PUBLIC_DEPS snake_rl_rl yaml-cpp)  # also the learner node's ROS-free PolicyController
 # Where config/ and urdf/ are found at run time (overridable by $SNAKE_RL_DIR).
 target_compile_definitions(snake_rl_train PRIVATE SNAKE_RL_SHARE_DIR="${PROJECT_SOURCE_DIR}")
 
-set(SNAKE_RL_CORE_LIBS snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl snake_rl_train)
+set(SNAKE_RL_CORE_LIBS snake_rl_common snake_rl_nn snake_rl_env snake_rl_sim snake_rl_rl snake_rl_train)
 
 # ---- executables (tools) ----
 function(snake_rl_tool name source)
@@ -163,12 +164,14 @@ if(CATKIN_ENABLE_TESTING)
   set(test_lib_nn snake_rl_nn)
   set(test_lib_env snake_rl_env)
   set(test_lib_swimmer snake_rl_env)
+  set(test_lib_sim snake_rl_sim)
   set(test_lib_rl snake_rl_rl)
   set(test_lib_train snake_rl_train)
   set(test_lib_dqn snake_rl_train)
   set(test_lib_ddpg snake_rl_train)
   set(test_lib_ppo snake_rl_train)
-  foreach(layer common nn env swimmer rl train dqn ddpg ppo)
+  set(test_lib_controller snake_rl_train)
+  foreach(layer common nn env swimmer sim rl train dqn ddpg ppo controller)
     file(GLOB test_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/${layer}/*.cpp)
     if(test_sources)
       snake_rl_add_gtest(snake_rl_test_${layer} ${test_sources} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

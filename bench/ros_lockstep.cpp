@@ -32,7 +32,7 @@
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
 
-#include "snake_rl/ros/swimmer_sim.h"  // brings the generated headers first, as snake_rl::ros headers need
+#include "snake_rl/ros/swimmer_sim.h"
 
 #include "snake_rl/ros/ros_swimmer_env.h"
 
@@ -72,8 +72,8 @@
 
 namespace fs = std::filesystem;
 namespace train = snake_rl::train;
-using snake_rl::ros::RosSwimmerEnv;
-using snake_rl::ros::RosSwimmerEnvOptions;
+using snake_rl::bridge::RosSwimmerEnv;
+using snake_rl::bridge::RosSwimmerEnvOptions;
 using Array = std_msgs::Float64MultiArray;
 using Clock = std::chrono::steady_clock;
 
@@ -901,7 +901,7 @@ int run(const Options& opt, const fs::path& tmp)
     sim_nh.setCallbackQueue(&sim_queue);
     ros::NodeHandle sim_pnh(ip_ns + "/swimmer_sim");
     sim_pnh.setCallbackQueue(&sim_queue);
-    snake_rl::ros::SwimmerSim ip_sim(sim_nh, sim_pnh);
+    snake_rl::bridge::SwimmerSim ip_sim(sim_nh, sim_pnh);
     ros::AsyncSpinner ip_spinner(1, &sim_queue);
     ip_spinner.start();
     RosSwimmerEnv ip_env(ip_ns, envOptions(nullptr));

@@ -2,7 +2,7 @@
 find_package(roslib REQUIRED)  # ros::package::getPath, for the default ~model
 find_package(rosgraph_msgs REQUIRED)  # /clock
 
-# ---- snake_rl_ros: conversions, SwimmerSimCore (ROS-free) and SwimmerSim ----
+# ---- snake_rl_ros: conversions, SwimmerSim (over sim::SwimmerSimCore) and RosSwimmerEnv ----
 file(GLOB snake_rl_ros_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/ros/*.cpp)
 # The policy node's sources need the trainer; they form snake_rl_policy (below) so the sim stays light.
 list(FILTER snake_rl_ros_sources EXCLUDE REGEX "/policy_[a-z_]*\\.cpp$")
@@ -12,7 +12,7 @@ target_include_directories(snake_rl_ros PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURC
 target_include_directories(snake_rl_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${roslib_INCLUDE_DIRS}
   ${rosgraph_msgs_INCLUDE_DIRS})
 target_compile_options(snake_rl_ros PRIVATE ${SNAKE_RL_WARNINGS})
-target_link_libraries(snake_rl_ros PUBLIC snake_rl_env ${catkin_LIBRARIES} ${roslib_LIBRARIES})
+target_link_libraries(snake_rl_ros PUBLIC snake_rl_sim ${catkin_LIBRARIES} ${roslib_LIBRARIES})
 add_dependencies(snake_rl_ros ${PROJECT_NAME}_generate_messages_cpp)
 set_target_properties(snake_rl_ros PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -31,8 +31,8 @@ install(DIRECTORY msg srv DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # ---- tests ----
 if(CATKIN_ENABLE_TESTING)
-  # No master: the ROS-free core of the sim node and the message conversions.
-  snake_rl_add_gtest(snake_rl_test_ros_core test/ros/swimmer_sim_core_test.cpp test/ros/conversions_test.cpp
+  # No master: the message conversions.
+  snake_rl_add_gtest(snake_rl_test_ros_core test/ros/conversions_test.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   if(TARGET snake_rl_test_ros_core)
     target_compile_options(snake_rl_test_ros_core PRIVATE ${SNAKE_RL_WARNINGS})
@@ -53,8 +53,8 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
 endif()
 
-# ---- snake_rl_policy: PolicyController (ROS-free) and PolicyNode, the node snake_policy ----
-add_library(snake_rl_policy ${PROJECT_SOURCE_DIR}/src/ros/policy_controller.cpp ${PROJECT_SOURCE_DIR}/src/ros/policy_node.cpp)
+# ---- snake_rl_policy: PolicyNode (over train::PolicyController), the node snake_policy ----
+add_library(snake_rl_policy ${PROJECT_SOURCE_DIR}/src/ros/policy_node.cpp)
 target_compile_options(snake_rl_policy PRIVATE ${SNAKE_RL_WARNINGS})
 target_link_libraries(snake_rl_policy PUBLIC snake_rl_ros snake_rl_train)
 set_target_properties(snake_rl_policy PROPERTIES
@@ -71,14 +71,6 @@ set_target_properties(snake_policy PROPERTIES
 install(TARGETS snake_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  # No master: the policy node's state machine with short in-process runs.
-  snake_rl_add_gtest(snake_rl_test_policy_controller test/ros/policy_controller_test.cpp
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  if(TARGET snake_rl_test_policy_controller)
-    target_compile_options(snake_rl_test_policy_controller PRIVATE ${SNAKE_RL_WARNINGS})
-    target_link_libraries(snake_rl_test_policy_controller snake_rl_policy gtest_main)
-  endif()
-
   # With a master: snake_policy's services through ROS.
   add_rostest_gtest(snake_rl_test_policy_services test/ros/policy_services.test test/ros/policy_services_test.cpp)
   target_compile_options(snake_rl_test_policy_services PRIVATE ${SNAKE_RL_WARNINGS})

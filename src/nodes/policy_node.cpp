@@ -27,7 +27,7 @@ int main(int argc, char** argv)
   ros::NodeHandle pnh("~");
   try
   {
-    snake_rl::ros::PolicyNode node(pnh);
+    snake_rl::bridge::PolicyNode node(pnh);
     ros::CallbackQueue* queue = ros::getGlobalCallbackQueue();
     while (ros::ok() && g_signal == 0)
       queue->callAvailable(ros::WallDuration(0.05));

@@ -12,7 +12,7 @@ int main(int argc, char** argv)
   ros::NodeHandle pnh("~");
   try
   {
-    snake_rl::ros::SwimmerSim sim(nh, pnh);
+    snake_rl::bridge::SwimmerSim sim(nh, pnh);
     ros::spin();
   }
   catch (const std::exception& e)

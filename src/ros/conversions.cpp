@@ -5,7 +5,7 @@
 
 #include "snake_rl/common/error.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 geometry_msgs::Quaternion yawToQuaternion(double yaw)
 {
@@ -24,7 +24,7 @@ double yawFromQuaternion(const geometry_msgs::Quaternion& q, double hint)
   return yaw + 2.0 * M_PI * std::round((hint - yaw) / (2.0 * M_PI));
 }
 
-sensor_msgs::JointState toJointState(const SimState& state, const std::vector<std::string>& joint_names)
+sensor_msgs::JointState toJointState(const sim::SimState& state, const std::vector<std::string>& joint_names)
 {
   sensor_msgs::JointState msg;
   msg.header.stamp = toRosTime(state.stamp_ns);
@@ -35,7 +35,7 @@ sensor_msgs::JointState toJointState(const SimState& state, const std::vector<st
   return msg;
 }
 
-nav_msgs::Odometry toOdometry(const SimState& state, const std::string& world_frame, const std::string& head_frame)
+nav_msgs::Odometry toOdometry(const sim::SimState& state, const std::string& world_frame, const std::string& head_frame)
 {
   nav_msgs::Odometry msg;
   msg.header.stamp = toRosTime(state.stamp_ns);
@@ -52,7 +52,7 @@ nav_msgs::Odometry toOdometry(const SimState& state, const std::string& world_fr
   return msg;
 }
 
-geometry_msgs::TransformStamped toTransform(const SimState& state, const std::string& world_frame,
+geometry_msgs::TransformStamped toTransform(const sim::SimState& state, const std::string& world_frame,
                                             const std::string& head_frame)
 {
   geometry_msgs::TransformStamped msg;
@@ -109,4 +109,4 @@ GeneralizedCoordinates fromMessages(const sensor_msgs::JointState& joint_state, 
   return q;
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

@@ -1,4 +1,4 @@
-// PolicyNode: params, services, ~status / ~episode and the training timer around PolicyController.
+// PolicyNode: params, services, ~status / ~episode and the training timer around train::PolicyController.
 #include "snake_rl/ros/policy_node.h"
 
 #include <std_msgs/Float64MultiArray.h>
@@ -20,14 +20,14 @@
 #include "snake_rl/ros/ros_swimmer_env.h"
 #include "snake_rl/train/config.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 namespace
 {
 /// Keeps `value` (the default) when the param is unset; a param of the wrong type is an error, not a silent
 /// fallback to the default.
 template <typename T>
-void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value, const char* type_name)
+void readParam(const ros::NodeHandle& pnh, const std::string& name, T& value, const char* type_name)
 {
   if (!pnh.hasParam(name))
     return;
@@ -36,7 +36,7 @@ void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value, 
 }
 
 /// A count that may exceed XmlRpc's 32-bit int: an integer, or a whole number written as a double (1e7).
-void readCount(const ::ros::NodeHandle& pnh, const std::string& name, uint64_t& value)
+void readCount(const ros::NodeHandle& pnh, const std::string& name, uint64_t& value)
 {
   if (!pnh.hasParam(name))
     return;
@@ -73,7 +73,7 @@ std::string taskMeasures(const env::TaskMetrics& t)
 /// Reads the task fields a sim node has as private params (the others keep their defaults, as in the sim).
 struct SimParamReader
 {
-  ::ros::NodeHandle pnh;
+  ros::NodeHandle pnh;
   std::string error;
   template <typename T>
   void operator()(const char* key, T& field, const char* /*doc*/)
@@ -97,10 +97,10 @@ struct FieldText
 };
 }  // namespace
 
-PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
+PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
 {
   PolicyNodeConfig c;
-  ControllerOptions& o = c.controller;
+  train::ControllerOptions& o = c.controller;
   readParam(pnh, "algorithm", o.algorithm, "a string");
   readParam(pnh, "config", o.config_path, "a string (a YAML file path)");
   readParam(pnh, "env", o.env, "a string");
@@ -152,7 +152,7 @@ PolicyNodeConfig PolicyNode::readConfig(const ::ros::NodeHandle& pnh)
   return c;
 }
 
-TrainingStatus PolicyNode::toMessage(const PolicyStatus& s)
+TrainingStatus PolicyNode::toMessage(const train::PolicyStatus& s)
 {
   TrainingStatus m;
   m.run_id = s.run_id;
@@ -170,7 +170,7 @@ TrainingStatus PolicyNode::toMessage(const PolicyStatus& s)
   return m;
 }
 
-PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
+PolicyNode::PolicyNode(ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
 {
   status_pub_ = pnh_.advertise<TrainingStatus>("status", 1, true);
   episode_pub_ = pnh_.advertise<EpisodeStats>("episode", 100);
@@ -183,7 +183,7 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
     m.length = static_cast<uint32_t>(rec.length);
     episode_pub_.publish(m);
   };
-  controller_.on_done = [this](const RunSummary& s) { onDone(s); };
+  controller_.on_done = [this](const train::RunSummary& s) { onDone(s); };
   if (config_.controller.env == "ros")
     controller_.setEnvFactory([this](const train::RunConfig& c, int i) { return makeRosEnv(c, i); });
 
@@ -197,11 +197,11 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
   services_.push_back(pnh_.advertiseService("get_status", &PolicyNode::getStatusService, this));
 
   // Back-to-back slices: each callback trains for at most `slice` seconds, then the spinner serves what queued.
-  train_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
-  status_timer_ = pnh_.createSteadyTimer(::ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
+  train_timer_ = pnh_.createSteadyTimer(ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
+  status_timer_ = pnh_.createSteadyTimer(ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
   if (config_.progress_every > 0.0 && config_.mode == "train")
     progress_timer_ =
-        pnh_.createSteadyTimer(::ros::WallDuration(config_.progress_every), &PolicyNode::progressTimerCallback, this);
+        pnh_.createSteadyTimer(ros::WallDuration(config_.progress_every), &PolicyNode::progressTimerCallback, this);
 
   if (config_.mode == "deploy")
   {
@@ -212,12 +212,12 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
                                              << ", runs in " << config_.controller.run_dir_root);
   if (config_.autostart)
   {
-    StartRequest r;
+    train::StartRequest r;
     r.algorithm = config_.checkpoint.empty() ? config_.controller.algorithm : "";
     r.config_text = config_.config_text;
     r.resume_checkpoint = config_.checkpoint;
     allowSimWait(config_.sim_connect_timeout + 1.0);
-    const ControlResult result = controller_.start(r);
+    const train::ControlResult result = controller_.start(r);
     logResult("autostart", result);
     if (!result.success)
       throw ConfigError("autostart failed: " + result.message);
@@ -225,7 +225,7 @@ PolicyNode::PolicyNode(::ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pn
   status_pub_.publish(toMessage(controller_.status()));
 }
 
-void PolicyNode::logResult(const std::string& what, const ControlResult& result) const
+void PolicyNode::logResult(const std::string& what, const train::ControlResult& result) const
 {
   if (result.success)
     ROS_INFO_STREAM("snake_policy: " << what << ": " << result.message);
@@ -241,14 +241,14 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
     res.message = "cannot start while deploying (~mode deploy)";
     return true;
   }
-  StartRequest r;
+  train::StartRequest r;
   r.algorithm = req.algorithm;
   r.config_text = req.config;
   r.total_steps = req.total_steps;
   r.seed = req.seed;
   r.resume_checkpoint = req.resume_checkpoint;
   allowSimWait(config_.sim_connect_timeout + 1.0);
-  const ControlResult result = controller_.start(r);
+  const train::ControlResult result = controller_.start(r);
   logResult("start", result);
   res.success = result.success;
   res.message = result.message;
@@ -262,7 +262,7 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
 
 bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
-  const ControlResult result = controller_.pause();
+  const train::ControlResult result = controller_.pause();
   logResult("pause", result);
   res.success = result.success;
   res.message = result.message;
@@ -271,7 +271,7 @@ bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Re
 
 bool PolicyNode::resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
-  const ControlResult result = controller_.resume();
+  const train::ControlResult result = controller_.resume();
   logResult("resume", result);
   res.success = result.success;
   res.message = result.message;
@@ -283,7 +283,7 @@ bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
   // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
   // wait for a sim as long as a step may.
   allowSimWait(config_.sim_step_timeout);
-  const ControlResult result = controller_.stop();
+  const train::ControlResult result = controller_.stop();
   logResult("stop", result);
   res.success = result.success;
   res.message = result.message;
@@ -296,7 +296,7 @@ bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, s
   // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
   // wait for a sim as long as a step may.
   allowSimWait(config_.sim_step_timeout);
-  const ControlResult result = controller_.saveCheckpoint(req.name, &path);
+  const train::ControlResult result = controller_.saveCheckpoint(req.name, &path);
   logResult("save_checkpoint", result);
   res.success = result.success;
   res.message = result.message;
@@ -309,7 +309,7 @@ bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, s
   // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
   // wait for a sim as long as a step may.
   allowSimWait(config_.sim_step_timeout);
-  const ControlResult result = controller_.loadCheckpoint(req.path);
+  const train::ControlResult result = controller_.loadCheckpoint(req.path);
   logResult("load_checkpoint", result);
   res.success = result.success;
   res.message = result.message;
@@ -319,7 +319,7 @@ bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, s
 bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Evaluate::Response& res)
 {
   train::EvalResult r;
-  const ControlResult result =
+  const train::ControlResult result =
       controller_.evaluate(req.episodes > 10000 ? -1 : static_cast<int>(req.episodes), req.deterministic, &r);
   logResult("evaluate", result);
   res.success = result.success;
@@ -345,20 +345,20 @@ bool PolicyNode::getStatusService(snake_rl::GetStatus::Request&, snake_rl::GetSt
   return true;
 }
 
-void PolicyNode::trainTimerCallback(const ::ros::SteadyTimerEvent&)
+void PolicyNode::trainTimerCallback(const ros::SteadyTimerEvent&)
 {
-  const PolicyState before = controller_.state();
-  if (before != PolicyState::Training && before != PolicyState::WaitingForSim)
+  const train::PolicyState before = controller_.state();
+  if (before != train::PolicyState::Training && before != train::PolicyState::WaitingForSim)
     return;
   // A lost sim may hold a step or reset about this long before the env gives up and the spinner runs again.
   allowSimWait(std::max(config_.slice, 0.25));
-  const ControlResult result = controller_.stepFor(1000000, config_.slice);
+  const train::ControlResult result = controller_.stepFor(1000000, config_.slice);
   if (!result.success)
     ROS_ERROR_STREAM("snake_policy: " << result.message);
-  const PolicyState after = controller_.state();
-  if (after == PolicyState::WaitingForSim && before != PolicyState::WaitingForSim)
+  const train::PolicyState after = controller_.state();
+  if (after == train::PolicyState::WaitingForSim && before != train::PolicyState::WaitingForSim)
     ROS_WARN_STREAM("snake_policy: " << result.message << "; the episode in flight is dropped, retrying");
-  else if (before == PolicyState::WaitingForSim && after == PolicyState::Training)
+  else if (before == train::PolicyState::WaitingForSim && after == train::PolicyState::Training)
     ROS_INFO_STREAM("snake_policy: the simulator is back, training resumes at step " << controller_.status().step);
 }
 
@@ -379,7 +379,7 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   o.should_abort = [this]
   {
     const auto now = std::chrono::steady_clock::now().time_since_epoch();
-    return ::ros::isShuttingDown() ||
+    return ros::isShuttingDown() ||
            std::chrono::duration_cast<std::chrono::nanoseconds>(now).count() > sim_wait_deadline_ns_.load();
   };
   o.on_wait_for_sim = [ns](bool waiting)
@@ -408,7 +408,7 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
     throw ConfigError("the sim " + ns + " runs the " + d.task + " task; the run's config says " + p.task +
                       " (env_options.task): launch the sim with the run's task");
   env::SwimmerParams sim_params;
-  SimParamReader reader{::ros::NodeHandle(ns + "/" + o.sim_node), {}};
+  SimParamReader reader{ros::NodeHandle(ns + "/" + o.sim_node), {}};
   env::visitTaskFields(sim_params, reader);
   FieldText sim_text, run_text;
   env::SwimmerParams run_params = p;
@@ -424,24 +424,24 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   return env;
 }
 
-void PolicyNode::statusTimerCallback(const ::ros::SteadyTimerEvent&)
+void PolicyNode::statusTimerCallback(const ros::SteadyTimerEvent&)
 {
   status_pub_.publish(toMessage(currentStatus()));
 }
 
-void PolicyNode::progressTimerCallback(const ::ros::SteadyTimerEvent&)
+void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
 {
   // The CLI's progress line, through rosconsole so roslaunch's screen output shows it.
-  if (controller_.state() == PolicyState::Training)
+  if (controller_.state() == train::PolicyState::Training)
     ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());
 }
 
-PolicyStatus PolicyNode::currentStatus() const
+train::PolicyStatus PolicyNode::currentStatus() const
 {
   if (!deploy_trainer_)
     return controller_.status();
-  PolicyStatus s;
-  s.state = toString(PolicyState::Deploying);
+  train::PolicyStatus s;
+  s.state = toString(train::PolicyState::Deploying);
   s.run_id = config_.checkpoint;
   s.algorithm = deploy_spec_.algorithm;
   s.step = commands_sent_;
@@ -458,10 +458,10 @@ void PolicyNode::setupDeploy()
 
   // The joints in command order come from the sim itself, so any URDF it was given works.
   const std::string get_info = "/" + config_.sim_ns + "/swimmer_sim/get_info";
-  if (!::ros::service::waitForService(get_info, ::ros::Duration(30.0)))
+  if (!ros::service::waitForService(get_info, ros::Duration(30.0)))
     throw ConfigError("~mode deploy: " + get_info + " did not come up within 30 s");
   snake_rl::GetInfo info;
-  if (!::ros::service::call(get_info, info))
+  if (!ros::service::call(get_info, info))
     throw ConfigError("~mode deploy: " + get_info + " failed");
   joint_names_ = info.response.joint_names;
   if (static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
@@ -481,7 +481,7 @@ void PolicyNode::setupDeploy()
   last_action_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_names_.size()));
   // The operator's commands, in the node's namespace (remappable): cmd_vel for a velocity policy, goal and
   // RViz's 2D Nav Goal for a goal policy. A policy of the forward task needs none and swims at once.
-  ::ros::NodeHandle nh;
+  ros::NodeHandle nh;
   if (task_->name() == "velocity")
   {
     cmd_vel_sub_ = nh.subscribe("cmd_vel", 10, &PolicyNode::cmdVelCallback, this);
@@ -502,14 +502,14 @@ void PolicyNode::setupDeploy()
   }
   stopped_ = task_->commandSize() > 0;
 
-  ::ros::NodeHandle robot(config_.sim_ns);
+  ros::NodeHandle robot(config_.sim_ns);
   command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
   joint_state_sub_ =
-      robot.subscribe("joint_states", 10, &PolicyNode::jointStateCallback, this, ::ros::TransportHints().tcpNoDelay());
-  odom_sub_ = robot.subscribe("odom", 10, &PolicyNode::odomCallback, this, ::ros::TransportHints().tcpNoDelay());
+      robot.subscribe("joint_states", 10, &PolicyNode::jointStateCallback, this, ros::TransportHints().tcpNoDelay());
+  odom_sub_ = robot.subscribe("odom", 10, &PolicyNode::odomCallback, this, ros::TransportHints().tcpNoDelay());
   // Optional: our sim's step_info says which state starts an episode (a real robot need not publish it).
   step_info_sub_ =
-      robot.subscribe("step_info", 10, &PolicyNode::stepInfoCallback, this, ::ros::TransportHints().tcpNoDelay());
+      robot.subscribe("step_info", 10, &PolicyNode::stepInfoCallback, this, ros::TransportHints().tcpNoDelay());
   deploy_start_ = std::chrono::steady_clock::now();
   ROS_INFO_STREAM("snake_policy: deploying " << deploy_spec_.algorithm << " from " << config_.checkpoint << " on /"
                                              << config_.sim_ns);
@@ -590,7 +590,7 @@ void PolicyNode::onExit(const std::string& why)
   // env ros: the sims may be going too; a sim that no longer answers is saved as lost (its episode restarts).
   allowSimWait(2.0);
   std::string path;
-  const ControlResult r = controller_.interrupt(why, &path);
+  const train::ControlResult r = controller_.interrupt(why, &path);
   if (!path.empty())
     ROS_WARN_STREAM("snake_policy: " << why << ": run saved as " << path
                                      << "; continue it with ~start resume_checkpoint:=" << path);
@@ -643,7 +643,7 @@ void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
     {
       // The latest transform: a clicked goal is a place, not a moment.
       const geometry_msgs::TransformStamped t =
-          tf_buffer_->lookupTransform(world_frame_, frame, ::ros::Time(0), ::ros::Duration(0.2));
+          tf_buffer_->lookupTransform(world_frame_, frame, ros::Time(0), ros::Duration(0.2));
       const auto& r = t.transform.rotation;
       const Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
       const Eigen::Vector3d p =
@@ -675,12 +675,12 @@ void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
   task_->setCommand(target);
   has_command_ = true;
   goal.header.frame_id = world_frame_;
-  goal.header.stamp = ::ros::Time::now();
+  goal.header.stamp = ros::Time::now();
   active_goal_pub_.publish(goal);
   ROS_INFO_STREAM("snake_policy: new goal (" << target[0] << ", " << target[1] << ") in " << world_frame_);
 }
 
-void PolicyNode::onDone(const RunSummary& s)
+void PolicyNode::onDone(const train::RunSummary& s)
 {
   ROS_INFO_STREAM("snake_policy: run " << s.run_id << " done; final evaluation over " << s.evaluation.returns.size()
                                        << " episodes: mean " << s.evaluation.mean_return << ", std "
@@ -692,8 +692,8 @@ void PolicyNode::onDone(const RunSummary& s)
   if (config_.exit_when_done)
   {
     ROS_INFO("snake_policy: exit_when_done: shutting down");
-    ::ros::shutdown();
+    ros::shutdown();
   }
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

@@ -1,6 +1,4 @@
 // RosSwimmerEnv: the lockstep client of swimmer_sim, with its own callback queue, loss detection and recovery.
-// The generated messages come before our header: inside namespace snake_rl they name `ros::message_operations`,
-// which must not find snake_rl::ros, declared by the header.
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
@@ -23,7 +21,7 @@
 #include "snake_rl/env/swimmer_params.h"
 #include "snake_rl/env/task.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 namespace
 {
@@ -37,7 +35,7 @@ constexpr double kReprobePeriod = 1.0;  // s: while connecting the topics, how o
 
 double now()
 {
-  return ::ros::SteadyTime::now().toSec();
+  return ros::SteadyTime::now().toSec();
 }
 
 std::string seconds(double s)
@@ -60,16 +58,16 @@ Eigen::Map<const Eigen::VectorXd> view(const std::vector<double>& v)
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
 
-::ros::NodeHandle makeNodeHandle(const std::string& sim_ns)
+ros::NodeHandle makeNodeHandle(const std::string& sim_ns)
 {
   // Before any NodeHandle: roscpp aborts the process for one made without ros::init.
-  if (!::ros::isInitialized())
+  if (!ros::isInitialized())
     throw SimUnavailable("RosSwimmerEnv(" + sim_ns + "): ros::init has not been called");
   try
   {
-    return ::ros::NodeHandle(sim_ns);
+    return ros::NodeHandle(sim_ns);
   }
-  catch (const ::ros::InvalidNameException& e)
+  catch (const ros::InvalidNameException& e)
   {
     throw InvalidArgument("RosSwimmerEnv: bad sim namespace '" + sim_ns + "': " + e.what());
   }
@@ -149,11 +147,11 @@ struct RosSwimmerEnv::Impl
   uint64_t interruptions = 0;
 
   // ---- ROS: everything on `queue`, which only this env serves ----
-  ::ros::CallbackQueue queue;  // before nh: outlives the subscriptions
-  ::ros::NodeHandle nh;
-  ::ros::Publisher command_pub;
-  ::ros::Subscriber info_sub;
-  ::ros::ServiceClient reset_client;                // persistent; re-created with every connection
+  ros::CallbackQueue queue;  // before nh: outlives the subscriptions
+  ros::NodeHandle nh;
+  ros::Publisher command_pub;
+  ros::Subscriber info_sub;
+  ros::ServiceClient reset_client;                  // persistent; re-created with every connection
   std::vector<snake_rl::StepInfo::ConstPtr> inbox;  // step_infos received, not yet looked at
   std_msgs::Float64MultiArray command;              // reused: no allocation per step
 
@@ -204,7 +202,7 @@ RosSwimmerEnv::Impl::Impl(const std::string& sim_ns, RosSwimmerEnvOptions opts)
 void RosSwimmerEnv::Impl::checkStop(const std::optional<double>& deadline, const std::string& waiting_for,
                                     double since) const
 {
-  if (!::ros::ok())
+  if (!ros::ok())
     throw SimUnavailable(name + ": ROS is shutting down (while waiting for " + waiting_for + ")");
   if (options.should_abort && options.should_abort())
     throw SimUnavailable(name + ": aborted by the owner while waiting for " + waiting_for);
@@ -231,7 +229,7 @@ void RosSwimmerEnv::Impl::notifyWaiting(bool w)
 std::optional<snake_rl::GetInfo::Response> RosSwimmerEnv::Impl::probe()
 {
   snake_rl::GetInfo srv;
-  ::ros::ServiceClient client = nh.serviceClient<snake_rl::GetInfo>(srv_prefix + "get_info");
+  ros::ServiceClient client = nh.serviceClient<snake_rl::GetInfo>(srv_prefix + "get_info");
   if (!client.call(srv))
     return std::nullopt;
   return srv.response;
@@ -322,7 +320,7 @@ void RosSwimmerEnv::Impl::attach(const std::optional<double>& deadline, bool ann
       if (!info)
       {
         notifyWaiting(true);
-        ::ros::WallDuration(kProbePeriod).sleep();
+        ros::WallDuration(kProbePeriod).sleep();
         continue;
       }
       if (task)
@@ -344,7 +342,7 @@ void RosSwimmerEnv::Impl::attach(const std::optional<double>& deadline, bool ann
 bool RosSwimmerEnv::Impl::connect(const std::optional<double>& deadline, bool need_latched)
 {
   teardown();
-  const auto hints = ::ros::TransportHints().tcpNoDelay();
+  const auto hints = ros::TransportHints().tcpNoDelay();
   info_sub = nh.subscribe("step_info", 100, &Impl::onStepInfo, this, hints);
   // The sim subscribes with TCP_NODELAY, which sets it on this publisher's side of the connection too.
   command_pub = nh.advertise<std_msgs::Float64MultiArray>("joint_commands", 10);
@@ -355,7 +353,7 @@ bool RosSwimmerEnv::Impl::connect(const std::optional<double>& deadline, bool ne
   double last_probe = since;
   for (;;)
   {
-    queue.callAvailable(::ros::WallDuration(kSlice));
+    queue.callAvailable(ros::WallDuration(kSlice));
     if (command_pub.getNumSubscribers() > 0 && (!need_latched || !inbox.empty()))
       break;
     checkStop(deadline, node + "'s topics", since);
@@ -459,7 +457,7 @@ RosSwimmerEnv::Impl::Answer RosSwimmerEnv::Impl::awaitAnswer(env::StepResult* re
       *message = "no step_info within " + seconds(options.step_timeout);
       return Answer::Lost;
     }
-    queue.callAvailable(::ros::WallDuration(std::min(left, kSlice)));
+    queue.callAvailable(ros::WallDuration(std::min(left, kSlice)));
     if (inbox.empty() && command_pub.getNumSubscribers() == 0)
     {
       *message = "its command subscriber disconnected";
@@ -590,7 +588,7 @@ env::StepResult RosSwimmerEnv::Impl::endStep()
         notifyWaiting(false);
         throw;
       }
-      ::ros::WallDuration(kProbePeriod).sleep();
+      ros::WallDuration(kProbePeriod).sleep();
       continue;
     }
     notifyWaiting(false);
@@ -616,7 +614,7 @@ void RosSwimmerEnv::Impl::saveState(BinaryWriter& out)
   if (connected && !episode_lost)
   {
     snake_rl::SaveState srv;
-    ::ros::ServiceClient client = nh.serviceClient<snake_rl::SaveState>(srv_prefix + "save_state");
+    ros::ServiceClient client = nh.serviceClient<snake_rl::SaveState>(srv_prefix + "save_state");
     if (client.call(srv) && srv.response.success)
     {
       out.write<uint8_t>(kLiveState);
@@ -661,7 +659,7 @@ void RosSwimmerEnv::Impl::loadState(BinaryReader& in)
   {
     if (!connected)
       reattach(deadline);
-    ::ros::ServiceClient client = nh.serviceClient<snake_rl::LoadState>(srv_prefix + "load_state");
+    ros::ServiceClient client = nh.serviceClient<snake_rl::LoadState>(srv_prefix + "load_state");
     if (client.call(srv))
     {
       const snake_rl::LoadState::Response& r = srv.response;
@@ -753,4 +751,4 @@ uint64_t RosSwimmerEnv::interruptions() const
   return impl_->interruptions;
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

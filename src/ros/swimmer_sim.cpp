@@ -1,4 +1,4 @@
-// SwimmerSim: params, topics, services and the realtime timer around SwimmerSimCore.
+// SwimmerSim: params, topics, services and the realtime timer around sim::SwimmerSimCore.
 #include "snake_rl/ros/swimmer_sim.h"
 
 #include <ros/package.h>
@@ -10,7 +10,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/ros/conversions.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 namespace
 {
@@ -44,7 +44,7 @@ const char* typeName<std::string>()
 /// Keeps `value` (the default) when the param is unset; a param of the wrong type is an error, not a silent
 /// fallback to the default.
 template <typename T>
-void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value)
+void readParam(const ros::NodeHandle& pnh, const std::string& name, T& value)
 {
   if (!pnh.hasParam(name))
     return;
@@ -54,7 +54,7 @@ void readParam(const ::ros::NodeHandle& pnh, const std::string& name, T& value)
 /// Reads every task field that is set as a private param of the same name.
 struct TaskParamReader
 {
-  const ::ros::NodeHandle& pnh;
+  const ros::NodeHandle& pnh;
   template <typename T>
   void operator()(const char* name, T& field, const char* /*doc*/)
   {
@@ -63,13 +63,13 @@ struct TaskParamReader
 };
 }  // namespace
 
-SimConfig SwimmerSim::readConfig(const ::ros::NodeHandle& nh, const ::ros::NodeHandle& pnh)
+sim::SimConfig SwimmerSim::readConfig(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
 {
-  SimConfig c;
+  sim::SimConfig c;
   readParam(pnh, "model", c.model);
   if (!pnh.hasParam("model"))
   {
-    const std::string share = ::ros::package::getPath("snake_rl");
+    const std::string share = ros::package::getPath("snake_rl");
     if (share.empty())
       throw ConfigError("~model is not set and the package snake_rl is not on ROS_PACKAGE_PATH to default it");
     c.model = share + "/urdf/swimmer3.urdf";
@@ -80,7 +80,7 @@ SimConfig SwimmerSim::readConfig(const ::ros::NodeHandle& nh, const ::ros::NodeH
   readParam(pnh, "density", c.swimmer.density);
   std::string mode = toString(c.mode);
   readParam(pnh, "mode", mode);
-  c.mode = parseSimMode(mode);
+  c.mode = sim::parseSimMode(mode);
   readParam(pnh, "realtime_factor", c.realtime_factor);
   readParam(pnh, "command_timeout", c.command_timeout);
   readParam(pnh, "reset_noise_scale", c.swimmer.reset_noise_scale);
@@ -103,13 +103,13 @@ SimConfig SwimmerSim::readConfig(const ::ros::NodeHandle& nh, const ::ros::NodeH
   return c;
 }
 
-SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), core_(readConfig(nh, pnh))
+SwimmerSim::SwimmerSim(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), core_(readConfig(nh, pnh))
 {
-  const SimConfig& c = core_.config();
+  const sim::SimConfig& c = core_.config();
   joint_names_ = core_.swimmer().jointNames();
   world_frame_ = c.world_frame;
   head_frame_ = core_.headFrame();
-  const bool lockstep = c.mode == SimMode::Lockstep;
+  const bool lockstep = c.mode == sim::SimMode::Lockstep;
 
   joint_states_pub_ = nh_.advertise<sensor_msgs::JointState>("joint_states", 100);
   odom_pub_ = nh_.advertise<nav_msgs::Odometry>("odom", 100);
@@ -128,7 +128,7 @@ SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), p
 
   // Lockstep must answer every command, so none may be dropped; realtime only cares about the latest.
   command_sub_ = nh_.subscribe("joint_commands", lockstep ? 100 : 1, &SwimmerSim::commandCallback, this,
-                               ::ros::TransportHints().tcpNoDelay());
+                               ros::TransportHints().tcpNoDelay());
   services_.push_back(pnh_.advertiseService("step", &SwimmerSim::stepService, this));
   services_.push_back(pnh_.advertiseService("reset", &SwimmerSim::resetService, this));
   services_.push_back(pnh_.advertiseService("get_info", &SwimmerSim::getInfoService, this));
@@ -142,7 +142,7 @@ SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), p
   {
     wall_period_ = core_.controlPeriod() / c.realtime_factor;
     restartSchedule();
-    timer_ = nh_.createSteadyTimer(::ros::WallDuration(wall_period_), &SwimmerSim::timerCallback, this);
+    timer_ = nh_.createSteadyTimer(ros::WallDuration(wall_period_), &SwimmerSim::timerCallback, this);
   }
   ROS_INFO_STREAM("swimmer_sim: " << toString(c.mode) << ", model " << c.model << ", " << joint_names_.size()
                                   << " joints, control period " << core_.controlPeriod() << " s"
@@ -151,16 +151,16 @@ SwimmerSim::SwimmerSim(::ros::NodeHandle nh, ::ros::NodeHandle pnh) : nh_(nh), p
 
 void SwimmerSim::commandCallback(const std_msgs::Float64MultiArray::ConstPtr& msg)
 {
-  const SimCounters before = core_.counters();
-  if (core_.config().mode == SimMode::Realtime)
+  const sim::SimCounters before = core_.counters();
+  if (core_.config().mode == sim::SimMode::Realtime)
   {
-    const CommandCheck check = core_.holdCommand(msg->data, ::ros::SteadyTime::now().toSec());
+    const sim::CommandCheck check = core_.holdCommand(msg->data, ros::SteadyTime::now().toSec());
     report(before, check.valid ? "" : "rejected: " + check.error);
     if (!check.valid)
       publishRefusal("rejected: " + check.error);
     return;
   }
-  const StepOutcome outcome = core_.step(msg->data, 1, true);
+  const sim::StepOutcome outcome = core_.step(msg->data, 1, true);
   report(before, outcome.message);
   if (outcome.accepted)
     publishState(&outcome, outcome.message, nullptr, nullptr, nullptr);
@@ -168,16 +168,16 @@ void SwimmerSim::commandCallback(const std_msgs::Float64MultiArray::ConstPtr& ms
     publishRefusal(outcome.message);
 }
 
-void SwimmerSim::timerCallback(const ::ros::SteadyTimerEvent& /*event*/)
+void SwimmerSim::timerCallback(const ros::SteadyTimerEvent& /*event*/)
 {
-  const double now = ::ros::SteadyTime::now().toSec();
+  const double now = ros::SteadyTime::now().toSec();
   const auto due = static_cast<uint64_t>(std::floor((now - schedule_origin_) / wall_period_));
   uint64_t done = 0;
   for (; periods_done_ < due && done < kMaxCatchUp; ++periods_done_, ++done)
   {
-    const SimCounters before = core_.counters();
+    const sim::SimCounters before = core_.counters();
     bool timed_out = false;
-    const StepOutcome outcome = core_.stepHeld(now, &timed_out);
+    const sim::StepOutcome outcome = core_.stepHeld(now, &timed_out);
     if (timed_out && !timed_out_)
       ROS_INFO_STREAM("swimmer_sim: no command for " << core_.config().command_timeout << " s, applying zero effort");
     timed_out_ = timed_out;
@@ -195,8 +195,8 @@ void SwimmerSim::timerCallback(const ::ros::SteadyTimerEvent& /*event*/)
 
 bool SwimmerSim::stepService(snake_rl::Step::Request& req, snake_rl::Step::Response& res)
 {
-  const SimCounters before = core_.counters();
-  const StepOutcome outcome = core_.step(req.command, req.steps, false);
+  const sim::SimCounters before = core_.counters();
+  const sim::StepOutcome outcome = core_.step(req.command, req.steps, false);
   report(before, outcome.message);
   res.success = outcome.accepted;
   res.message = outcome.message;
@@ -207,7 +207,7 @@ bool SwimmerSim::stepService(snake_rl::Step::Request& req, snake_rl::Step::Respo
   else
   {
     // Nothing changed: answer the current state, unpublished.
-    const SimState s = core_.state();
+    const sim::SimState s = core_.state();
     res.joint_state = toJointState(s, joint_names_);
     res.odom = toOdometry(s, world_frame_, head_frame_);
     res.observation = toStdVector(s.observation);
@@ -238,8 +238,8 @@ bool SwimmerSim::resetService(snake_rl::Reset::Request& req, snake_rl::Reset::Re
 
 bool SwimmerSim::getInfoService(snake_rl::GetInfo::Request& /*req*/, snake_rl::GetInfo::Response& res)
 {
-  const SimConfig& c = core_.config();
-  const SimCounters& n = core_.counters();
+  const sim::SimConfig& c = core_.config();
+  const sim::SimCounters& n = core_.counters();
   res.joint_names = joint_names_;
   res.lower_limits = toStdVector(core_.swimmer().jointLower());
   res.upper_limits = toStdVector(core_.swimmer().jointUpper());
@@ -287,7 +287,7 @@ bool SwimmerSim::setPausedService(std_srvs::SetBool::Request& req, std_srvs::Set
 {
   const bool was_paused = core_.paused();
   core_.setPaused(req.data);
-  if (core_.config().mode == SimMode::Realtime && was_paused != req.data)
+  if (core_.config().mode == sim::SimMode::Realtime && was_paused != req.data)
   {
     if (req.data)
     {
@@ -339,20 +339,20 @@ bool SwimmerSim::loadStateService(snake_rl::LoadState::Request& req, snake_rl::L
   return true;
 }
 
-void SwimmerSim::publishState(const StepOutcome* outcome, const std::string& message,
+void SwimmerSim::publishState(const sim::StepOutcome* outcome, const std::string& message,
                               sensor_msgs::JointState* joint_state, nav_msgs::Odometry* odom,
                               std::vector<double>* observation)
 {
-  const SimState s = core_.state();
+  const sim::SimState s = core_.state();
   sensor_msgs::JointState js = toJointState(s, joint_names_);
   nav_msgs::Odometry od = toOdometry(s, world_frame_, head_frame_);
   joint_states_pub_.publish(js);
   odom_pub_.publish(od);
   if (tf_broadcaster_)
     tf_broadcaster_->sendTransform(toTransform(s, world_frame_, head_frame_));
-  const double wall = ::ros::SteadyTime::now().toSec();
+  const double wall = ros::SteadyTime::now().toSec();
   if (clock_pub_ &&
-      (outcome == nullptr || core_.config().mode != SimMode::Lockstep || wall - last_clock_wall_ >= clock_period_))
+      (outcome == nullptr || core_.config().mode != sim::SimMode::Lockstep || wall - last_clock_wall_ >= clock_period_))
   {
     last_clock_wall_ = wall;
     rosgraph_msgs::Clock clock;
@@ -394,7 +394,7 @@ void SwimmerSim::publishState(const StepOutcome* outcome, const std::string& mes
 
 void SwimmerSim::publishRefusal(const std::string& message)
 {
-  const SimState s = core_.state();
+  const sim::SimState s = core_.state();
   snake_rl::StepInfo info;
   info.header.stamp = toRosTime(s.stamp_ns);
   info.accepted = false;
@@ -405,9 +405,9 @@ void SwimmerSim::publishRefusal(const std::string& message)
   step_info_pub_.publish(info);
 }
 
-void SwimmerSim::report(const SimCounters& before, const std::string& message)
+void SwimmerSim::report(const sim::SimCounters& before, const std::string& message)
 {
-  const SimCounters& now = core_.counters();
+  const sim::SimCounters& now = core_.counters();
   if (now.rejected != before.rejected)
     logThrottled(rejected_throttle_,
                  "swimmer_sim: command " + message + " (" + std::to_string(now.rejected) + " rejected so far)");
@@ -424,7 +424,7 @@ void SwimmerSim::report(const SimCounters& before, const std::string& message)
 void SwimmerSim::logThrottled(Throttle& throttle, const std::string& text, bool warning)
 {
   // Wall time, not ros::Time: with use_sim_time the clock is ours and may stand still between commands.
-  const double now = ::ros::WallTime::now().toSec();
+  const double now = ros::WallTime::now().toSec();
   if (now - throttle.last < 1.0)
   {
     ++throttle.suppressed;
@@ -443,8 +443,8 @@ void SwimmerSim::logThrottled(Throttle& throttle, const std::string& text, bool 
 
 void SwimmerSim::restartSchedule()
 {
-  schedule_origin_ = ::ros::SteadyTime::now().toSec();
+  schedule_origin_ = ros::SteadyTime::now().toSec();
   periods_done_ = 0;
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

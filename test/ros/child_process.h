@@ -21,12 +21,12 @@ namespace snake_rl::test
 /// Spins (an async spinner does the callbacks) until `done` or the wall-clock timeout; true if done.
 inline bool waitFor(const std::function<bool()>& done, double timeout)
 {
-  const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
   while (!done())
   {
-    if (::ros::WallTime::now() > end || !::ros::ok())
+    if (ros::WallTime::now() > end || !ros::ok())
       return false;
-    ::ros::WallDuration(0.01).sleep();
+    ros::WallDuration(0.01).sleep();
   }
   return true;
 }
@@ -93,7 +93,7 @@ public:
         pid_ = -1;
         return;
       }
-      ::ros::WallDuration(0.1).sleep();
+      ros::WallDuration(0.1).sleep();
     }
     kill(pid_, SIGKILL);
     waitpid(pid_, &status, 0);

@@ -7,15 +7,16 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/ros/conversions.h"
-#include "snake_rl/ros/swimmer_sim_core.h"
+#include "snake_rl/sim/swimmer_sim_core.h"
 
-using namespace snake_rl::ros;
+using namespace snake_rl::bridge;
+namespace sim = snake_rl::sim;
 
 namespace
 {
-SimConfig config()
+sim::SimConfig config()
 {
-  SimConfig c;
+  sim::SimConfig c;
   c.model = std::string(SNAKE_RL_SOURCE_DIR) + "/urdf/swimmer3.urdf";
   return c;
 }
@@ -35,10 +36,10 @@ TEST(Conversions, YawRoundTripsOnTheBranchNearestTheHint)
 
 TEST(Conversions, MessagesCarryTheStateInTheWorldFrame)
 {
-  SwimmerSimCore sim(config());
+  sim::SwimmerSimCore sim(config());
   for (int k = 0; k < 30; ++k)
     sim.step({0.8, -0.5}, 1, true);
-  const SimState s = sim.state();
+  const sim::SimState s = sim.state();
   const nav_msgs::Odometry odom = toOdometry(s, "world", "head");
   EXPECT_EQ(odom.header.frame_id, "world");
   EXPECT_EQ(odom.child_frame_id, "head");
@@ -62,12 +63,12 @@ TEST(Conversions, MessagesCarryTheStateInTheWorldFrame)
 
 TEST(Conversions, JointStatesAndOdomRebuildTheObservation)
 {
-  SwimmerSimCore sim(config());
+  sim::SwimmerSimCore sim(config());
   double yaw = 0.0;
   for (int k = 0; k < 300; ++k)
   {
     sim.step({std::sin(0.2 * k), std::cos(0.2 * k)}, 1, true);
-    const SimState s = sim.state();
+    const sim::SimState s = sim.state();
     const GeneralizedCoordinates q = fromMessages(toJointState(s, sim.swimmer().jointNames()),
                                                   toOdometry(s, "world", "head"), sim.swimmer().jointNames(), yaw);
     yaw = q.qpos[2];
@@ -81,9 +82,9 @@ TEST(Conversions, JointStatesAndOdomRebuildTheObservation)
 
 TEST(Conversions, JointsAreMatchedByNameAndMissingOnesAreErrors)
 {
-  SwimmerSimCore sim(config());
+  sim::SwimmerSimCore sim(config());
   sim.step({0.5, -0.5}, 1, true);
-  const SimState s = sim.state();
+  const sim::SimState s = sim.state();
   sensor_msgs::JointState js = toJointState(s, sim.swimmer().jointNames());
   std::swap(js.name[0], js.name[1]);
   std::swap(js.position[0], js.position[1]);
@@ -101,9 +102,9 @@ TEST(Conversions, JointsAreMatchedByNameAndMissingOnesAreErrors)
 
 TEST(Conversions, StateTrackerFollowsTurnsAndRestartsTheYawAtAnEpisodeStart)
 {
-  SwimmerSimCore sim(config());
+  sim::SwimmerSimCore sim(config());
   sim.step({0.3, -0.2}, 1, true);
-  SimState s = sim.state();
+  sim::SimState s = sim.state();
   const std::vector<std::string> names = sim.swimmer().jointNames();
   const sensor_msgs::JointState js = toJointState(s, names);
   StateTracker tracker(names);

@@ -58,7 +58,7 @@ class DeployCommandsTest : public ::testing::Test
 protected:
   static void SetUpTestSuite()
   {
-    ::ros::NodeHandle pnh("~");
+    ros::NodeHandle pnh("~");
     pnh.param("velocity_steps", velocity_steps_, 1000000);
     pnh.param("goal_steps", goal_steps_, 3000000);
     char tmpl[] = "/tmp/snake_rl_deploy_commands_XXXXXX";
@@ -158,7 +158,7 @@ protected:
         [&]
         {
           twist_pub_.publish(t);
-          ::ros::WallDuration(0.1).sleep();
+          ros::WallDuration(0.1).sleep();
           return pose().t - start.t >= sim_seconds;
         },
         30.0 + 3.0 * sim_seconds);
@@ -171,15 +171,15 @@ protected:
   static std::string setup_error_;
 
   PolicyProcess policy_;
-  ::ros::NodeHandle nh_;
+  ros::NodeHandle nh_;
   std::mutex mutex_;
   std::vector<nav_msgs::Odometry> odoms_;
   double yaw_ = 0.0;
   std_msgs::Float64MultiArray last_command_;
   uint64_t commands_ = 0;
   snake_rl::TrainingStatus status_;
-  ::ros::Publisher twist_pub_, goal_pub_;
-  ::ros::Subscriber odom_sub_, command_sub_, status_sub_;  // last: shut down before what they touch goes
+  ros::Publisher twist_pub_, goal_pub_;
+  ros::Subscriber odom_sub_, command_sub_, status_sub_;  // last: shut down before what they touch goes
 };
 
 int DeployCommandsTest::velocity_steps_ = 0;
@@ -212,13 +212,13 @@ TEST_F(DeployCommandsTest, VelocityPolicyTurnsAsTheTwistSaysAndSwimsFasterWhenAs
   EXPECT_GT(dist(fast), dist(slow) + 1.0) << "linear.x 0.2 should swim farther than 0.05";
 
   // No cmd_vel: after ~cmd_timeout (0.5 s) the policy keeps commanding, zero efforts.
-  ::ros::WallDuration(1.5).sleep();
+  ros::WallDuration(1.5).sleep();
   uint64_t before = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     before = commands_;
   }
-  ::ros::WallDuration(0.5).sleep();
+  ros::WallDuration(0.5).sleep();
   std::lock_guard<std::mutex> lock(mutex_);
   EXPECT_GT(commands_, before) << "the policy stopped commanding instead of commanding zero effort";
   ASSERT_FALSE(last_command_.data.empty());
@@ -259,8 +259,8 @@ TEST_F(DeployCommandsTest, GoalPolicyGetsCloserToAGoalGivenInTheHeadFrame)
 int main(int argc, char** argv)
 {
   ::testing::InitGoogleTest(&argc, argv);
-  ::ros::init(argc, argv, "deploy_commands_test");
-  ::ros::AsyncSpinner spinner(1);
+  ros::init(argc, argv, "deploy_commands_test");
+  ros::AsyncSpinner spinner(1);
   spinner.start();
   return RUN_ALL_TESTS();
 }

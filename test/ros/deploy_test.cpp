@@ -33,7 +33,7 @@ class DeployTest : public ::testing::Test
 protected:
   static void SetUpTestSuite()
   {
-    ::ros::NodeHandle pnh("~");
+    ros::NodeHandle pnh("~");
     pnh.param("train_steps", train_steps_, 100000);
     pnh.param("measure_sim_seconds", measure_sim_seconds_, 40.0);
     pnh.param("min_forward_m", min_forward_m_, 3.0);
@@ -53,7 +53,7 @@ protected:
                             std::to_string(train_steps_) + " --seed 1 --out " + (dir_ / "run").string() +
                             " --set trainer.eval_every=0 --set trainer.eval_episodes=1 --quiet > " + log.string() +
                             " 2>&1";
-    const ::ros::WallTime train_start = ::ros::WallTime::now();
+    const ros::WallTime train_start = ros::WallTime::now();
     const int rc = std::system(cmd.c_str());
     checkpoint_ = dir_ / "run" / "checkpoints" / "final.ckpt";
     if (rc != 0 || !fs::is_regular_file(checkpoint_))
@@ -62,7 +62,7 @@ protected:
       return;
     }
     ROS_INFO_STREAM("deploy_test: trained " << train_steps_ << " PPO steps in "
-                                            << (::ros::WallTime::now() - train_start).toSec() << " s:\n"
+                                            << (ros::WallTime::now() - train_start).toSec() << " s:\n"
                                             << tail(log, 400));
 
     if (!policy_.start({SNAKE_POLICY_BIN, "__name:=snake_policy", "_mode:=deploy",
@@ -118,10 +118,10 @@ protected:
   static std::string setup_error_;
   static PolicyProcess policy_;
 
-  ::ros::NodeHandle nh_;
+  ros::NodeHandle nh_;
   std::mutex mutex_;
   snake_rl::TrainingStatus status_;
-  ::ros::Subscriber status_sub_;  // last: shut down before what its callback touches is destroyed
+  ros::Subscriber status_sub_;  // last: shut down before what its callback touches is destroyed
 };
 
 int DeployTest::train_steps_ = 0;
@@ -134,9 +134,9 @@ PolicyProcess DeployTest::policy_;
 
 TEST_F(DeployTest, GetStatusReportsDeploying)
 {
-  ASSERT_TRUE(::ros::service::waitForService("/snake_policy/get_status", ::ros::Duration(30.0)));
+  ASSERT_TRUE(ros::service::waitForService("/snake_policy/get_status", ros::Duration(30.0)));
   snake_rl::GetStatus srv;
-  ASSERT_TRUE(::ros::service::call("/snake_policy/get_status", srv));
+  ASSERT_TRUE(ros::service::call("/snake_policy/get_status", srv));
   EXPECT_EQ(srv.response.status.state, "deploying");
   EXPECT_EQ(srv.response.status.run_id, checkpoint_.string());
   EXPECT_EQ(srv.response.status.algorithm, "ppo");
@@ -146,12 +146,12 @@ TEST_F(DeployTest, GetStatusReportsDeploying)
 TEST_F(DeployTest, MovesSwimmerForward)
 {
   std::vector<nav_msgs::Odometry> odoms;
-  ::ros::Subscriber odom_sub = nh_.subscribe<nav_msgs::Odometry>("/swimmer/odom", 1000,
-                                                                 [&](const nav_msgs::Odometry::ConstPtr& m)
-                                                                 {
-                                                                   std::lock_guard<std::mutex> lock(mutex_);
-                                                                   odoms.push_back(*m);
-                                                                 });
+  ros::Subscriber odom_sub = nh_.subscribe<nav_msgs::Odometry>("/swimmer/odom", 1000,
+                                                               [&](const nav_msgs::Odometry::ConstPtr& m)
+                                                               {
+                                                                 std::lock_guard<std::mutex> lock(mutex_);
+                                                                 odoms.push_back(*m);
+                                                               });
   auto count = [&]
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -193,8 +193,8 @@ TEST_F(DeployTest, MovesSwimmerForward)
 int main(int argc, char** argv)
 {
   ::testing::InitGoogleTest(&argc, argv);
-  ::ros::init(argc, argv, "deploy_test");
-  ::ros::AsyncSpinner spinner(1);  // the callbacks run while the test waits or blocks in a service call
+  ros::init(argc, argv, "deploy_test");
+  ros::AsyncSpinner spinner(1);  // the callbacks run while the test waits or blocks in a service call
   spinner.start();
   return RUN_ALL_TESTS();
 }

@@ -17,13 +17,13 @@ namespace snake_rl_test
 inline std::string nodeHost(const std::string& node)
 {
   XmlRpc::XmlRpcValue args, result, payload;
-  args[0] = ::ros::this_node::getName();
+  args[0] = ros::this_node::getName();
   args[1] = node;
-  if (!::ros::master::execute("lookupNode", args, result, payload, false))
+  if (!ros::master::execute("lookupNode", args, result, payload, false))
     return "";
   std::string host;
   uint32_t port = 0;
-  if (!::ros::network::splitURI(static_cast<std::string>(payload), host, port))
+  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port))
     return "";
   return host;
 }
@@ -32,17 +32,17 @@ inline std::string nodeHost(const std::string& node)
 inline int nodePid(const std::string& node)
 {
   XmlRpc::XmlRpcValue args, result, payload;
-  args[0] = ::ros::this_node::getName();
+  args[0] = ros::this_node::getName();
   args[1] = node;
-  if (!::ros::master::execute("lookupNode", args, result, payload, false))
+  if (!ros::master::execute("lookupNode", args, result, payload, false))
     return -1;
   std::string host;
   uint32_t port = 0;
-  if (!::ros::network::splitURI(static_cast<std::string>(payload), host, port))
+  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port))
     return -1;
   XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
   XmlRpc::XmlRpcValue pid_args, pid_result;
-  pid_args[0] = ::ros::this_node::getName();
+  pid_args[0] = ros::this_node::getName();
   if (!client.execute("getPid", pid_args, pid_result) || pid_result.getType() != XmlRpc::XmlRpcValue::TypeArray ||
       static_cast<int>(pid_result[0]) != 1)
     return -1;

@@ -32,13 +32,13 @@ protected:
   {
     for (const char* name :
          {"start", "pause", "resume", "stop", "save_checkpoint", "load_checkpoint", "evaluate", "get_status"})
-      ASSERT_TRUE(::ros::service::waitForService(std::string("/snake_policy/") + name, ::ros::Duration(30.0))) << name;
+      ASSERT_TRUE(ros::service::waitForService(std::string("/snake_policy/") + name, ros::Duration(30.0))) << name;
   }
 
   bool trigger(const std::string& name, std::string* message = nullptr)
   {
     std_srvs::Trigger srv;
-    EXPECT_TRUE(::ros::service::call("/snake_policy/" + name, srv)) << name;
+    EXPECT_TRUE(ros::service::call("/snake_policy/" + name, srv)) << name;
     if (message)
       *message = srv.response.message;
     return srv.response.success;
@@ -47,7 +47,7 @@ protected:
   snake_rl::TrainingStatus status()
   {
     snake_rl::GetStatus srv;
-    EXPECT_TRUE(::ros::service::call("/snake_policy/get_status", srv));
+    EXPECT_TRUE(ros::service::call("/snake_policy/get_status", srv));
     return srv.response.status;
   }
 
@@ -56,19 +56,19 @@ protected:
     snake_rl::Evaluate srv;
     srv.request.episodes = episodes;
     srv.request.deterministic = true;
-    EXPECT_TRUE(::ros::service::call("/snake_policy/evaluate", srv));
+    EXPECT_TRUE(ros::service::call("/snake_policy/evaluate", srv));
     EXPECT_TRUE(srv.response.success) << srv.response.message;
     return srv.response;
   }
 
   bool waitForState(const std::string& state, double timeout)
   {
-    const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
-    while (::ros::WallTime::now() < end)
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+    while (ros::WallTime::now() < end)
     {
       if (status().state == state)
         return true;
-      ::ros::WallDuration(0.05).sleep();
+      ros::WallDuration(0.05).sleep();
     }
     return false;
   }
@@ -76,20 +76,20 @@ protected:
 
 TEST_F(PolicyServicesTest, LifecycleThroughServices)
 {
-  ::ros::NodeHandle nh;
+  ros::NodeHandle nh;
   std::atomic<int> episodes{0};
   std::atomic<int> statuses{0};
-  ::ros::Subscriber episode_sub = nh.subscribe<snake_rl::EpisodeStats>("/snake_policy/episode", 100,
-                                                                       [&](const snake_rl::EpisodeStats::ConstPtr& m)
-                                                                       {
-                                                                         EXPECT_EQ(m->length, 100u);
-                                                                         ++episodes;
-                                                                       });
-  ::ros::Subscriber status_sub = nh.subscribe<snake_rl::TrainingStatus>(
+  ros::Subscriber episode_sub = nh.subscribe<snake_rl::EpisodeStats>("/snake_policy/episode", 100,
+                                                                     [&](const snake_rl::EpisodeStats::ConstPtr& m)
+                                                                     {
+                                                                       EXPECT_EQ(m->length, 100u);
+                                                                       ++episodes;
+                                                                     });
+  ros::Subscriber status_sub = nh.subscribe<snake_rl::TrainingStatus>(
       "/snake_policy/status", 10, [&](const snake_rl::TrainingStatus::ConstPtr&) { ++statuses; });
   // Messages published before the connection is up are lost: wait for it before any episode can end.
   for (int i = 0; i < 200 && (episode_sub.getNumPublishers() == 0 || status_sub.getNumPublishers() == 0); ++i)
-    ::ros::WallDuration(0.05).sleep();
+    ros::WallDuration(0.05).sleep();
   ASSERT_GT(episode_sub.getNumPublishers(), 0u) << "no connection to /snake_policy/episode";
 
   // idle: everything but start is refused with the reason
@@ -102,7 +102,7 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   {
     snake_rl::Evaluate srv;
     srv.request.episodes = 1;
-    ASSERT_TRUE(::ros::service::call("/snake_policy/evaluate", srv));
+    ASSERT_TRUE(ros::service::call("/snake_policy/evaluate", srv));
     EXPECT_FALSE(srv.response.success);
   }
   EXPECT_EQ(status().state, "idle");
@@ -113,18 +113,18 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   start.request.config = "agent: {no_such_key: 1}";
   start.request.total_steps = 5000;  // seconds of training: still running when the next calls come
   start.request.seed = 2;
-  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  ASSERT_TRUE(ros::service::call("/snake_policy/start", start));
   EXPECT_FALSE(start.response.success);
   EXPECT_NE(start.response.message.find("no_such_key"), std::string::npos) << start.response.message;
   EXPECT_EQ(status().state, "idle");
 
   start.request.config = kSmallPpo;
-  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  ASSERT_TRUE(ros::service::call("/snake_policy/start", start));
   ASSERT_TRUE(start.response.success) << start.response.message;
   EXPECT_EQ(start.response.run_id.rfind("ppo_", 0), 0u) << start.response.run_id;
   EXPECT_EQ(start.response.run_dir, "/tmp/snake_rl_policy_services_test/" + start.response.run_id);
   const std::string run_dir = start.response.run_dir;
-  ASSERT_TRUE(::ros::service::call("/snake_policy/start", start));
+  ASSERT_TRUE(ros::service::call("/snake_policy/start", start));
   EXPECT_FALSE(start.response.success);  // already training
   EXPECT_NE(start.response.message.find("while training"), std::string::npos) << start.response.message;
 
@@ -133,20 +133,20 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   EXPECT_FALSE(trigger("pause"));
   EXPECT_EQ(status().state, "paused");
   const uint64_t paused_step = status().step;
-  ::ros::WallDuration(0.3).sleep();
+  ros::WallDuration(0.3).sleep();
   EXPECT_EQ(status().step, paused_step);  // paused means paused
 
   for (const std::string bad : {"../evil", "a/b", ".."})
   {
     snake_rl::SaveCheckpoint save;
     save.request.name = bad;
-    ASSERT_TRUE(::ros::service::call("/snake_policy/save_checkpoint", save));
+    ASSERT_TRUE(ros::service::call("/snake_policy/save_checkpoint", save));
     EXPECT_FALSE(save.response.success) << bad;
     EXPECT_TRUE(save.response.path.empty());
   }
   snake_rl::SaveCheckpoint save;
   save.request.name = "best";
-  ASSERT_TRUE(::ros::service::call("/snake_policy/save_checkpoint", save));
+  ASSERT_TRUE(ros::service::call("/snake_policy/save_checkpoint", save));
   ASSERT_TRUE(save.response.success) << save.response.message;
   EXPECT_EQ(save.response.path, run_dir + "/checkpoints/best.ckpt");
   const snake_rl::Evaluate::Response before = evaluate(2);
@@ -166,18 +166,18 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   // back to the checkpoint: the same evaluation as when it was saved
   snake_rl::LoadCheckpoint load;
   load.request.path = "/nonexistent/best.ckpt";
-  ASSERT_TRUE(::ros::service::call("/snake_policy/load_checkpoint", load));
+  ASSERT_TRUE(ros::service::call("/snake_policy/load_checkpoint", load));
   EXPECT_FALSE(load.response.success);
   load.request.path = save.response.path;
-  ASSERT_TRUE(::ros::service::call("/snake_policy/load_checkpoint", load));
+  ASSERT_TRUE(ros::service::call("/snake_policy/load_checkpoint", load));
   ASSERT_TRUE(load.response.success) << load.response.message;
   EXPECT_EQ(status().step, paused_step);
   const snake_rl::Evaluate::Response after = evaluate(2);
   EXPECT_DOUBLE_EQ(after.mean_return, before.mean_return);
   EXPECT_EQ(after.returns, before.returns);
 
-  ::ros::WallDuration(1.2).sleep();  // one more ~status period
-  EXPECT_EQ(episodes.load(), 50);    // every training episode, before and after the pause
+  ros::WallDuration(1.2).sleep();  // one more ~status period
+  EXPECT_EQ(episodes.load(), 50);  // every training episode, before and after the pause
   EXPECT_GT(statuses.load(), 0);
 
   ASSERT_TRUE(trigger("stop"));
@@ -192,8 +192,8 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
 int main(int argc, char** argv)
 {
   ::testing::InitGoogleTest(&argc, argv);
-  ::ros::init(argc, argv, "policy_services_test");
-  ::ros::AsyncSpinner spinner(1);  // the topic callbacks run while the test blocks in service calls
+  ros::init(argc, argv, "policy_services_test");
+  ros::AsyncSpinner spinner(1);  // the topic callbacks run while the test blocks in service calls
   spinner.start();
   return RUN_ALL_TESTS();
 }

@@ -4,7 +4,6 @@
 // one, a paused sim waited for, checkpoints that continue bit-exactly, two envs stepping on two threads as they
 // do one after the other, a missing sim given up on, and the step rate.
 
-// Generated messages before the snake_rl::ros headers (see ros_swimmer_env.h).
 #include "snake_rl/GetInfo.h"
 #include "snake_rl/LoadState.h"
 #include "snake_rl/SaveState.h"
@@ -25,8 +24,8 @@
 #include "snake_rl/ros/ros_swimmer_env.h"
 #include "snake_rl/train/run_config.h"
 
-using snake_rl::ros::RosSwimmerEnv;
-using snake_rl::ros::RosSwimmerEnvOptions;
+using snake_rl::bridge::RosSwimmerEnv;
+using snake_rl::bridge::RosSwimmerEnvOptions;
 
 namespace
 {

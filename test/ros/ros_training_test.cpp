@@ -208,7 +208,9 @@ TEST_F(RosTrainingTest, SimsServeOnTheHostsTheLaunchGaveThem)
     EXPECT_EQ(snake_rl_test::nodeHost("/swimmer_" + std::to_string(i) + "/swimmer_sim"), hosts[i]) << "sim " << i;
   std::string learner_host;
   if (pnh.getParam("learner_host", learner_host))
+  {
     EXPECT_EQ(snake_rl_test::nodeHost("/snake_policy"), learner_host);
+  }
 }
 
 int main(int argc, char** argv)

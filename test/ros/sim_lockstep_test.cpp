@@ -19,10 +19,10 @@
 #include "sim_test_client.h"
 #include "snake_rl/env/swimmer.h"
 
-using snake_rl::ros::fromMessages;
-using snake_rl::ros::GeneralizedCoordinates;
-using snake_rl::ros::test::SimClient;
-using snake_rl::ros::test::TopicReply;
+using snake_rl::bridge::fromMessages;
+using snake_rl::bridge::GeneralizedCoordinates;
+using snake_rl::bridge::test::SimClient;
+using snake_rl::bridge::test::TopicReply;
 
 namespace
 {
@@ -265,14 +265,14 @@ TEST(SimLockstep, ObservationRebuiltFromMessagesEqualsTheStepObservation)
   // The service path, against the in-process env from the same seed.
   const snake_rl::Reset::Response start = client->reset(9);
   const Eigen::VectorXd obs0 = reference.reset(9);
-  EXPECT_EQ(start.observation, snake_rl::ros::toStdVector(obs0));
+  EXPECT_EQ(start.observation, snake_rl::bridge::toStdVector(obs0));
   double yaw = 0.0;
   expectSameObservation(rebuild(task, start.joint_state, start.odom, info.joint_names, &yaw), start.observation, -1);
   for (int k = 0; k < n; ++k)
   {
     const snake_rl::Step::Response res = client->stepService(action(k));
-    const snake_rl::env::StepResult expected = reference.step(snake_rl::ros::toEigen(action(k)));
-    ASSERT_EQ(res.observation, snake_rl::ros::toStdVector(expected.observation)) << "step " << k;
+    const snake_rl::env::StepResult expected = reference.step(snake_rl::bridge::toEigen(action(k)));
+    ASSERT_EQ(res.observation, snake_rl::bridge::toStdVector(expected.observation)) << "step " << k;
     EXPECT_EQ(res.reward, expected.reward);
     expectSameObservation(rebuild(task, res.joint_state, res.odom, info.joint_names, &yaw), res.observation, k);
   }

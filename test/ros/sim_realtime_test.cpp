@@ -10,7 +10,7 @@
 
 #include "sim_test_client.h"
 
-using snake_rl::ros::test::SimClient;
+using snake_rl::bridge::test::SimClient;
 
 namespace
 {

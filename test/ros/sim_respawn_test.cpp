@@ -4,7 +4,6 @@
 // same way; with should_abort set the blocked step() throws SimUnavailable at once; and a sim frozen (SIGSTOP) for
 // longer than the step timeout counts as lost, its late answer never taken for a reply.
 
-// Generated messages before the snake_rl::ros headers (see ros_swimmer_env.h).
 #include "snake_rl/GetInfo.h"
 
 #include <gtest/gtest.h>
@@ -28,8 +27,8 @@
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
 
-using snake_rl::ros::RosSwimmerEnv;
-using snake_rl::ros::RosSwimmerEnvOptions;
+using snake_rl::bridge::RosSwimmerEnv;
+using snake_rl::bridge::RosSwimmerEnvOptions;
 
 namespace
 {

@@ -18,7 +18,7 @@
 #include "snake_rl/StepInfo.h"
 #include "snake_rl/ros/conversions.h"
 
-namespace snake_rl::ros::test
+namespace snake_rl::bridge::test
 {
 /// One state as the topics deliver it: the three messages with the same stamp.
 struct TopicReply
@@ -35,7 +35,7 @@ public:
     : nh_(ns), srv_prefix_(node + "/")
   {
     command_pub_ = nh_.advertise<std_msgs::Float64MultiArray>("joint_commands", 100);
-    const auto hints = ::ros::TransportHints().tcpNoDelay();
+    const auto hints = ros::TransportHints().tcpNoDelay();
     js_sub_ = nh_.subscribe("joint_states", 1000, &SimClient::onJointState, this, hints);
     odom_sub_ = nh_.subscribe("odom", 1000, &SimClient::onOdom, this, hints);
     info_sub_ = nh_.subscribe("step_info", 1000, &SimClient::onInfo, this, hints);
@@ -46,12 +46,12 @@ public:
   bool connect(double timeout = 10.0)
   {
     const std::string reset_name = nh_.resolveName(srv_prefix_ + "reset");
-    if (!::ros::service::waitForService(reset_name, ::ros::Duration(timeout)))
+    if (!ros::service::waitForService(reset_name, ros::Duration(timeout)))
       return false;
     if (!waitFor([this] { return command_pub_.getNumSubscribers() > 0; }, timeout))
       return false;
-    const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
-    while (::ros::WallTime::now() < end)
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+    while (ros::WallTime::now() < end)
     {
       snake_rl::Reset srv;
       srv.request.seed = 0;
@@ -70,7 +70,7 @@ public:
 
   void clear()
   {
-    ::ros::spinOnce();
+    ros::spinOnce();
     joint_states.clear();
     odoms.clear();
     infos.clear();
@@ -172,19 +172,19 @@ public:
   template <typename S>
   bool call(const std::string& name, S& srv)
   {
-    return ::ros::service::call(nh_.resolveName(srv_prefix_ + name), srv);
+    return ros::service::call(nh_.resolveName(srv_prefix_ + name), srv);
   }
 
   /// Spins until `done` or the timeout (wall s); true if done.
   static bool waitFor(const std::function<bool()>& done, double timeout)
   {
-    const ::ros::WallTime end = ::ros::WallTime::now() + ::ros::WallDuration(timeout);
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
     while (!done())
     {
-      if (::ros::WallTime::now() > end)
+      if (ros::WallTime::now() > end)
         return false;
-      ::ros::spinOnce();
-      ::ros::WallDuration(0.0002).sleep();
+      ros::spinOnce();
+      ros::WallDuration(0.0002).sleep();
     }
     return true;
   }
@@ -223,13 +223,13 @@ private:
   void onOdom(const nav_msgs::Odometry::ConstPtr& msg) { odoms.push_back(*msg); }
   void onInfo(const snake_rl::StepInfo::ConstPtr& msg) { infos.push_back(*msg); }
 
-  ::ros::NodeHandle nh_;
+  ros::NodeHandle nh_;
   std::string srv_prefix_;
   uint64_t last_stamp_ = 0;  // ns, the newest state this client knows
-  ::ros::Publisher command_pub_;
-  ::ros::Subscriber js_sub_;
-  ::ros::Subscriber odom_sub_;
-  ::ros::Subscriber info_sub_;
+  ros::Publisher command_pub_;
+  ros::Subscriber js_sub_;
+  ros::Subscriber odom_sub_;
+  ros::Subscriber info_sub_;
 };
 
-}  // namespace snake_rl::ros::test
+}  // namespace snake_rl::bridge::test

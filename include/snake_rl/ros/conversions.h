@@ -16,13 +16,13 @@
 #include <utility>
 #include <vector>
 
-#include "snake_rl/ros/swimmer_sim_core.h"
+#include "snake_rl/sim/swimmer_sim_core.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
-inline ::ros::Time toRosTime(uint64_t stamp_ns)
+inline ros::Time toRosTime(uint64_t stamp_ns)
 {
-  ::ros::Time t;
+  ros::Time t;
   t.fromNSec(stamp_ns);
   return t;
 }
@@ -46,15 +46,16 @@ geometry_msgs::Quaternion yawToQuaternion(double yaw);
 double yawFromQuaternion(const geometry_msgs::Quaternion& q, double hint = 0.0);
 
 /// Actuated joints in URDF order: position (rad), velocity (rad/s), applied effort (N m).
-sensor_msgs::JointState toJointState(const SimState& state, const std::vector<std::string>& joint_names);
+sensor_msgs::JointState toJointState(const sim::SimState& state, const std::vector<std::string>& joint_names);
 
 /// The head link's frame in `world_frame`: pose from x, y, yaw; twist in the WORLD frame (not the child
 /// frame that REP 105 suggests), because the swimmer's qvel[0..2] are world-frame velocities of the head frame
 /// origin and the observation needs them exactly. Covariances are zero: the simulation knows the state.
-nav_msgs::Odometry toOdometry(const SimState& state, const std::string& world_frame, const std::string& head_frame);
+nav_msgs::Odometry toOdometry(const sim::SimState& state, const std::string& world_frame,
+                              const std::string& head_frame);
 
 /// tf world_frame -> head_frame, the same pose as toOdometry.
-geometry_msgs::TransformStamped toTransform(const SimState& state, const std::string& world_frame,
+geometry_msgs::TransformStamped toTransform(const sim::SimState& state, const std::string& world_frame,
                                             const std::string& head_frame);
 
 /// The swimmer's generalized coordinates, SwimmerTask's layout: qpos = x, y, yaw, joints; qvel = vx, vy
@@ -94,4 +95,4 @@ private:
   double yaw_ = 0.0;
 };
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

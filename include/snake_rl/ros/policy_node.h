@@ -1,6 +1,6 @@
 // The ROS face of the learner (node snake_policy): reads the params once, owns the services, the ~status and
 // ~episode publishers and the training timer; every handler converts messages and delegates to
-// PolicyController. Params, services and topics are documented in docs/ROS_API.md.
+// train::PolicyController. Params, services and topics are documented in docs/ROS_API.md.
 #pragma once
 
 #include <geometry_msgs/PoseStamped.h>
@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-// Every message header before any snake_rl::ros declaration: generated code says ros:: and means ::ros.
 #include "snake_rl/EpisodeStats.h"
 #include "snake_rl/Evaluate.h"
 #include "snake_rl/GetInfo.h"
@@ -29,14 +28,14 @@
 #include "snake_rl/TrainingStatus.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
-#include "snake_rl/ros/policy_controller.h"
+#include "snake_rl/train/policy_controller.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 /// The node's params beyond the controller's options.
 struct PolicyNodeConfig
 {
-  ControllerOptions controller;
+  train::ControllerOptions controller;
   std::string mode = "train";  // train | deploy (deploy: not yet)
   std::string checkpoint;      // train: resume from it at autostart; deploy: the policy to run
   std::string config_text;     // ~config_overrides: YAML overrides for the autostart run
@@ -55,13 +54,13 @@ class PolicyNode
 {
 public:
   /// `pnh`: the node's private namespace (params, services, topics). Throws ConfigError for a bad param.
-  explicit PolicyNode(::ros::NodeHandle pnh);
+  explicit PolicyNode(ros::NodeHandle pnh);
 
-  static PolicyNodeConfig readConfig(const ::ros::NodeHandle& pnh);
-  static TrainingStatus toMessage(const PolicyStatus& status);
+  static PolicyNodeConfig readConfig(const ros::NodeHandle& pnh);
+  static TrainingStatus toMessage(const train::PolicyStatus& status);
 
-  const PolicyController& controller() const { return controller_; }
-  /// The node is going (a signal or a ROS shutdown): saves a run in progress (PolicyController::interrupt).
+  const train::PolicyController& controller() const { return controller_; }
+  /// The node is going (a signal or a ROS shutdown): saves a run in progress (train::PolicyController::interrupt).
   void onExit(const std::string& why);
 
 private:
@@ -74,10 +73,10 @@ private:
   bool evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Evaluate::Response& res);
   bool getStatusService(snake_rl::GetStatus::Request& req, snake_rl::GetStatus::Response& res);
 
-  void trainTimerCallback(const ::ros::SteadyTimerEvent& event);
-  void statusTimerCallback(const ::ros::SteadyTimerEvent& event);
-  void progressTimerCallback(const ::ros::SteadyTimerEvent& event);
-  void onDone(const RunSummary& summary);
+  void trainTimerCallback(const ros::SteadyTimerEvent& event);
+  void statusTimerCallback(const ros::SteadyTimerEvent& event);
+  void progressTimerCallback(const ros::SteadyTimerEvent& event);
+  void onDone(const train::RunSummary& summary);
   /// deploy: loads ~checkpoint, asks the sim for its joints, subscribes to joint_states + odom.
   void setupDeploy();
   void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
@@ -91,50 +90,50 @@ private:
   bool commandActive();
   /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
   void actIfPaired();
-  PolicyStatus currentStatus() const;
+  train::PolicyStatus currentStatus() const;
   /// Logs a lifecycle call's outcome (info on success, warn on refusal).
-  void logResult(const std::string& what, const ControlResult& result) const;
+  void logResult(const std::string& what, const train::ControlResult& result) const;
 
   /// env ros: training env `index` as a RosSwimmerEnv on its sim, checked against the run's physics.
   env::EnvPtr makeRosEnv(const train::RunConfig& config, int index);
   /// Lets a blocked sim wait (connect, step, reset) run for `seconds` from now before it gives up.
   void allowSimWait(double seconds);
 
-  ::ros::NodeHandle pnh_;
+  ros::NodeHandle pnh_;
   PolicyNodeConfig config_;
   // env ros: a blocked sim wait gives up (SimUnavailable) after this steady-clock time, so a lost sim costs
   // one slice of the single-threaded spinner, not the node's responsiveness.
   std::atomic<int64_t> sim_wait_deadline_ns_{0};
-  PolicyController controller_;
-  ::ros::Publisher status_pub_;
-  ::ros::Publisher episode_pub_;
-  std::vector<::ros::ServiceServer> services_;
-  ::ros::SteadyTimer train_timer_;
-  ::ros::SteadyTimer status_timer_;
-  ::ros::SteadyTimer progress_timer_;
+  train::PolicyController controller_;
+  ros::Publisher status_pub_;
+  ros::Publisher episode_pub_;
+  std::vector<ros::ServiceServer> services_;
+  ros::SteadyTimer train_timer_;
+  ros::SteadyTimer status_timer_;
+  ros::SteadyTimer progress_timer_;
 
   // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
   std::unique_ptr<train::Trainer> deploy_trainer_;
   train::RunSpec deploy_spec_;
   env::TaskPtr task_;
   std::vector<std::string> joint_names_;
-  ::ros::Subscriber joint_state_sub_;
-  ::ros::Subscriber odom_sub_;
-  ::ros::Subscriber step_info_sub_;
-  ::ros::Publisher command_pub_;
+  ros::Subscriber joint_state_sub_;
+  ros::Subscriber odom_sub_;
+  ros::Subscriber step_info_sub_;
+  ros::Publisher command_pub_;
   sensor_msgs::JointState::ConstPtr last_joint_state_;
   nav_msgs::Odometry::ConstPtr last_odom_;
   StepInfo::ConstPtr last_step_info_;  // null until the robot publishes one (a real robot may not)
-  ::ros::Time last_acted_;
+  ros::Time last_acted_;
   std::unique_ptr<StateTracker> tracker_;
   uint64_t commands_sent_ = 0;
   std::chrono::steady_clock::time_point deploy_start_;
   // deploy, command tasks: what the operator asked for, and the task state it drives
   std::string world_frame_;  // the sim's odom frame: goals are resolved into it
-  ::ros::Subscriber cmd_vel_sub_;
-  ::ros::Subscriber goal_sub_;
-  ::ros::Subscriber nav_goal_sub_;
-  ::ros::Publisher active_goal_pub_;
+  ros::Subscriber cmd_vel_sub_;
+  ros::Subscriber goal_sub_;
+  ros::Subscriber nav_goal_sub_;
+  ros::Publisher active_goal_pub_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   bool has_command_ = false;
@@ -146,4 +145,4 @@ private:
   Eigen::VectorXd last_action_;
 };
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

@@ -1,8 +1,6 @@
 // RosSwimmerEnv: an env::Env that drives a swimmer_sim node (lockstep mode) over its topics, so the trainer,
 // the agents and their checkpoints work unchanged against a simulator in another process. The client side of
-// the lockstep protocol is documented in docs/ROS_API.md, section "ROS env (`~env: ros`)". Like every
-// snake_rl::ros header, include it after any generated snake_rl message header (snake_rl/StepInfo.h, ...): those
-// name `ros::message_operations` inside namespace snake_rl, which would otherwise find snake_rl::ros.
+// the lockstep protocol is documented in docs/ROS_API.md, section "ROS env (`~env: ros`)".
 #pragma once
 
 #include <Eigen/Core>
@@ -17,7 +15,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/env.h"
 
-namespace snake_rl::ros
+namespace snake_rl::bridge
 {
 struct RosSwimmerEnvOptions
 {
@@ -138,4 +136,4 @@ private:
   std::unique_ptr<Impl> impl_;  // const methods (saveState) talk to the sim: the connection state lives here
 };
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::bridge

@@ -14,7 +14,7 @@
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/env/swimmer_params.h"
 
-namespace snake_rl::ros
+namespace snake_rl::sim
 {
 enum class SimMode
 {
@@ -162,4 +162,4 @@ private:
   bool has_held_ = false;
 };
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::sim

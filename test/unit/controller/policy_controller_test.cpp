@@ -11,10 +11,10 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/wrapper.h"
-#include "snake_rl/ros/policy_controller.h"
+#include "snake_rl/train/policy_controller.h"
 #include "snake_rl/train/run_config.h"
 
-namespace snake_rl::ros
+namespace snake_rl::train
 {
 namespace
 {
@@ -161,9 +161,9 @@ TEST_F(PolicyControllerTest, ALostEnvMeansWaitingForSimUntilItIsBack)
   o.run_dir_root = root_.string();
   o.env = "ros";
   o.num_envs = 2;
-  o.env_factory = [](const train::RunConfig& config, int i) -> env::EnvPtr
+  o.env_factory = [](const RunConfig& config, int i) -> env::EnvPtr
   {
-    env::EnvPtr e = train::makeEnv(config, static_cast<uint64_t>(10 + i));
+    env::EnvPtr e = makeEnv(config, static_cast<uint64_t>(10 + i));
     if (i == 1)
       return std::make_unique<FlakyEnv>(std::move(e), 150, 3);  // dies 50 steps into its second episode
     return e;
@@ -261,7 +261,7 @@ TEST_F(PolicyControllerTest, ShortRunReachesDoneWithEpisodesAndFinalCheckpoint)
   PolicyController& c = *controller_;
   int episodes = 0;
   int done_calls = 0;
-  c.on_episode = [&](const train::EpisodeRecord& rec)
+  c.on_episode = [&](const EpisodeRecord& rec)
   {
     ++episodes;
     EXPECT_EQ(rec.length, 100u);
@@ -309,14 +309,14 @@ TEST_F(PolicyControllerTest, SaveLoadEvaluateGivesTheSameResult)
   std::string path;
   ASSERT_TRUE(c.saveCheckpoint("best", &path).success);
   EXPECT_EQ(fs::path(path), fs::path(c.runDir()) / "checkpoints" / "best.ckpt");
-  train::EvalResult before;
+  EvalResult before;
   ASSERT_TRUE(c.evaluate(2, true, &before).success);
   EXPECT_EQ(c.state(), PolicyState::Paused);
 
   // train on (the policy changes), then go back to the checkpoint
   ASSERT_TRUE(c.resume().success);
   runToDone();
-  train::EvalResult later;
+  EvalResult later;
   ASSERT_TRUE(c.evaluate(2, true, &later).success);
   EXPECT_NE(later.mean_return, before.mean_return);
 
@@ -324,7 +324,7 @@ TEST_F(PolicyControllerTest, SaveLoadEvaluateGivesTheSameResult)
   ASSERT_TRUE(loaded.success) << loaded.message;
   EXPECT_EQ(c.state(), PolicyState::Paused);  // the loaded state has budget left
   EXPECT_EQ(c.status().step, 300u);
-  train::EvalResult after;
+  EvalResult after;
   ASSERT_TRUE(c.evaluate(2, true, &after).success);
   EXPECT_DOUBLE_EQ(after.mean_return, before.mean_return);
   EXPECT_DOUBLE_EQ(after.std_return, before.std_return);
@@ -372,4 +372,4 @@ TEST_F(PolicyControllerTest, AnInterruptSavesTheRunInProgressAndSaysSoInResultYa
 }
 
 }  // namespace
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::train

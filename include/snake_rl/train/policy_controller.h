@@ -2,7 +2,7 @@
 // evaluating, done, error; deploying is the node's deploy mode). The node's services only
 // convert messages and call these methods; its timer calls stepFor() so training advances in short slices and
 // a single-threaded spinner stays responsive. Every call that does not fit the state is refused with the reason
-// and changes nothing. Unit-tested without a master (test/ros/policy_controller_test.cpp).
+// and changes nothing. Unit-tested without a master (test/unit/controller/policy_controller_test.cpp).
 #pragma once
 
 #include <chrono>
@@ -14,7 +14,7 @@
 
 #include "snake_rl/train/session.h"
 
-namespace snake_rl::ros
+namespace snake_rl::train
 {
 enum class PolicyState
 {
@@ -47,7 +47,7 @@ struct ControllerOptions
                                   // the model the sims must run
   int num_envs = 0;               // training envs (trainer.num_envs); 0: the config's
   /// env "ros": builds training env i (the node connects RosSwimmerEnv to the i-th sim). Keeps this class ROS-free.
-  std::function<env::EnvPtr(const train::RunConfig& config, int index)> env_factory;
+  std::function<env::EnvPtr(const RunConfig& config, int index)> env_factory;
   std::string algorithm = "ppo";  // used when a start request leaves it empty
   std::string config_path;        // YAML file; empty: config/<algorithm>_<task>.yaml if it exists
   uint64_t total_steps = 0;       // used when a start request gives 0; 0 too: the config's
@@ -88,7 +88,7 @@ struct RunSummary
   std::string run_id;
   std::string run_dir;
   std::string checkpoint;  // checkpoints/final.ckpt
-  train::EvalResult evaluation;
+  EvalResult evaluation;
 };
 
 class PolicyController
@@ -117,7 +117,7 @@ public:
   ControlResult loadCheckpoint(const std::string& path);
   /// training, paused or done: `episodes` (0: the config's eval_episodes) on the separate evaluation env;
   /// training is paused meanwhile and resumes after.
-  ControlResult evaluate(int episodes, bool deterministic, train::EvalResult* result = nullptr);
+  ControlResult evaluate(int episodes, bool deterministic, EvalResult* result = nullptr);
   /// training or waiting_for_sim: up to `max_steps` trainer steps or `max_seconds` of wall time, whichever comes
   /// first. When the budget is spent it runs the final evaluation, writes checkpoints/final.ckpt and goes to done.
   /// Ending in done or error writes run_dir/result.yaml (`state: done` and the final evaluation, or `state:
@@ -127,13 +127,13 @@ public:
   ControlResult stepFor(uint64_t max_steps, double max_seconds);
 
   /// Sets ControllerOptions::env_factory after construction (the node's factory refers to the node).
-  void setEnvFactory(std::function<env::EnvPtr(const train::RunConfig&, int)> factory)
+  void setEnvFactory(std::function<env::EnvPtr(const RunConfig&, int)> factory)
   {
     options_.env_factory = std::move(factory);
   }
 
   PolicyStatus status() const;
-  /// train::formatProgress of the run over the time spent training (pauses and evaluations left out); "" without
+  /// formatProgress of the run over the time spent training (pauses and evaluations left out); "" without
   /// a run.
   std::string progressLine() const;
   PolicyState state() const { return state_; }
@@ -143,7 +143,7 @@ public:
   const RunSummary& summary() const { return summary_; }
 
   /// One call per finished training episode, and one when a run reaches done.
-  std::function<void(const train::EpisodeRecord&)> on_episode;
+  std::function<void(const EpisodeRecord&)> on_episode;
   std::function<void(const RunSummary&)> on_done;
 
 private:
@@ -158,7 +158,7 @@ private:
 
   ControllerOptions options_;
   PolicyState state_ = PolicyState::Idle;
-  std::unique_ptr<train::Session> session_;
+  std::unique_ptr<Session> session_;
   std::string run_id_;
   std::string run_dir_;
   std::string algorithm_;
@@ -170,4 +170,4 @@ private:
   uint64_t trained_steps_ = 0;     // steps taken inside stepFor
 };
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::train

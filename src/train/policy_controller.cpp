@@ -1,5 +1,5 @@
 // The policy node's lifecycle state machine (ROS-free): which call fits which state, and the run it owns.
-#include "snake_rl/ros/policy_controller.h"
+#include "snake_rl/train/policy_controller.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,7 @@
 #include "snake_rl/common/file_io.h"
 #include "snake_rl/train/run_directory.h"
 
-namespace snake_rl::ros
+namespace snake_rl::train
 {
 namespace fs = std::filesystem;
 
@@ -72,9 +72,9 @@ std::string PolicyController::makeRunId(const std::string& algorithm, uint64_t s
 void PolicyController::hookEpisodes()
 {
   // Chain onto the session's hook (it writes episodes.csv); the session re-attaches its own after a load.
-  train::Trainer& trainer = session_->trainer();
+  Trainer& trainer = session_->trainer();
   auto log = trainer.on_episode;
-  trainer.on_episode = [this, log](const train::EpisodeRecord& rec)
+  trainer.on_episode = [this, log](const EpisodeRecord& rec)
   {
     if (log)
       log(rec);
@@ -95,7 +95,7 @@ ControlResult PolicyController::start(const StartRequest& request)
   if (!request.resume_checkpoint.empty() && !fs::is_regular_file(request.resume_checkpoint))
     return {false, "resume_checkpoint '" + request.resume_checkpoint + "' is not an existing file"};
 
-  train::SessionOptions o;
+  SessionOptions o;
   o.algorithm = request.algorithm.empty() ? options_.algorithm : request.algorithm;
   o.env = options_.task;
   o.config_path = options_.config_path;
@@ -115,10 +115,10 @@ ControlResult PolicyController::start(const StartRequest& request)
   const std::string id = makeRunId(o.algorithm.empty() ? "resumed" : o.algorithm, o.seed);
   o.out = (fs::path(options_.run_dir_root) / id).string();
 
-  std::unique_ptr<train::Session> session;
+  std::unique_ptr<Session> session;
   try
   {
-    session = std::make_unique<train::Session>(o);
+    session = std::make_unique<Session>(o);
   }
   catch (const std::exception& e)
   {
@@ -186,7 +186,7 @@ ControlResult PolicyController::saveCheckpoint(const std::string& name, std::str
   if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done &&
       state_ != PolicyState::WaitingForSim)
     return refuse("save a checkpoint");
-  if (!train::isSafeName(name))
+  if (!isSafeName(name))
     return {false,
             "checkpoint name '" + name + "' must be a plain file name inside the run directory (no '/', not '..')"};
   try
@@ -257,21 +257,21 @@ ControlResult PolicyController::loadCheckpoint(const std::string& path)
   return {true, message};
 }
 
-ControlResult PolicyController::evaluate(int episodes, bool deterministic, train::EvalResult* result)
+ControlResult PolicyController::evaluate(int episodes, bool deterministic, EvalResult* result)
 {
   if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done &&
       state_ != PolicyState::WaitingForSim)
     return refuse("evaluate");
   if (episodes < 0 || episodes > 10000)
     return {false, "episodes must be in [0, 10000] (0: the config's eval_episodes), got " + std::to_string(episodes)};
-  train::Trainer& trainer = session_->trainer();
+  Trainer& trainer = session_->trainer();
   const int n = episodes > 0 ? episodes : std::max(1, trainer.config().eval_episodes);
   // Training is paused while the separate evaluation env runs (the call is synchronous) and resumes after.
   const PolicyState before = state_;
   state_ = PolicyState::Evaluating;
   try
   {
-    const train::EvalResult r = trainer.evaluate(n, deterministic);
+    const EvalResult r = trainer.evaluate(n, deterministic);
     state_ = before;
     if (result)
       *result = r;
@@ -290,7 +290,7 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
 {
   if (state_ != PolicyState::Training && state_ != PolicyState::WaitingForSim)
     return refuse("train");
-  train::Trainer& trainer = session_->trainer();
+  Trainer& trainer = session_->trainer();
   const Clock::time_point t0 = Clock::now();
   const uint64_t step0 = trainer.state().step;
   const uint64_t interrupted0 = trainer.state().interrupted_episodes;
@@ -362,7 +362,7 @@ PolicyStatus PolicyController::status() const
   s.mean_return_100 = std::numeric_limits<double>::quiet_NaN();  // no episode yet
   if (!hasRun())
     return s;
-  const train::Trainer& trainer = session_->trainer();
+  const Trainer& trainer = session_->trainer();
   s.step = trainer.state().step;
   s.total_steps = trainer.config().total_steps;
   s.episode = trainer.state().episode;
@@ -416,7 +416,7 @@ std::string PolicyController::progressLine() const
 {
   if (!hasRun())
     return "";
-  return train::formatProgress(session_->trainer(), training_seconds_, trained_steps_);
+  return formatProgress(session_->trainer(), training_seconds_, trained_steps_);
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::train

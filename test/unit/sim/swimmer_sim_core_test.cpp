@@ -9,12 +9,12 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/swimmer.h"
-#include "snake_rl/ros/swimmer_sim_core.h"
+#include "snake_rl/sim/swimmer_sim_core.h"
 
 using snake_rl::ConfigError;
 using snake_rl::InvalidArgument;
 using snake_rl::ModelError;
-using namespace snake_rl::ros;
+using namespace snake_rl::sim;
 
 namespace
 {

@@ -1,5 +1,5 @@
 // The sim node's behaviour on top of the Swimmer env: clock, command checks, resets, pause, held command.
-#include "snake_rl/ros/swimmer_sim_core.h"
+#include "snake_rl/sim/swimmer_sim_core.h"
 
 #include <cmath>
 #include <sstream>
@@ -7,7 +7,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 
-namespace snake_rl::ros
+namespace snake_rl::sim
 {
 namespace
 {
@@ -289,4 +289,4 @@ SimState SwimmerSimCore::state() const
   return s;
 }
 
-}  // namespace snake_rl::ros
+}  // namespace snake_rl::sim
