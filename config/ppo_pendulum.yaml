@@ -1,9 +1,13 @@
-# PPO on Pendulum (v1 dynamics, 200-step episodes): our defaults. A short horizon (gamma 0.9) and larger
-# steps than on the swimmer; the pendulum has no physics cost, so these runs are cheap.
+# PPO on Pendulum (v1 dynamics, 200-step episodes): our defaults. A short horizon (gamma 0.9); the pendulum
+# has no physics cost, so these runs are cheap (about 5 s for 300k steps on one core).
+# 100-episode evaluations of final.ckpt at 300k steps, seeds 1-10: -163 to -176 on the avx512 path (the avx2
+# path gave the same figures), -168 to -219 on the generic one (medians -168 / -172). With step size 1e-3 and
+# 1024-step rollouts the policy kept moving after it had swung up, and seeds 1-5 ended at -176 to -427
+# (medians -216 / -308): 3e-4 over 2048 steps per update holds it. docs/RESULTS.md has the table.
 algorithm: ppo
 env: pendulum
 trainer:
-  total_steps: 200000
+  total_steps: 300000
   eval_every: 10000
   eval_episodes: 10
   checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
@@ -14,12 +18,12 @@ agent:
   activation: tanh
   init: orthogonal
   log_std_init: 0.0
-  n_steps: 1024
+  n_steps: 2048
   rollout_episodes: 0
-  lr_actor: 0.001
-  lr_critic: 0.001
+  lr_actor: 0.0003
+  lr_critic: 0.0003
   anneal_lr: false
-  anneal_steps: 200000
+  anneal_steps: 300000
   adam_epsilon: 0.00001
   n_epochs: 10
   minibatch_size: 64

@@ -24,7 +24,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 build="${SNAKE_RL_PORTABLE_BUILD:-$SNAKE_RL_ROOT/build_portable}"
 cpu="${SNAKE_RL_QEMU_CPU:-Nehalem}"
 avx2_cpu="${SNAKE_RL_QEMU_AVX2_CPU-Haswell}"
-layers=(common nn env rl)
+layers=(common nn env sim rl)
 
 case "$(uname -m)" in
   x86_64 | amd64) ;;

@@ -92,7 +92,8 @@ TEST(PpoLearning, PendulumImprovesMarkedly)
   const train::RunConfig run = shippedConfig("ppo_pendulum.yaml");
   const double random_return = randomPolicyReturn(run, 10);
   EXPECT_LT(random_return, -900.0);
-  // 50k steps on seeds 1..5: -218 to -318 (20 deterministic episodes).
+  // 50k steps on seeds 1..5: -207 to -231 on the avx512 path, -186 to -208 on the generic one (20 deterministic
+  // episodes, the CLI's evaluate).
   const double learned = trainAndEvaluate(run, 50000, 20, 1);
   RecordProperty("random_return", std::to_string(random_return));
   RecordProperty("learned_return", std::to_string(learned));
