@@ -23,10 +23,25 @@ RunningMeanStd::RunningMeanStd(int dim, double epsilon)
     throw InvalidArgument("RunningMeanStd: epsilon must be finite and >= 0, got " + std::to_string(epsilon));
 }
 
-void RunningMeanStd::update(const Eigen::VectorXd& x)
+void RunningMeanStd::update(const Eigen::Ref<const Eigen::VectorXd>& x)
 {
-  // A single sample has zero variance about its own mean: a batch of one.
-  updateFromMoments(x, Eigen::VectorXd::Zero(x.size()), 1.0);
+  if (x.size() != dim())
+    throw ShapeError("RunningMeanStd::update: sample has " + std::to_string(x.size()) + " entries, expected " +
+                     std::to_string(dim()));
+  for (int i = 0; i < dim(); ++i)
+    if (!std::isfinite(x[i]))
+      throw InvalidArgument("RunningMeanStd: sample at index " + std::to_string(i) + " is not finite (" +
+                            std::to_string(x[i]) + ")");
+  // updateFromMoments with a batch of one (variance 0, count 1), term by term, so the same numbers come out
+  // without the temporaries.
+  const double tot_count = count_ + 1.0;
+  for (int i = 0; i < dim(); ++i)
+  {
+    const double delta = x[i] - mean_[i];
+    mean_[i] += delta / tot_count;
+    var_[i] = (var_[i] * count_ + delta * delta * count_ / tot_count) / tot_count;
+  }
+  count_ = tot_count;
 }
 
 void RunningMeanStd::updateBatch(const Eigen::MatrixXd& batch)
@@ -76,6 +91,18 @@ Eigen::VectorXd RunningMeanStd::normalize(const Eigen::VectorXd& x, double epsil
                      std::to_string(dim()));
   const Eigen::ArrayXd z = (x - mean_).array() / (var_.array() + epsilon).sqrt();
   return z.max(-clip).min(clip).matrix();
+}
+
+void RunningMeanStd::assign(const Eigen::VectorXd& mean, const Eigen::VectorXd& var, double count)
+{
+  if (mean.size() != dim() || var.size() != dim())
+    throw ShapeError("RunningMeanStd::assign: statistics have " + std::to_string(mean.size()) + " and " +
+                     std::to_string(var.size()) + " entries, expected " + std::to_string(dim()));
+  if (!(count > 0.0) || !std::isfinite(count) || !mean.allFinite() || !var.allFinite() || (var.array() < 0.0).any())
+    throw InvalidArgument("RunningMeanStd::assign: invalid statistics (count " + std::to_string(count) + ")");
+  mean_ = mean;
+  var_ = var;
+  count_ = count;
 }
 
 void RunningMeanStd::save(BinaryWriter& out) const

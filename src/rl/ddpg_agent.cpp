@@ -61,14 +61,11 @@ void checkNonNegative(double x, const char* key)
     bad(key, "must be finite and >= 0, got " + num(x));
 }
 
-// Independent streams for the agent's components from one seed (splitmix64 of seed and a stream index), so
-// adding a draw to one component never shifts another's.
+// One stream per component (the Stream values below), common/random.h.
 uint64_t streamSeed(uint64_t seed, uint64_t stream)
 {
-  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream + 1);
-  z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31U);
+  constexpr uint32_t kDdpgDomain = 0x64647067U;  // "ddpg"
+  return snake_rl::streamSeed(seed, stream, kDdpgDomain);
 }
 
 enum Stream : uint64_t

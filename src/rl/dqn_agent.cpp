@@ -102,14 +102,6 @@ int checkedActions(const env::Space& action_space)
   return action_space.n;
 }
 
-// One independent stream per consumer (init, replay sampling, exploration), all derived from the agent seed,
-// so changing how often one of them draws does not shift the others.
-uint64_t streamSeed(uint64_t seed, uint64_t stream)
-{
-  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32U), static_cast<uint32_t>(stream)};
-  Rng rng(seq);
-  return rng();
-}
 }  // namespace
 
 // ---- config ----

@@ -154,14 +154,11 @@ int checkedActDim(const env::Space& action_space)
   return action_space.dim();
 }
 
-// One independent stream per consumer (actor init, critic init, minibatch shuffling, action draws), all
-// derived from the agent seed, so a change in how often one draws does not shift the others.
+// One stream per consumer (actor init, critic init, minibatch shuffling, action draws), common/random.h.
 uint64_t streamSeed(uint64_t seed, uint64_t stream)
 {
-  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32U), static_cast<uint32_t>(stream),
-                    0x70706fU};
-  Rng rng(seq);
-  return rng();
+  constexpr uint32_t kPpoDomain = 0x70706fU;  // "ppo"
+  return snake_rl::streamSeed(seed, stream, kPpoDomain);
 }
 
 nn::Mlp<float> makeNetwork(const nn::MlpConfig& config, const nn::InitConfig& init, uint64_t seed)
@@ -179,14 +176,6 @@ double variance(const Eigen::Ref<const Eigen::VectorXf>& x)
   return (d - d.mean()).square().mean();
 }
 
-/// SB3's RunningMeanStd update with a batch of one sample (batch variance 0), element by element.
-void mergeSample(double x, double& mean, double& var, double count)
-{
-  const double delta = x - mean;
-  const double tot = count + 1.0;
-  mean += delta / tot;
-  var = (var * count + delta * delta * count / tot) / tot;
-}
 }  // namespace
 
 // ---- config ----
@@ -322,10 +311,8 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
     buffer_(static_cast<size_t>(config_.n_steps), obs_dim_, act_dim_, streamSeed(seed, 2)),
     sample_log_std_(Eigen::MatrixXf::Zero(act_dim_, config_.n_steps)),
     rng_(streamSeed(seed, 3)),
-    obs_mean_(Eigen::VectorXd::Zero(obs_dim_)),
-    obs_var_(Eigen::VectorXd::Ones(obs_dim_)),
-    obs_count_(kStatsPrior),
-    ret_count_(kStatsPrior),
+    obs_stats_(obs_dim_, kStatsPrior),
+    ret_stats_(1, kStatsPrior),
     buffer_seed_(streamSeed(seed, 2))
 {
   if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
@@ -395,16 +382,14 @@ void PpoAgent::normalizeColumn(const Eigen::Ref<const Eigen::VectorXd>& obs, Eig
   }
   for (int i = 0; i < obs_dim_; ++i)
   {
-    const double z = (obs[i] - obs_mean_[i]) / std::sqrt(obs_var_[i] + kNormEpsilon);
+    const double z = (obs[i] - obs_stats_.mean()[i]) / std::sqrt(obs_stats_.var()[i] + kNormEpsilon);
     out(i) = static_cast<float>(std::clamp(z, -config_.obs_clip, config_.obs_clip));
   }
 }
 
 void PpoAgent::updateObsStats(const Eigen::Ref<const Eigen::VectorXd>& obs)
 {
-  for (int i = 0; i < obs_dim_; ++i)
-    mergeSample(obs[i], obs_mean_[i], obs_var_[i], obs_count_);
-  obs_count_ += 1.0;
+  obs_stats_.update(obs);
 }
 
 float PpoAgent::scaleReward(int env, double reward, bool done)
@@ -413,10 +398,9 @@ float PpoAgent::scaleReward(int env, double reward, bool done)
   // statistic), which resets at episode ends.
   double& ret = ret_[env];
   ret = ret * config_.gamma + reward;
-  mergeSample(ret, ret_mean_, ret_var_, ret_count_);
-  ret_count_ += 1.0;
+  ret_stats_.update(Eigen::Map<const Eigen::VectorXd>(&ret, 1));
   const double scaled =
-      std::clamp(reward / std::sqrt(ret_var_ + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
+      std::clamp(reward / std::sqrt(ret_stats_.var()[0] + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
   if (done)
     ret = 0.0;
   return static_cast<float>(scaled);
@@ -883,13 +867,13 @@ void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
   buffer_.save(out);
   out.writeMatrix(sample_log_std_.leftCols(static_cast<Eigen::Index>(buffer_.size())));
   out.writeRng(rng_);
-  out.writeMatrix(obs_mean_);
-  out.writeMatrix(obs_var_);
-  out.write<double>(obs_count_);
+  out.writeMatrix(obs_stats_.mean());
+  out.writeMatrix(obs_stats_.var());
+  out.write<double>(obs_stats_.count());
   out.writeMatrix(ret_);
-  out.write<double>(ret_mean_);
-  out.write<double>(ret_var_);
-  out.write<double>(ret_count_);
+  out.write<double>(ret_stats_.mean()[0]);
+  out.write<double>(ret_stats_.var()[0]);
+  out.write<double>(ret_stats_.count());
   out.writeMatrix(traj_log_std_);
   out.write<uint8_t>(pending_ ? 1 : 0);
   out.writeMatrix(pending_obs_);
@@ -992,9 +976,17 @@ void PpoAgent::load(BinaryReader& in)
     std::string name = in.readString();
     metrics[name] = in.read<double>();
   }
-  if (!(obs_count > 0.0) || !(ret_count > 0.0) || !obs_var.allFinite() || (obs_var.array() < 0.0).any() ||
-      !(ret_var >= 0.0))
+  RunningMeanStd obs_stats(obs_dim_, kStatsPrior);
+  RunningMeanStd ret_stats(1, kStatsPrior);
+  try
+  {
+    obs_stats.assign(obs_mean, obs_var, obs_count);
+    ret_stats.assign(Eigen::VectorXd::Constant(1, ret_mean), Eigen::VectorXd::Constant(1, ret_var), ret_count);
+  }
+  catch (const InvalidArgument&)
+  {
     in.fail("ppo agent normalizer statistics are invalid");
+  }
 
   actor_ = std::move(actor);
   critic_ = std::move(critic);
@@ -1003,13 +995,9 @@ void PpoAgent::load(BinaryReader& in)
   buffer_ = std::move(buffer);
   sample_log_std_.leftCols(log_std.cols()) = log_std;
   rng_ = rng;
-  obs_mean_ = obs_mean;
-  obs_var_ = obs_var;
-  obs_count_ = obs_count;
+  obs_stats_ = std::move(obs_stats);
   ret_ = ret;
-  ret_mean_ = ret_mean;
-  ret_var_ = ret_var;
-  ret_count_ = ret_count;
+  ret_stats_ = std::move(ret_stats);
   traj_log_std_ = traj_log_std;
   pending_ = pending;
   pending_obs_ = pending_obs;

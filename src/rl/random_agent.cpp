@@ -5,8 +5,13 @@
 
 namespace snake_rl::rl
 {
+namespace
+{
+constexpr uint32_t kRandomDomain = 0x726e64U;  // "rnd": the streams of common/random.h's streamSeed
+}  // namespace
+
 RandomAgent::RandomAgent(const env::Space& action_space, uint64_t seed)
-  : action_space_(action_space), rng_(seed), eval_rng_(seed ^ 0x9E3779B97F4A7C15ULL)
+  : action_space_(action_space), rng_(streamSeed(seed, 0, kRandomDomain)), eval_rng_(streamSeed(seed, 1, kRandomDomain))
 {
   if (!action_space_.isDiscrete() && !(action_space_.low.allFinite() && action_space_.high.allFinite()))
     throw InvalidArgument("RandomAgent: a box action space needs finite bounds");

@@ -11,6 +11,24 @@ namespace snake_rl
 {
 using Rng = std::mt19937_64;
 
+/// The seed of one component's stream, derived from a run's seed: `stream` numbers the consumers of one owner
+/// (network init, replay sampling, exploration, ...) and `domain` tells owners apart (each agent has its own),
+/// so a component that draws more or less often never shifts another's numbers. std::seed_seq over the seed's
+/// two halves, the stream and, when nonzero, the domain; the first draw of an engine seeded with that.
+inline uint64_t streamSeed(uint64_t seed, uint64_t stream, uint32_t domain = 0)
+{
+  const auto lo = static_cast<uint32_t>(seed);
+  const auto hi = static_cast<uint32_t>(seed >> 32U);
+  const auto index = static_cast<uint32_t>(stream);
+  if (domain == 0)
+  {
+    std::seed_seq seq{lo, hi, index};
+    return Rng(seq)();
+  }
+  std::seed_seq seq{lo, hi, index, domain};
+  return Rng(seq)();
+}
+
 /// Uniform in [0, 1) with 53 random bits.
 inline double uniform01(Rng& rng)
 {

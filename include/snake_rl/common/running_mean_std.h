@@ -21,8 +21,9 @@ class RunningMeanStd
 public:
   explicit RunningMeanStd(int dim, double epsilon = 1e-4);
 
-  /// One sample (dim x 1). Throws ShapeError for the wrong size, InvalidArgument for NaN or Inf.
-  void update(const Eigen::VectorXd& x);
+  /// One sample (dim x 1). Throws ShapeError for the wrong size, InvalidArgument for NaN or Inf (and then
+  /// changes nothing). Allocates nothing: the per-step path of the agents.
+  void update(const Eigen::Ref<const Eigen::VectorXd>& x);
   /// A batch, one sample per column (dim x batch); equal to updating with each column in turn (up to
   /// rounding). An empty batch changes nothing.
   void updateBatch(const Eigen::MatrixXd& batch);
@@ -37,6 +38,10 @@ public:
   const Eigen::VectorXd& mean() const { return mean_; }
   const Eigen::VectorXd& var() const { return var_; }
   double count() const { return count_; }
+
+  /// Replaces the statistics (a checkpoint's). Throws ShapeError for the wrong sizes and InvalidArgument for a
+  /// count <= 0 or a negative or non-finite mean or variance, and then changes nothing.
+  void assign(const Eigen::VectorXd& mean, const Eigen::VectorXd& var, double count);
 
   void save(BinaryWriter& out) const;
   /// Throws SerializationError if the stored dimension differs from this one's.

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "snake_rl/common/random.h"
+#include "snake_rl/common/running_mean_std.h"
 #include "snake_rl/env/env.h"
 #include "snake_rl/nn/adam.h"
 #include "snake_rl/nn/mlp.h"
@@ -229,9 +230,9 @@ public:
   /// Finished episodes in the current rollout.
   int rolloutEpisodes() const { return rollout_episodes_done_; }
   /// Observation statistics (normalize_observations): mean, var and count.
-  const Eigen::VectorXd& obsMean() const { return obs_mean_; }
-  const Eigen::VectorXd& obsVar() const { return obs_var_; }
-  double obsCount() const { return obs_count_; }
+  const Eigen::VectorXd& obsMean() const { return obs_stats_.mean(); }
+  const Eigen::VectorXd& obsVar() const { return obs_stats_.var(); }
+  double obsCount() const { return obs_stats_.count(); }
 
 private:
   /// obs (raw) -> normalized float column, with the current statistics.
@@ -267,13 +268,9 @@ private:
   Eigen::MatrixXf sample_log_std_;  // (act_dim x n_steps) log std each stored action was drawn with
   Rng rng_;                         // action and per-trajectory std draws
 
-  // Normalizers: SB3's RunningMeanStd arithmetic, kept here in place so the per-step path does not allocate.
-  Eigen::VectorXd obs_mean_;  // (obs_dim)
-  Eigen::VectorXd obs_var_;   // (obs_dim)
-  double obs_count_ = 1e-4;
-  double ret_mean_ = 0.0;
-  double ret_var_ = 1.0;
-  double ret_count_ = 1e-4;
+  // Normalizers (SB3's VecNormalize): observations, and the discounted return the rewards are scaled by.
+  RunningMeanStd obs_stats_;  // (obs_dim)
+  RunningMeanStd ret_stats_;  // (1)
 
   Eigen::VectorXf traj_log_std_;  // (n_envs) sampled modes: log std of each env's current trajectory
   Eigen::VectorXd ret_;           // (n_envs) running discounted return of the reward scaler, per env

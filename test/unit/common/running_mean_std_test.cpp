@@ -116,3 +116,36 @@ TEST(RunningMeanStd, SaveLoadRoundTripsBitExactlyAndChecksTheDimension)
   EXPECT_THROW(wrong.load(r2), SerializationError);
   EXPECT_EQ(wrong.count(), 1e-4);
 }
+
+TEST(RunningMeanStd, OneSampleUpdateEqualsABatchOfOneBitForBit)
+{
+  // update() is the agents' per-step path (no temporaries); it must give updateFromMoments' numbers exactly.
+  RunningMeanStd one(3);
+  RunningMeanStd moments(3);
+  Rng rng(7);
+  for (int k = 0; k < 500; ++k)
+  {
+    const Eigen::Vector3d x(normal(rng, 5.0, 3.0), normal(rng, -100.0, 0.01), normal(rng));
+    one.update(x);
+    moments.updateFromMoments(x, Eigen::Vector3d::Zero(), 1.0);
+    ASSERT_EQ(one.mean(), moments.mean()) << "sample " << k;
+    ASSERT_EQ(one.var(), moments.var()) << "sample " << k;
+    ASSERT_EQ(one.count(), moments.count());
+  }
+}
+
+TEST(RunningMeanStd, AssignTakesValidStatisticsAndRefusesTheRest)
+{
+  RunningMeanStd rms(2);
+  rms.assign(Eigen::Vector2d(1.0, -2.0), Eigen::Vector2d(4.0, 0.0), 10.0);
+  EXPECT_EQ(rms.mean(), Eigen::Vector2d(1.0, -2.0));
+  EXPECT_EQ(rms.var(), Eigen::Vector2d(4.0, 0.0));
+  EXPECT_EQ(rms.count(), 10.0);
+  EXPECT_THROW(rms.assign(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones(), 1.0), ShapeError);
+  EXPECT_THROW(rms.assign(Eigen::Vector2d::Zero(), Eigen::Vector2d(1.0, -1.0), 1.0), InvalidArgument);
+  EXPECT_THROW(rms.assign(Eigen::Vector2d(std::nan(""), 0.0), Eigen::Vector2d::Ones(), 1.0), InvalidArgument);
+  EXPECT_THROW(rms.assign(Eigen::Vector2d::Zero(), Eigen::Vector2d::Ones(), 0.0), InvalidArgument);
+  EXPECT_THROW(rms.assign(Eigen::Vector2d::Zero(), Eigen::Vector2d::Ones(), INFINITY), InvalidArgument);
+  EXPECT_EQ(rms.mean(), Eigen::Vector2d(1.0, -2.0)) << "a refused assign changes nothing";
+  EXPECT_EQ(rms.count(), 10.0);
+}
