@@ -275,7 +275,7 @@ struct TorchMlp : torch::nn::Module
       linear->weight.copy_(
           torch::from_blob(const_cast<float*>(d.weight().data()), {d.inDim(), d.outDim()}, torch::kFloat32).t());
       linear->bias.copy_(torch::from_blob(const_cast<float*>(d.bias().data()), {d.outDim()}, torch::kFloat32));
-      layers.push_back(linear);
+      layers.emplace_back(linear);
     }
   }
 
@@ -606,6 +606,7 @@ int main(int argc, char** argv)
   }
   std::printf("(checksum %.6g)\n", static_cast<double>(g_sink));
   std::vector<double> peaks;
+  peaks.reserve(results.size());
   for (const ShapeResult& r : results)
     peaks.push_back(r.peak_gflops);
   if (!peaks.empty())

@@ -39,11 +39,11 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
-#include <signal.h>
 #include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <csignal>
 
 #include <algorithm>
 #include <chrono>
@@ -117,6 +117,7 @@ public:
     // Everything the child needs is prepared here: between fork and exec it only calls async-signal-safe
     // functions (this process has threads by now).
     std::vector<char*> args;
+    args.reserve(argv.size());
     for (const std::string& a : argv)
       args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
@@ -269,7 +270,7 @@ double percentile(std::vector<double> v, double q)
 {
   if (v.empty())
     return 0.0;
-  const auto k = static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+  const auto k = static_cast<size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
   return v[k];
 }
@@ -750,6 +751,7 @@ int runScaling(const Options& opt, const fs::path& tmp, std::vector<std::unique_
     {
       const int n = opt.scaling[k];
       std::vector<Child*> used;
+      used.reserve(n);
       for (int i = 0; i < n; ++i)
         used.push_back(sims[static_cast<size_t>(i)].get());
       // At least two PPO rollouts per sim count (2048 steps each), so every N trains and updates alike.

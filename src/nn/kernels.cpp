@@ -183,12 +183,14 @@ void denseInputGrad(ConstView<Scalar> w, ConstView<Scalar> delta, View<Scalar> d
   }
 }
 
+// NOLINTBEGIN(bugprone-macro-parentheses): Scalar is a type, `Scalar*` must stay as it is
 #define SNAKE_RL_NN_KERNELS(Scalar)                                                                                  \
   template void denseForward<Scalar>(ConstView<Scalar>, const Scalar*, ConstView<Scalar>, View<Scalar>, Activation); \
   template void outputDelta<Scalar>(Activation, ConstView<Scalar>, ConstView<Scalar>, View<Scalar>);                 \
   template void denseParamGrads<Scalar>(ConstView<Scalar>, ConstView<Scalar>, View<Scalar>, Scalar*);                \
   template void denseInputGrad<Scalar>(ConstView<Scalar>, ConstView<Scalar>, View<Scalar>, Activation,               \
                                        ConstView<Scalar>);
+// NOLINTEND(bugprone-macro-parentheses)
 SNAKE_RL_NN_KERNELS(float)
 SNAKE_RL_NN_KERNELS(double)
 #undef SNAKE_RL_NN_KERNELS

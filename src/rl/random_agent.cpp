@@ -1,4 +1,6 @@
 // The uniform random policy.
+#include <utility>
+
 #include "snake_rl/rl/random_agent.h"
 
 #include "snake_rl/common/serialization.h"
@@ -10,8 +12,10 @@ namespace
 constexpr uint32_t kRandomDomain = 0x726e64U;  // "rnd": the streams of common/random.h's streamSeed
 }  // namespace
 
-RandomAgent::RandomAgent(const env::Space& action_space, uint64_t seed)
-  : action_space_(action_space), rng_(streamSeed(seed, 0, kRandomDomain)), eval_rng_(streamSeed(seed, 1, kRandomDomain))
+RandomAgent::RandomAgent(env::Space action_space, uint64_t seed)
+  : action_space_(std::move(action_space)),
+    rng_(streamSeed(seed, 0, kRandomDomain)),
+    eval_rng_(streamSeed(seed, 1, kRandomDomain))
 {
   if (!action_space_.isDiscrete() && !(action_space_.low.allFinite() && action_space_.high.allFinite()))
     throw InvalidArgument("RandomAgent: a box action space needs finite bounds");

@@ -170,7 +170,8 @@ TrainingStatus PolicyNode::toMessage(const train::PolicyStatus& s)
   return m;
 }
 
-PolicyNode::PolicyNode(ros::NodeHandle pnh) : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
+PolicyNode::PolicyNode(const ros::NodeHandle& pnh)
+  : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
 {
   status_pub_ = pnh_.advertise<TrainingStatus>("status", 1, true);
   episode_pub_ = pnh_.advertise<EpisodeStats>("episode", 100);

@@ -103,7 +103,8 @@ sim::SimConfig SwimmerSim::readConfig(const ros::NodeHandle& nh, const ros::Node
   return c;
 }
 
-SwimmerSim::SwimmerSim(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), core_(readConfig(nh, pnh))
+SwimmerSim::SwimmerSim(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
+  : nh_(nh), pnh_(pnh), core_(readConfig(nh, pnh))
 {
   const sim::SimConfig& c = core_.config();
   joint_names_ = core_.swimmer().jointNames();

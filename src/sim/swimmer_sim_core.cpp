@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
@@ -76,7 +77,7 @@ void validate(const SimConfig& c)
   }
 }
 
-SwimmerSimCore::SwimmerSimCore(const SimConfig& config) : config_(config), swimmer_(makeSwimmer(config_))
+SwimmerSimCore::SwimmerSimCore(SimConfig config) : config_(std::move(config)), swimmer_(makeSwimmer(config_))
 {
   held_action_ = Eigen::VectorXd::Zero(actionDim());
   swimmer_.reset(config_.swimmer.seed);

@@ -207,7 +207,7 @@ ControlResult PolicyController::interrupt(const std::string& why, std::string* p
   if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::WaitingForSim)
     return {true, "nothing to save (" + toString(state_) + ")"};
   std::string written;
-  const ControlResult saved = saveCheckpoint("interrupted", &written);
+  ControlResult saved = saveCheckpoint("interrupted", &written);
   std::ostringstream y;
   y << "# written by snake_policy when the run ended\n";
   y << "run_id: " << run_id_ << "\n";

@@ -186,7 +186,7 @@ void Session::attachHooks()
 
 std::string Session::saveCheckpoint(const std::string& name) const
 {
-  const std::string path = dir_->checkpointPath(name);
+  std::string path = dir_->checkpointPath(name);
   train::saveCheckpoint(path, spec_, *trainer_);
   return path;
 }

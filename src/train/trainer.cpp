@@ -50,7 +50,7 @@ int resolvedThreads(const TrainerConfig& config, int agent_threads)
 
 Trainer::Trainer(env::EnvPtr env, env::EnvPtr eval_env, rl::AgentPtr agent, TrainerConfig config, uint64_t seed,
                  uint64_t eval_seed)
-  : Trainer(single(std::move(env)), single(std::move(eval_env)), std::move(agent), std::move(config), seed, eval_seed)
+  : Trainer(single(std::move(env)), single(std::move(eval_env)), std::move(agent), config, seed, eval_seed)
 {
 }
 
@@ -59,7 +59,7 @@ Trainer::Trainer(std::vector<env::EnvPtr> envs, std::vector<env::EnvPtr> eval_en
   : envs_(std::move(envs)),
     eval_envs_(std::move(eval_envs)),
     agent_(std::move(agent)),
-    config_(std::move(config)),
+    config_(config),
     seed_(seed),
     eval_seed_(eval_seed)
 {

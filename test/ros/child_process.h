@@ -4,10 +4,10 @@
 #pragma once
 
 #include <ros/ros.h>
-#include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <csignal>
 
 #include <filesystem>
 #include <fstream>
@@ -49,6 +49,7 @@ public:
   {
     // argv before fork: the child of a threaded process may only make async-signal-safe calls (no malloc).
     std::vector<char*> argv;
+    argv.reserve(args.size());
     for (const auto& a : args)
       argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);

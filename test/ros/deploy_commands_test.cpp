@@ -47,7 +47,7 @@ fs::path train(const fs::path& dir, const std::string& name, const std::string& 
                           (dir / name).string() + " --set trainer.eval_every=0 --set trainer.eval_episodes=1" +
                           " --quiet > " + log.string() + " 2>&1";
   const int rc = std::system(cmd.c_str());
-  const fs::path ckpt = dir / name / "checkpoints" / "final.ckpt";
+  fs::path ckpt = dir / name / "checkpoints" / "final.ckpt";
   if (rc != 0 || !fs::is_regular_file(ckpt))
     *error = "train failed (" + std::to_string(rc) + "): " + cmd + "\n" + tail(log);
   return ckpt;

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
-#include <signal.h>
+#include <csignal>
 
 #include <filesystem>
 #include <fstream>

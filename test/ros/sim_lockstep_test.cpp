@@ -163,6 +163,7 @@ TEST(SimLockstep, StepServiceGivesTheSameStatesAsTheTopicPath)
   const int n = kMaxEpisodeSteps + 5;
   client->reset(7);
   std::vector<TopicReply> topic;
+  topic.reserve(n);
   for (int k = 0; k < n; ++k)
     topic.push_back(client->stepTopic(action(k)));
 

@@ -12,8 +12,8 @@
 #include <ros/ros.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
-#include <signal.h>
 #include <sys/types.h>
+#include <csignal>
 
 #include <atomic>
 #include <chrono>

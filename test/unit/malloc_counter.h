@@ -6,9 +6,12 @@
 
 #include <cstddef>
 
+// glibc's own entry points (reserved names, on purpose).
+// NOLINTBEGIN(bugprone-reserved-identifier)
 extern "C" void* __libc_malloc(size_t size);
 extern "C" void* __libc_calloc(size_t count, size_t size);
 extern "C" void* __libc_realloc(void* ptr, size_t size);
+// NOLINTEND(bugprone-reserved-identifier)
 
 namespace
 {

@@ -11,7 +11,7 @@ class RandomAgent : public Agent
 {
 public:
   /// Box spaces need finite bounds; discrete spaces draw an index uniformly.
-  RandomAgent(const env::Space& action_space, uint64_t seed);
+  RandomAgent(env::Space action_space, uint64_t seed);
 
   std::string algorithm() const override { return "random"; }
   /// Uniform over the action space with or without `explore` (it has no deterministic policy), but only the

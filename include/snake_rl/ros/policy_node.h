@@ -54,7 +54,7 @@ class PolicyNode
 {
 public:
   /// `pnh`: the node's private namespace (params, services, topics). Throws ConfigError for a bad param.
-  explicit PolicyNode(ros::NodeHandle pnh);
+  explicit PolicyNode(const ros::NodeHandle& pnh);
 
   static PolicyNodeConfig readConfig(const ros::NodeHandle& pnh);
   static TrainingStatus toMessage(const train::PolicyStatus& status);

@@ -28,7 +28,7 @@ class SwimmerSim
 public:
   /// `nh`: the robot namespace (topics), `pnh`: the node's private namespace (params, services). Throws
   /// ConfigError for a bad param and ModelError for a bad URDF; the node turns them into ROS_FATAL + exit 1.
-  SwimmerSim(ros::NodeHandle nh, ros::NodeHandle pnh);
+  SwimmerSim(const ros::NodeHandle& nh, const ros::NodeHandle& pnh);
 
   /// Reads the private params with their defaults; ConfigError names a param of the wrong type or value.
   static sim::SimConfig readConfig(const ros::NodeHandle& nh, const ros::NodeHandle& pnh);

@@ -96,7 +96,7 @@ class SwimmerSimCore
 public:
   /// Validates the config (ConfigError), loads the URDF and builds the model (ModelError), starts episode 0
   /// with the configured seed. The clock starts at one control period: ROS reads a zero stamp as "no time".
-  explicit SwimmerSimCore(const SimConfig& config);
+  explicit SwimmerSimCore(SimConfig config);
 
   const SimConfig& config() const { return config_; }
   const env::Swimmer& swimmer() const { return swimmer_; }

@@ -43,7 +43,7 @@ T parseScalar(const YAML::Node& node, const std::string& key)
 {
   if (!node.IsScalar())
     throw ConfigError(key + ": expected " + typeName<T>() + ", got a " + (node.IsMap() ? "map" : "list"));
-  const std::string text = node.Scalar();
+  const std::string& text = node.Scalar();
   if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>)
   {
     // yaml-cpp accepts "1.0" for nothing integral, but does accept "-1" for unsigned: check both ways.

@@ -163,7 +163,7 @@ TEST_F(PolicyControllerTest, ALostEnvMeansWaitingForSimUntilItIsBack)
   o.num_envs = 2;
   o.env_factory = [](const RunConfig& config, int i) -> env::EnvPtr
   {
-    env::EnvPtr e = makeEnv(config, static_cast<uint64_t>(10 + i));
+    env::EnvPtr e = makeEnv(config, 10 + static_cast<uint64_t>(i));
     if (i == 1)
       return std::make_unique<FlakyEnv>(std::move(e), 150, 3);  // dies 50 steps into its second episode
     return e;

@@ -205,7 +205,7 @@ TEST(DqnExploration, GreedyActIsDeterministicAndDrawsNothing)
   std::vector<double> first;
   for (int i = 0; i < 50; ++i)
   {
-    states.push_back(
+    states.emplace_back(
         Eigen::Vector4d(uniform(rng, -1, 1), uniform(rng, -1, 1), uniform(rng, -0.2, 0.2), uniform(rng, -1, 1)));
     first.push_back(agent.act(states.back(), false)(0));
   }
@@ -234,7 +234,7 @@ TEST(DqnExploration, EpsilonOneIsUniformAndEpsilonZeroIsGreedy)
     ++counts[static_cast<int>(random_agent.act(s, true)(0))];
   ASSERT_EQ(counts.size(), 4u);
   for (const auto& kv : counts)
-    EXPECT_NEAR(kv.second, n / 4, 5 * std::sqrt(n * 0.25 * 0.75)) << "action " << kv.first;
+    EXPECT_NEAR(kv.second, n / 4.0, 5 * std::sqrt(n * 0.25 * 0.75)) << "action " << kv.first;
 
   c.epsilon_start = c.epsilon_end = 0.0;
   DqnAgent greedy(c, boxSpace(1), env::Space::discrete(4), 5);

@@ -79,7 +79,7 @@ public:
 
   Eigen::VectorXd step(Agent& agent)
   {
-    const Eigen::VectorXd action = agent.act(obs_, true);
+    Eigen::VectorXd action = agent.act(obs_, true);
     env::StepResult r = env_->step(action);
     agent.observe(obs_, action, r.reward, r.observation, r.terminated, r.truncated);
     obs_ = (r.terminated || r.truncated) ? env_->reset() : r.observation;

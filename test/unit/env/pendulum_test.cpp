@@ -217,7 +217,7 @@ std::vector<Eigen::VectorXd> rollout(Env& env, std::optional<uint64_t> seed, int
     {
       const StepResult r = env.step(act(std::sin(0.1 * t + e) * 2.5));
       out.push_back(r.observation);
-      out.push_back(Eigen::VectorXd::Constant(1, r.reward));
+      out.emplace_back(Eigen::VectorXd::Constant(1, r.reward));
       if (r.terminated || r.truncated)
         break;
     }
@@ -247,6 +247,7 @@ TEST(Pendulum, SaveLoadMidEpisodeContinuesBitIdenticallyIncludingTheRng)
   auto finish = [](Env& e)
   {
     std::vector<Eigen::VectorXd> out;
+    out.reserve(143);
     for (int t = 0; t < 143; ++t)
       out.push_back(e.step(act(std::cos(0.3 * t) * 2)).observation);
     return out;

@@ -375,6 +375,7 @@ TEST(NormalizeObservation, StateRoundTripsAndContinuesBitIdentically)
   BinaryWriter w;
   env.saveState(w);
   std::vector<Eigen::VectorXd> expected;
+  expected.reserve(50);
   for (int t = 0; t < 50; ++t)
     expected.push_back(env.step(act(0)).observation);
   expected.push_back(env.statistics().mean());
@@ -386,6 +387,7 @@ TEST(NormalizeObservation, StateRoundTripsAndContinuesBitIdentically)
   other.loadState(r);
   EXPECT_TRUE(r.atEnd());
   std::vector<Eigen::VectorXd> got;
+  got.reserve(50);
   for (int t = 0; t < 50; ++t)
     got.push_back(other.step(act(0)).observation);
   got.push_back(other.statistics().mean());

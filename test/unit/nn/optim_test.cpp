@@ -65,8 +65,8 @@ TEST(Adam, MatchesAHandComputedThreeStepSequence)
   Adam<float> adam_f(2, config);
   Eigen::VectorXf pf(2);
   pf << 1.0f, -0.5f;
-  for (int t = 0; t < 3; ++t)
-    adam_f.step(pf, Eigen::Vector2f(static_cast<float>(g[t][0]), static_cast<float>(g[t][1])));
+  for (auto t : g)
+    adam_f.step(pf, Eigen::Vector2f(static_cast<float>(t[0]), static_cast<float>(t[1])));
   EXPECT_NEAR(pf(0), expected_p[2][0], 1e-6);
   EXPECT_NEAR(pf(1), expected_p[2][1], 1e-6);
 }

@@ -266,18 +266,21 @@ TEST(SimdPaths, NetworksAgreeWithGenericForwardAndEveryGradient)
   MlpConfig critic{{8, 200, 200, 1}, Activation::Relu};
   critic.side_input_dim = 2;  // the action joins layer 1: that layer's output sits above it in the same buffer
   for (const Index batch : {1, 32, 33})
-    cases.push_back({critic, batch});
-  cases.push_back({MlpConfig{{8, 200, 200, 2}, Activation::Relu, Activation::Tanh}, 32});
-  cases.push_back({MlpConfig{{8, 100, 100, 2}, Activation::Tanh, Activation::Identity, Head::Gaussian}, 64});
-  cases.push_back({MlpConfig{{4, 20, 20, 2}, Activation::Relu, Activation::Identity, Head::Dueling}, 20});
+    cases.emplace_back(critic, batch);
+  cases.emplace_back(MlpConfig{{8, 200, 200, 2}, Activation::Relu, Activation::Tanh}, 32);
+  cases.emplace_back(MlpConfig{{8, 100, 100, 2}, Activation::Tanh, Activation::Identity, Head::Gaussian}, 64);
+  cases.emplace_back(MlpConfig{{4, 20, 20, 2}, Activation::Relu, Activation::Identity, Head::Dueling}, 20);
   MlpConfig odd{{17, 33, 65, 129, 3}, Activation::Tanh, Activation::Tanh};
   odd.side_input_dim = 3;
   odd.side_input_layer = 2;
-  cases.push_back({odd, 7});
-  cases.push_back({MlpConfig{{5, 47, 17, 48}, Activation::Relu}, 3});
+  cases.emplace_back(odd, 7);
+  cases.emplace_back(MlpConfig{{5, 47, 17, 48}, Activation::Relu}, 3);
 
-  for (const auto& [config, batch] : cases)
+  for (const auto& c : cases)
   {
+    // Named copies, not a structured binding: C++17 lambdas cannot capture bindings (clang refuses).
+    const MlpConfig& config = c.first;
+    const Index batch = c.second;
     Rng rng(21);
     Mlp<float> net(config, InitConfig(), rng);
     net.params() += 0.05f * test::randomMatrix<float>(net.numParams(), 1, rng);  // nonzero biases
@@ -337,8 +340,9 @@ TEST(SimdPaths, AdamStepsAgreeWithGeneric)
     Rng rng(31);
     const Eigen::VectorXf p0 = test::randomMatrix<float>(n, 1, rng);
     std::vector<Eigen::VectorXf> g;
+    g.reserve(3);
     for (int t = 0; t < 3; ++t)
-      g.push_back(test::randomMatrix<float>(n, 1, rng, t == 2 ? 1e-3 : 1.0));
+      g.emplace_back(test::randomMatrix<float>(n, 1, rng, t == 2 ? 1e-3 : 1.0));
     g[1](0) = 0.0f;  // a zero gradient (a dead unit) somewhere
     AdamConfig config;
     config.learning_rate = 1e-2;

@@ -37,6 +37,7 @@ double trainAndEvaluate(const train::RunConfig& run, uint64_t steps, int episode
   tc.total_episodes = 0;
   tc.eval_every = 0;
   std::vector<env::EnvPtr> envs;
+  envs.reserve(tc.num_envs);
   for (int i = 0; i < tc.num_envs; ++i)
     envs.push_back(train::makeEnv(run, seed + static_cast<uint64_t>(i)));
   std::vector<env::EnvPtr> eval_envs;

@@ -144,7 +144,7 @@ TEST(SwimmerSimCore, BadCommandsAreRejectedCountedAndChangeNothing)
   EXPECT_EQ(sim.counters().steps, 1u);
   EXPECT_EQ(qpos(sim), before);
   EXPECT_EQ(sim.stampNs(), stamp);
-  EXPECT_NE(sim.checkCommand({0.1}).error.find("2"), std::string::npos);  // says what was expected
+  EXPECT_NE(sim.checkCommand({0.1}).error.find('2'), std::string::npos);  // says what was expected
 }
 
 TEST(SwimmerSimCore, StepsPerCallAreCapped)

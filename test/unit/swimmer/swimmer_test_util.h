@@ -19,7 +19,7 @@ inline std::string urdfPath(const std::string& name)
 /// Writes `text` to a file in gtest's temp dir and returns its path.
 inline std::string writeTempFile(const std::string& name, const std::string& text)
 {
-  const std::string path = ::testing::TempDir() + name;
+  std::string path = ::testing::TempDir() + name;
   std::ofstream(path) << text;
   return path;
 }

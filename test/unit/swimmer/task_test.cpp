@@ -356,7 +356,7 @@ TEST(Tasks, AStateOfAnotherTaskIsRefused)
 
 TEST(Tasks, BadParamsNameTheField)
 {
-  const auto expectField = [](SwimmerParams p, const std::string& field)
+  const auto expectField = [](const SwimmerParams& p, const std::string& field)
   {
     try
     {

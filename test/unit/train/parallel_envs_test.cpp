@@ -95,6 +95,7 @@ private:
 std::vector<env::EnvPtr> pendulums(int n)
 {
   std::vector<env::EnvPtr> v;
+  v.reserve(n);
   for (int i = 0; i < n; ++i)
     v.push_back(env::makePendulumV0());
   return v;

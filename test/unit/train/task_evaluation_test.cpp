@@ -20,7 +20,7 @@ namespace
 {
 std::string tempDir(const std::string& name)
 {
-  const std::string dir = ::testing::TempDir() + "snake_rl_task_eval_" + name;
+  std::string dir = ::testing::TempDir() + "snake_rl_task_eval_" + name;
   fs::remove_all(dir);
   return dir;
 }

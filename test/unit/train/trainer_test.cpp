@@ -201,7 +201,7 @@ TEST(Checkpoint, CorruptTruncatedAndForeignFilesAreRejectedAndTheRunningTrainerK
 
   auto writeVariant = [&](const std::string& name, const std::string& content)
   {
-    const std::string p = out + "/" + name;
+    std::string p = out + "/" + name;
     std::ofstream(p, std::ios::binary) << content;
     return p;
   };
@@ -248,7 +248,7 @@ TEST(Session, RefusesAnExistingOutputAndBadOptions)
   o.env = "marsrover";
   EXPECT_THROW(Session s(o), InvalidArgument);
   o = randomCartPole(out + "_y", 10);
-  o.overrides.push_back("trainer.nope=1");
+  o.overrides.emplace_back("trainer.nope=1");
   EXPECT_THROW(Session s(o), ConfigError);
   fs::remove_all(out);
   fs::remove_all(out + "_x");
