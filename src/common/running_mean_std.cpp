@@ -32,8 +32,9 @@ void RunningMeanStd::update(const Eigen::Ref<const Eigen::VectorXd>& x)
     if (!std::isfinite(x[i]))
       throw InvalidArgument("RunningMeanStd: sample at index " + std::to_string(i) + " is not finite (" +
                             std::to_string(x[i]) + ")");
-  // updateFromMoments with a batch of one (variance 0, count 1), term by term, so the same numbers come out
-  // without the temporaries.
+  // updateFromMoments with a batch of one (variance 0, count 1), term by term, without the temporaries. The
+  // same numbers bit for bit where the compiler does not fuse multiply-adds (the portable x86-64 build); where
+  // it does (aarch64, -march=native), the two orders of operations may differ in the last bit.
   const double tot_count = count_ + 1.0;
   for (int i = 0; i < dim(); ++i)
   {

@@ -21,8 +21,9 @@ class RunningMeanStd
 public:
   explicit RunningMeanStd(int dim, double epsilon = 1e-4);
 
-  /// One sample (dim x 1). Throws ShapeError for the wrong size, InvalidArgument for NaN or Inf (and then
-  /// changes nothing). Allocates nothing: the per-step path of the agents.
+  /// One sample (dim x 1): updateFromMoments with a batch of one, to rounding. Throws ShapeError for the wrong
+  /// size, InvalidArgument for NaN or Inf (and then changes nothing). Allocates nothing: the agents' per-step
+  /// path.
   void update(const Eigen::Ref<const Eigen::VectorXd>& x);
   /// A batch, one sample per column (dim x batch); equal to updating with each column in turn (up to
   /// rounding). An empty batch changes nothing.

@@ -117,9 +117,11 @@ TEST(RunningMeanStd, SaveLoadRoundTripsBitExactlyAndChecksTheDimension)
   EXPECT_EQ(wrong.count(), 1e-4);
 }
 
-TEST(RunningMeanStd, OneSampleUpdateEqualsABatchOfOneBitForBit)
+TEST(RunningMeanStd, OneSampleUpdateEqualsABatchOfOne)
 {
-  // update() is the agents' per-step path (no temporaries); it must give updateFromMoments' numbers exactly.
+  // update() is the agents' per-step path (no temporaries); it gives updateFromMoments' numbers, bit for bit
+  // where the compiler fuses no multiply-adds (the portable x86-64 build) and to the last bit elsewhere
+  // (aarch64 fuses them: measured under qemu-aarch64).
   RunningMeanStd one(3);
   RunningMeanStd moments(3);
   Rng rng(7);
@@ -128,8 +130,13 @@ TEST(RunningMeanStd, OneSampleUpdateEqualsABatchOfOneBitForBit)
     const Eigen::Vector3d x(normal(rng, 5.0, 3.0), normal(rng, -100.0, 0.01), normal(rng));
     one.update(x);
     moments.updateFromMoments(x, Eigen::Vector3d::Zero(), 1.0);
+#if defined(__FP_FAST_FMA) || defined(__aarch64__)
+    ASSERT_TRUE(one.mean().isApprox(moments.mean(), 1e-14)) << "sample " << k;
+    ASSERT_TRUE(one.var().isApprox(moments.var(), 1e-14)) << "sample " << k;
+#else
     ASSERT_EQ(one.mean(), moments.mean()) << "sample " << k;
     ASSERT_EQ(one.var(), moments.var()) << "sample " << k;
+#endif
     ASSERT_EQ(one.count(), moments.count());
   }
 }
