@@ -4,6 +4,7 @@ add_message_files(
   DIRECTORY msg
   FILES
   StepInfo.msg
+  StepCommand.msg
   TrainingStatus.msg
   EpisodeStats.msg
 )

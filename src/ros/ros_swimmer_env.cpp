@@ -1,12 +1,12 @@
 // RosSwimmerEnv: the lockstep client of swimmer_sim, with its own callback queue, loss detection and recovery.
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
-#include <std_msgs/Float64MultiArray.h>
 
 #include "snake_rl/GetInfo.h"
 #include "snake_rl/LoadState.h"
 #include "snake_rl/Reset.h"
 #include "snake_rl/SaveState.h"
+#include "snake_rl/StepCommand.h"
 #include "snake_rl/StepInfo.h"
 
 #include "snake_rl/ros/ros_swimmer_env.h"
@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <utility>
 
@@ -153,7 +154,17 @@ struct RosSwimmerEnv::Impl
   ros::Subscriber info_sub;
   ros::ServiceClient reset_client;                  // persistent; re-created with every connection
   std::vector<snake_rl::StepInfo::ConstPtr> inbox;  // step_infos received, not yet looked at
-  std_msgs::Float64MultiArray command;              // reused: no allocation per step
+  snake_rl::StepCommand command;                    // reused: no allocation per step
+  // The seq of the next command. It starts at a random value, so a reply that a sim still has latched from an
+  // earlier client (which counted from its own start) is not taken for the answer to ours.
+  uint64_t next_seq = (static_cast<uint64_t>(std::random_device{}()) << 32U) | std::random_device{}();
+  /// The next seq; never 0, which StepInfo uses for "no step_command".
+  uint64_t takeSeq()
+  {
+    if (next_seq == 0)
+      ++next_seq;
+    return next_seq++;
+  }
 
   // ---- the protocol state ----
   bool connected = false;     // topics and clients up, to the sim that holds the state below
@@ -291,7 +302,7 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   observation_space = task->observationSpace();
   action_space = task->actionSpace();
   obs_dim = task->observationSize();
-  command.data.assign(n, 0.0);
+  command.effort.assign(n, 0.0);
   pending_obs.resize(obs_dim);
 }
 
@@ -345,7 +356,7 @@ bool RosSwimmerEnv::Impl::connect(const std::optional<double>& deadline, bool ne
   const auto hints = ros::TransportHints().tcpNoDelay();
   info_sub = nh.subscribe("step_info", 100, &Impl::onStepInfo, this, hints);
   // The sim subscribes with TCP_NODELAY, which sets it on this publisher's side of the connection too.
-  command_pub = nh.advertise<std_msgs::Float64MultiArray>("joint_commands", 10);
+  command_pub = nh.advertise<snake_rl::StepCommand>("step_command", 10);
   reset_client = nh.serviceClient<snake_rl::Reset>(srv_prefix + "reset", true);
   // Our subscriber counts the sim before the handshake ends, the publisher only after: a command published now
   // arrives. The answer needs no such proof: step_info is latched, so a late connection still delivers it.
@@ -410,28 +421,31 @@ RosSwimmerEnv::Impl::Answer RosSwimmerEnv::Impl::awaitAnswer(env::StepResult* re
     for (const snake_rl::StepInfo::ConstPtr& ptr : inbox)
     {
       const snake_rl::StepInfo& m = *ptr;
-      const uint64_t t = m.header.stamp.toNSec();
-      if (!m.accepted)
+      // The answer echoes the command's seq; everything else (a reset's own step_info, the latched one, the
+      // answer to an earlier offer of a paused command) is not it.
+      if (m.seq != command.seq)
+        continue;
+      if (m.status != snake_rl::StepInfo::STEPPED)
       {
-        // A refusal carries the unchanged state; one of an earlier state is not ours.
-        if (t == stamp_ns && m.episode == episode && m.episode_step == episode_step)
-        {
-          *message = m.message;
-          inbox.clear();  // m is gone now
-          return message->rfind("ignored", 0) == 0 ? Answer::Ignored : Answer::Rejected;
-        }
-        continue;
+        *message = m.message;
+        inbox.clear();  // m is gone now
+        return m.status == snake_rl::StepInfo::IGNORED ? Answer::Ignored : Answer::Rejected;
       }
-      // Older or equal stamps are states the env knows already (a reset's own step_info, the latched one).
-      if (t <= stamp_ns)
-        continue;
-      // The next state of this episode, or the first of the next one after the episode ended. Anything else
-      // with a newer stamp is someone else's doing and is not taken for the answer.
+      // The next state of this episode, or the first of the next one after the episode ended. An answer that
+      // is neither means someone else stepped the sim in between: the episode is not ours any more.
+      const uint64_t t = m.header.stamp.toNSec();
       const bool same_episode = !m.reset && m.episode == episode && m.episode_step == episode_step + 1;
       const bool next_episode = m.reset && (m.terminated || m.truncated) && m.episode == episode + 1 &&
                                 m.episode_step == 0 && m.final_observation.size() == static_cast<size_t>(obs_dim);
-      if ((!same_episode && !next_episode) || m.observation.size() != static_cast<size_t>(obs_dim))
-        continue;
+      if (t <= stamp_ns || (!same_episode && !next_episode) || m.observation.size() != static_cast<size_t>(obs_dim))
+      {
+        *message = "the answer to command " + std::to_string(m.seq) + " is episode " + std::to_string(m.episode) +
+                   " step " + std::to_string(m.episode_step) + ", not the state after episode " +
+                   std::to_string(episode) + " step " + std::to_string(episode_step) +
+                   " (did another client step this sim?)";
+        inbox.clear();
+        return Answer::Lost;
+      }
       setState(t, m.episode, m.episode_step);
       result->reward = m.reward;
       result->terminated = m.terminated;
@@ -535,10 +549,11 @@ void RosSwimmerEnv::Impl::beginStep(const Eigen::VectorXd& action)
   if (begun_interrupted)
     return;
   for (Eigen::Index i = 0; i < action.size(); ++i)
-    command.data[static_cast<size_t>(i)] = action[i];
+    command.effort[static_cast<size_t>(i)] = action[i];
   has_pending = false;  // the sim moves on from wherever it is
   if (command_pub.getNumSubscribers() != 0)
   {
+    command.seq = takeSeq();
     command_pub.publish(command);
     begun_sent = true;
   }
@@ -563,6 +578,7 @@ env::StepResult RosSwimmerEnv::Impl::endStep()
     bool sent = first && begun_sent;
     if (!first && command_pub.getNumSubscribers() != 0)
     {
+      command.seq = takeSeq();
       command_pub.publish(command);
       sent = true;
     }

@@ -130,6 +130,9 @@ SwimmerSim::SwimmerSim(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
   // Lockstep must answer every command, so none may be dropped; realtime only cares about the latest.
   command_sub_ = nh_.subscribe("joint_commands", lockstep ? 100 : 1, &SwimmerSim::commandCallback, this,
                                ros::TransportHints().tcpNoDelay());
+  // The lockstep protocol's own command: the answer echoes its seq. A realtime sim answers it with IGNORED.
+  step_command_sub_ =
+      nh_.subscribe("step_command", 100, &SwimmerSim::stepCommandCallback, this, ros::TransportHints().tcpNoDelay());
   services_.push_back(pnh_.advertiseService("step", &SwimmerSim::stepService, this));
   services_.push_back(pnh_.advertiseService("reset", &SwimmerSim::resetService, this));
   services_.push_back(pnh_.advertiseService("get_info", &SwimmerSim::getInfoService, this));
@@ -158,15 +161,26 @@ void SwimmerSim::commandCallback(const std_msgs::Float64MultiArray::ConstPtr& ms
     const sim::CommandCheck check = core_.holdCommand(msg->data, ros::SteadyTime::now().toSec());
     report(before, check.valid ? "" : "rejected: " + check.error);
     if (!check.valid)
-      publishRefusal("rejected: " + check.error);
+      publishRefusal(sim::StepStatus::Rejected, "rejected: " + check.error);
     return;
   }
-  const sim::StepOutcome outcome = core_.step(msg->data, 1, true);
+  stepAndAnswer(msg->data, 0);
+}
+
+void SwimmerSim::stepCommandCallback(const snake_rl::StepCommand::ConstPtr& msg)
+{
+  stepAndAnswer(msg->effort, msg->seq);
+}
+
+void SwimmerSim::stepAndAnswer(const std::vector<double>& effort, uint64_t seq)
+{
+  const sim::SimCounters before = core_.counters();
+  const sim::StepOutcome outcome = core_.step(effort, 1, true);  // refused (Ignored) in realtime mode
   report(before, outcome.message);
-  if (outcome.accepted)
-    publishState(&outcome, outcome.message, nullptr, nullptr, nullptr);
+  if (outcome.accepted())
+    publishState(&outcome, outcome.message, nullptr, nullptr, nullptr, seq);
   else
-    publishRefusal(outcome.message);
+    publishRefusal(outcome.status, outcome.message, seq);
 }
 
 void SwimmerSim::timerCallback(const ros::SteadyTimerEvent& /*event*/)
@@ -183,7 +197,7 @@ void SwimmerSim::timerCallback(const ros::SteadyTimerEvent& /*event*/)
       ROS_INFO_STREAM("swimmer_sim: no command for " << core_.config().command_timeout << " s, applying zero effort");
     timed_out_ = timed_out;
     report(before, outcome.message);
-    if (outcome.accepted)
+    if (outcome.accepted())
       publishState(&outcome, outcome.message, nullptr, nullptr, nullptr);
   }
   if (periods_done_ < due)
@@ -199,9 +213,9 @@ bool SwimmerSim::stepService(snake_rl::Step::Request& req, snake_rl::Step::Respo
   const sim::SimCounters before = core_.counters();
   const sim::StepOutcome outcome = core_.step(req.command, req.steps, false);
   report(before, outcome.message);
-  res.success = outcome.accepted;
+  res.success = outcome.accepted();
   res.message = outcome.message;
-  if (outcome.accepted)
+  if (outcome.accepted())
   {
     publishState(&outcome, outcome.message, &res.joint_state, &res.odom, &res.observation);
   }
@@ -342,7 +356,7 @@ bool SwimmerSim::loadStateService(snake_rl::LoadState::Request& req, snake_rl::L
 
 void SwimmerSim::publishState(const sim::StepOutcome* outcome, const std::string& message,
                               sensor_msgs::JointState* joint_state, nav_msgs::Odometry* odom,
-                              std::vector<double>* observation)
+                              std::vector<double>* observation, uint64_t seq)
 {
   const sim::SimState s = core_.state();
   sensor_msgs::JointState js = toJointState(s, joint_names_);
@@ -364,6 +378,8 @@ void SwimmerSim::publishState(const sim::StepOutcome* outcome, const std::string
   // Last, so a client that waits for step_info finds the other two already on their way.
   snake_rl::StepInfo info;
   info.header.stamp = js.header.stamp;
+  info.seq = seq;
+  info.status = snake_rl::StepInfo::STEPPED;
   info.accepted = true;
   info.message = message;
   info.episode = s.episode;
@@ -393,11 +409,17 @@ void SwimmerSim::publishState(const sim::StepOutcome* outcome, const std::string
     *observation = std::move(info.observation);
 }
 
-void SwimmerSim::publishRefusal(const std::string& message)
+void SwimmerSim::publishRefusal(sim::StepStatus status, const std::string& message, uint64_t seq)
 {
+  static_assert(static_cast<uint8_t>(sim::StepStatus::Rejected) == snake_rl::StepInfo::REJECTED &&
+                    static_cast<uint8_t>(sim::StepStatus::Ignored) == snake_rl::StepInfo::IGNORED &&
+                    static_cast<uint8_t>(sim::StepStatus::Stepped) == snake_rl::StepInfo::STEPPED,
+                "StepStatus mirrors StepInfo's status constants");
   const sim::SimState s = core_.state();
   snake_rl::StepInfo info;
   info.header.stamp = toRosTime(s.stamp_ns);
+  info.seq = seq;
+  info.status = static_cast<uint8_t>(status);
   info.accepted = false;
   info.message = message;
   info.episode = s.episode;

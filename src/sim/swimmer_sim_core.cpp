@@ -152,12 +152,14 @@ StepOutcome SwimmerSimCore::step(const std::vector<double>& command, unsigned st
   if (config_.mode != SimMode::Lockstep)
   {
     ++counters_.ignored;
+    outcome.status = StepStatus::Ignored;
     outcome.message = "ignored: stepping on demand needs mode lockstep (this node runs realtime)";
     return outcome;
   }
   if (paused_)
   {
     ++counters_.ignored;
+    outcome.status = StepStatus::Ignored;
     outcome.message = "ignored: the simulation is paused";
     return outcome;
   }
@@ -184,6 +186,7 @@ StepOutcome SwimmerSimCore::stepHeld(double wall_time, bool* timed_out)
   if (paused_)
   {
     StepOutcome outcome;
+    outcome.status = StepStatus::Ignored;
     outcome.message = "ignored: the simulation is paused";
     return outcome;
   }
@@ -198,7 +201,7 @@ StepOutcome SwimmerSimCore::stepHeld(double wall_time, bool* timed_out)
 StepOutcome SwimmerSimCore::advance(const Eigen::VectorXd& action, unsigned steps, bool auto_reset)
 {
   StepOutcome outcome;
-  outcome.accepted = true;
+  outcome.status = StepStatus::Stepped;
   for (unsigned k = 0; k < steps; ++k)
   {
     const int divergences_before = swimmer_.divergences();

@@ -72,6 +72,7 @@ SIM_TOPICS = {
     'odom': 'nav_msgs/Odometry',
     'step_info': 'snake_rl/StepInfo',
     'joint_commands': 'std_msgs/Float64MultiArray',
+    'step_command': 'snake_rl/StepCommand',
 }
 OTHER_TOPICS = {
     '/tf': 'tf2_msgs/TFMessage',
@@ -475,14 +476,15 @@ class StockToolsTest(unittest.TestCase):
         published = dict(re.findall(r'^\s*\* (\S+) \[(\S+)\] \d+ publishers?', topic_listing.stdout.split(
             'Subscribed topics:')[0], re.M))
         topics = dict(('%s/%s' % (ns, t), ty) for ns in ('/swimmer', RT_NS) for t, ty in SIM_TOPICS.items()
-                      if t != 'joint_commands')
+                      if t not in ('joint_commands', 'step_command'))
         topics.update(OTHER_TOPICS)
         for topic, msg_type in sorted(topics.items()):
             self.assertEqual(published.get(topic), msg_type, 'published %s\n%s' % (topic, topic_listing.stdout))
         subscribed = dict(re.findall(r'^\s*\* (\S+) \[(\S+)\] \d+ subscribers?', topic_listing.stdout.split(
             'Subscribed topics:')[-1], re.M))
         for ns in ('/swimmer', RT_NS):
-            self.assertEqual(subscribed.get(ns + '/joint_commands'), SIM_TOPICS['joint_commands'], ns)
+            for t in ('joint_commands', 'step_command'):
+                self.assertEqual(subscribed.get('%s/%s' % (ns, t)), SIM_TOPICS[t], '%s/%s' % (ns, t))
 
     # ---- the realtime sim ----
 
@@ -595,10 +597,22 @@ class StockToolsTest(unittest.TestCase):
         bad, counted = [parse_yaml(r) for r in run_all([['rostopic', 'echo', '-n1', '/swimmer/step_info'],
                                                          ['rosservice', 'call', SIM + '/get_info', '{}']])]
         self.assertIs(bad['accepted'], False, bad)
+        self.assertEqual(int(bad['status']), 1, bad)  # REJECTED
+        self.assertEqual(int(bad['seq']), 0, bad)  # joint_commands carry no seq
         self.assertTrue(bad['message'].startswith('rejected'), bad['message'])
         self.assertAlmostEqual(stamp(bad['header']), before + period, places=6)
         self.assertEqual(int(counted['rejected_commands']), int(after['rejected_commands']) + 1)
         self.assertEqual(int(counted['steps']), int(after['steps']))
+
+        # step_command: the answer echoes the seq; a refusal says REJECTED by status
+        run(['rostopic', 'pub', '-1', '/swimmer/step_command', 'snake_rl/StepCommand', '{seq: 42, effort: [0.5, -0.5]}'])
+        si2 = parse_yaml(run(['rostopic', 'echo', '-n1', '/swimmer/step_info']))
+        self.assertEqual((int(si2['seq']), int(si2['status'])), (42, 0), si2)  # STEPPED
+        self.assertAlmostEqual(stamp(si2['header']), before + 2 * period, places=6, msg=si2)
+        run(['rostopic', 'pub', '-1', '/swimmer/step_command', 'snake_rl/StepCommand', '{seq: 43, effort: [0.5]}'])
+        bad2 = parse_yaml(run(['rostopic', 'echo', '-n1', '/swimmer/step_info']))
+        self.assertEqual((int(bad2['seq']), int(bad2['status'])), (43, 1), bad2)
+        self.assertAlmostEqual(stamp(bad2['header']), before + 2 * period, places=6, msg=bad2)
 
     def test_21_lockstep_services(self):
         """~get_info, ~reset, ~step, ~save_state, ~load_state, ~set_fluid, ~set_paused with their refusals."""

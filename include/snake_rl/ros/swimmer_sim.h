@@ -18,6 +18,7 @@
 #include "snake_rl/SaveState.h"
 #include "snake_rl/SetFluid.h"
 #include "snake_rl/Step.h"
+#include "snake_rl/StepCommand.h"
 #include "snake_rl/StepInfo.h"
 #include "snake_rl/sim/swimmer_sim_core.h"
 
@@ -44,6 +45,10 @@ private:
   };
 
   void commandCallback(const std_msgs::Float64MultiArray::ConstPtr& msg);
+  /// step_command: one lockstep step, answered with a StepInfo that echoes its seq.
+  void stepCommandCallback(const snake_rl::StepCommand::ConstPtr& msg);
+  /// Lockstep: one step with `effort`, then its StepInfo (the new state, or a refusal), echoing `seq`.
+  void stepAndAnswer(const std::vector<double>& effort, uint64_t seq);
   void timerCallback(const ros::SteadyTimerEvent& event);
 
   bool stepService(snake_rl::Step::Request& req, snake_rl::Step::Response& res);
@@ -55,11 +60,11 @@ private:
   bool loadStateService(snake_rl::LoadState::Request& req, snake_rl::LoadState::Response& res);
 
   /// Publishes the current state (joint_states, odom, tf, /clock) and its StepInfo; returns the messages so a
-  /// service reply carries exactly what was published. `outcome` is null for a reset.
+  /// service reply carries exactly what was published. `outcome` is null for a reset; `seq` is echoed.
   void publishState(const sim::StepOutcome* outcome, const std::string& message, sensor_msgs::JointState* joint_state,
-                    nav_msgs::Odometry* odom, std::vector<double>* observation);
-  /// The StepInfo answering a command that changed nothing.
-  void publishRefusal(const std::string& message);
+                    nav_msgs::Odometry* odom, std::vector<double>* observation, uint64_t seq = 0);
+  /// The StepInfo answering a command that changed nothing (status Rejected or Ignored), echoing `seq`.
+  void publishRefusal(sim::StepStatus status, const std::string& message, uint64_t seq = 0);
   /// Logs what the counters say happened since `before`: a rejected or clamped command, a divergence, an ignored
   /// command; `message` is the core's explanation.
   void report(const sim::SimCounters& before, const std::string& message);
@@ -84,6 +89,7 @@ private:
   double last_clock_wall_ = -1e300;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_broadcaster_;
   ros::Subscriber command_sub_;
+  ros::Subscriber step_command_sub_;
   std::vector<ros::ServiceServer> services_;
 
   // realtime: the timer fires every control period of wall time / realtime_factor; the schedule counts the

@@ -77,10 +77,19 @@ struct CommandCheck
   Eigen::VectorXd action;  // (nu) the command as sent
 };
 
+/// What became of a command (StepInfo's status constants have the same values).
+enum class StepStatus : uint8_t
+{
+  Stepped = 0,   // applied
+  Rejected = 1,  // not applied: the command is invalid (length, NaN, Inf, too many steps)
+  Ignored = 2    // not applied: valid, but the sim cannot step now (paused, or stepping on demand in realtime)
+};
+
 /// What a step call did; the state it led to is state().
 struct StepOutcome
 {
-  bool accepted = false;  // false: nothing changed, `message` says why
+  StepStatus status = StepStatus::Rejected;  // not Stepped: nothing changed, `message` says why
+  bool accepted() const { return status == StepStatus::Stepped; }
   std::string message;
   int steps_taken = 0;
   double reward = 0.0;  // summed over steps_taken

@@ -101,7 +101,7 @@ TEST(SwimmerSimCore, ClockStartsAtOnePeriodAndAdvancesOnePeriodPerStep)
   for (int k = 0; k < 100; ++k)
   {
     const uint64_t before = sim.stampNs();
-    ASSERT_TRUE(sim.step(action(k), 1, true).accepted);
+    ASSERT_TRUE(sim.step(action(k), 1, true).accepted());
     EXPECT_EQ(sim.stampNs(), before + kPeriodNs);
   }
   EXPECT_EQ(sim.counters().steps, 100u);
@@ -119,7 +119,7 @@ TEST(SwimmerSimCore, MatchesTheInProcessSwimmerExactly)
   {
     const StepOutcome outcome = sim.step(action(k), 1, false);
     const snake_rl::env::StepResult expected = reference.step(Eigen::Vector2d(action(k)[0], action(k)[1]));
-    ASSERT_TRUE(outcome.accepted);
+    ASSERT_TRUE(outcome.accepted());
     EXPECT_EQ(outcome.reward, expected.reward);
     ASSERT_EQ(sim.state().observation, expected.observation) << "step " << k;
   }
@@ -137,7 +137,8 @@ TEST(SwimmerSimCore, BadCommandsAreRejectedCountedAndChangeNothing)
   for (const auto& command : bad)
   {
     const StepOutcome outcome = sim.step(command, 1, true);
-    EXPECT_FALSE(outcome.accepted);
+    EXPECT_FALSE(outcome.accepted());
+    EXPECT_EQ(outcome.status, StepStatus::Rejected);
     EXPECT_NE(outcome.message.find("rejected"), std::string::npos) << outcome.message;
   }
   EXPECT_EQ(sim.counters().rejected, bad.size());
@@ -153,10 +154,11 @@ TEST(SwimmerSimCore, StepsPerCallAreCapped)
   SwimmerSimCore sim(config());
   const uint64_t stamp = sim.stampNs();
   const StepOutcome outcome = sim.step(action(0), 4000000000u, false);
-  EXPECT_FALSE(outcome.accepted);
+  EXPECT_FALSE(outcome.accepted());
+  EXPECT_EQ(outcome.status, StepStatus::Rejected);
   EXPECT_NE(outcome.message.find("at most 10000"), std::string::npos) << outcome.message;
   EXPECT_EQ(sim.stampNs(), stamp);
-  EXPECT_TRUE(sim.step(action(0), SwimmerSimCore::kMaxStepsPerCall, false).accepted);
+  EXPECT_TRUE(sim.step(action(0), SwimmerSimCore::kMaxStepsPerCall, false).accepted());
 }
 
 TEST(SwimmerSimCore, OutOfRangeEffortsAreClampedAndCounted)
@@ -165,7 +167,7 @@ TEST(SwimmerSimCore, OutOfRangeEffortsAreClampedAndCounted)
   SwimmerSimCore b(config());
   const StepOutcome clamped = a.step({3.0, -2.0}, 1, true);
   const StepOutcome limit = b.step({1.0, -1.0}, 1, true);
-  EXPECT_TRUE(clamped.accepted);
+  EXPECT_TRUE(clamped.accepted());
   EXPECT_NE(clamped.message.find("clamped"), std::string::npos);
   EXPECT_EQ(a.counters().clamped, 1u);
   EXPECT_EQ(b.counters().clamped, 0u);
@@ -239,15 +241,16 @@ TEST(SwimmerSimCore, PauseAndRealtimeModeRefuseSteps)
   SwimmerSimCore sim(config());
   sim.setPaused(true);
   const StepOutcome paused = sim.step(action(0), 1, true);
-  EXPECT_FALSE(paused.accepted);
+  EXPECT_FALSE(paused.accepted());
+  EXPECT_EQ(paused.status, StepStatus::Ignored);
   EXPECT_NE(paused.message.find("paused"), std::string::npos);
   EXPECT_EQ(sim.counters().ignored, 1u);
   EXPECT_EQ(sim.counters().steps, 0u);
   sim.setPaused(false);
-  EXPECT_TRUE(sim.step(action(0), 1, true).accepted);
+  EXPECT_EQ(sim.step(action(0), 1, true).status, StepStatus::Stepped);
 
   SwimmerSimCore realtime(config(1000, SimMode::Realtime));
-  EXPECT_FALSE(realtime.step(action(0), 1, true).accepted);
+  EXPECT_EQ(realtime.step(action(0), 1, true).status, StepStatus::Ignored);
   EXPECT_EQ(realtime.counters().ignored, 1u);
 }
 
@@ -261,14 +264,14 @@ TEST(SwimmerSimCore, HeldCommandAppliesUntilTheTimeout)
   EXPECT_TRUE(sim.holdCommand({0.5, -0.2}, 10.0).valid);
   EXPECT_FALSE(sim.holdCommand({std::nan(""), 0}, 10.1).valid);  // rejected: the held one stays
   EXPECT_EQ(sim.counters().rejected, 1u);
-  EXPECT_TRUE(sim.stepHeld(10.4, &timed_out).accepted);
+  EXPECT_TRUE(sim.stepHeld(10.4, &timed_out).accepted());
   EXPECT_FALSE(timed_out);
   EXPECT_TRUE(sim.state().joint_effort.isApprox(Eigen::Vector2d(75.0, -30.0)));
   sim.stepHeld(10.6, &timed_out);
   EXPECT_TRUE(timed_out);
   EXPECT_EQ(sim.state().joint_effort, Eigen::Vector2d::Zero());
   sim.setPaused(true);
-  EXPECT_FALSE(sim.stepHeld(10.7).accepted);
+  EXPECT_EQ(sim.stepHeld(10.7).status, StepStatus::Ignored);
 }
 
 TEST(SwimmerSimCore, SetFluidRejectsBadValuesAndKeepsTheOldOnes)
