@@ -105,7 +105,7 @@ int main(int argc, char** argv)
     mjData* d = mj_makeData(m);
 
     double sink = 0.0;  // keeps the loops' results alive
-    auto runEnv = [&]
+    auto run_env = [&]
     {
       env.reset(0);
       const auto t0 = std::chrono::steady_clock::now();
@@ -119,22 +119,22 @@ int main(int argc, char** argv)
       }
       return steps / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
-    auto resetBare = [&]
+    auto reset_bare = [&]
     {
       mj_resetData(m, d);
       std::copy(qpos0.begin(), qpos0.end(), d->qpos);
       std::copy(qvel0.begin(), qvel0.end(), d->qvel);
       mj_forward(m, d);
     };
-    auto runBare = [&]
+    auto run_bare = [&]
     {
-      resetBare();
+      reset_bare();
       const auto t0 = std::chrono::steady_clock::now();
       for (long k = 0; k < steps; ++k)
       {
         const int e = static_cast<int>(k % kEpisodeSteps);
         if (e == 0 && k > 0)
-          resetBare();
+          reset_bare();
         for (int i = 0; i < nu; ++i)
           d->ctrl[i] = actions[e][i];
         for (int s = 0; s < frame_skip; ++s)
@@ -146,21 +146,21 @@ int main(int argc, char** argv)
 
     std::printf("model %s: nq %d, nu %d, frame_skip %d, %ld env steps per repetition, %d repetitions\n",
                 model_path.c_str(), m->nq, nu, frame_skip, steps, reps);
-    runEnv();  // warm-up: page in the code and data
-    runBare();
+    run_env();  // warm-up: page in the code and data
+    run_bare();
     std::vector<double> env_rate, bare_rate;
     for (int r = 0; r < reps; ++r)
     {
       // Alternate the order so a slow phase of the machine does not fall on one loop only.
       if (r % 2 == 0)
       {
-        env_rate.push_back(runEnv());
-        bare_rate.push_back(runBare());
+        env_rate.push_back(run_env());
+        bare_rate.push_back(run_bare());
       }
       else
       {
-        bare_rate.push_back(runBare());
-        env_rate.push_back(runEnv());
+        bare_rate.push_back(run_bare());
+        env_rate.push_back(run_env());
       }
       std::printf("rep %d: env %.0f steps/s, bare %.0f steps/s\n", r, env_rate.back(), bare_rate.back());
     }

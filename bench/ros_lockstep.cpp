@@ -864,7 +864,7 @@ int run(const Options& opt, const fs::path& tmp)
   {
     std::vector<Child*> sim0 = {sims[0].get()};
     std::vector<Child*> sim01 = {sims[0].get(), sims[1].get()};
-    auto envOptions = [&](Child* sim)
+    auto env_options = [&](Child* sim)
     {
       RosSwimmerEnvOptions o;
       o.connect_timeout = kStartTimeout;
@@ -872,11 +872,11 @@ int run(const Options& opt, const fs::path& tmp)
       o.should_abort = [sim, &master] { return (sim && sim->exited()) || (master && master->exited()); };
       return o;
     };
-    auto rosEnv = [&](int i)
-    { return std::make_unique<RosSwimmerEnv>("/bench_" + std::to_string(i), envOptions(sims[i].get())); };
-    auto rosFactory = [&](const train::RunConfig&, int i) -> snake_rl::env::EnvPtr { return rosEnv(i); };
+    auto ros_env = [&](int i)
+    { return std::make_unique<RosSwimmerEnv>("/bench_" + std::to_string(i), env_options(sims[i].get())); };
+    auto ros_factory = [&](const train::RunConfig&, int i) -> snake_rl::env::EnvPtr { return ros_env(i); };
     if (!opt.scaling.empty())
-      return runScaling(opt, tmp, sims, rosFactory);
+      return runScaling(opt, tmp, sims, ros_factory);
 
     // The actions: uniform in the swimmer's box, drawn once.
     int nu = 0;
@@ -906,7 +906,7 @@ int run(const Options& opt, const fs::path& tmp)
     snake_rl::bridge::SwimmerSim ip_sim(sim_nh, sim_pnh);
     ros::AsyncSpinner ip_spinner(1, &sim_queue);
     ip_spinner.start();
-    RosSwimmerEnv ip_env(ip_ns, envOptions(nullptr));
+    RosSwimmerEnv ip_env(ip_ns, env_options(nullptr));
 
     PingPong ping(nu, echo);
     std::printf("started: echo node, swimmer_sim /bench_0 and /bench_1, the in-process pair %s\n", ip_ns.c_str());
@@ -921,17 +921,17 @@ int run(const Options& opt, const fs::path& tmp)
       rtt.rounds.push_back(ping.measure(per_round));
       step.rounds.push_back(measureEnvStep(per_round, opt.model, actions, opt.seed));
       {
-        const std::unique_ptr<RosSwimmerEnv> a = rosEnv(0);
-        const std::unique_ptr<RosSwimmerEnv> b = rosEnv(1);
+        const std::unique_ptr<RosSwimmerEnv> a = ros_env(0);
+        const std::unique_ptr<RosSwimmerEnv> b = ros_env(1);
         lock1.rounds.push_back(measureLockstep({a.get()}, sim0, per_round, actions, opt.seed));
         lock2.rounds.push_back(measureLockstep({a.get(), b.get()}, sim01, per_round, actions, opt.seed));
       }
       inproc.rounds.push_back(measureLockstep({&ip_env}, {}, per_round, actions, opt.seed));
       train_local1.rounds.push_back(measureTraining((tmp / ("local1_" + tag)).string(), steps, opt.seed, 1, {}, {}));
       train_ros1.rounds.push_back(
-          measureTraining((tmp / ("ros1_" + tag)).string(), steps, opt.seed, 1, rosFactory, sim0));
+          measureTraining((tmp / ("ros1_" + tag)).string(), steps, opt.seed, 1, ros_factory, sim0));
       train_ros2.rounds.push_back(
-          measureTraining((tmp / ("ros2_" + tag)).string(), steps, opt.seed, 2, rosFactory, sim01));
+          measureTraining((tmp / ("ros2_" + tag)).string(), steps, opt.seed, 2, ros_factory, sim01));
       train_local2.rounds.push_back(measureTraining((tmp / ("local2_" + tag)).string(), steps, opt.seed, 2, {}, {}));
 
       const double rtt50 = rtt.rounds.back().p50();

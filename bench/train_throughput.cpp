@@ -121,7 +121,7 @@ int main(int argc, char** argv)
     options.force = true;
     options.overrides = {"trainer.eval_every=0"};  // no periodic evaluation; the final one is finish()'s
     options.overrides.insert(options.overrides.end(), overrides.begin(), overrides.end());
-    auto makeSession = [&](const std::string& name)
+    auto make_session = [&](const std::string& name)
     {
       train::SessionOptions o = options;
       o.out = (out_root / name).string();
@@ -129,7 +129,7 @@ int main(int argc, char** argv)
     };
 
     // The physics side uses the env the session builds, from the same resolved config.
-    train::Session probe = makeSession("probe");
+    train::Session probe = make_session("probe");
     const train::RunConfig& config = probe.config();
     snake_rl::env::EnvPtr env = train::makeEnv(config, seed);
     const snake_rl::env::Space& space = env->actionSpace();
@@ -155,7 +155,7 @@ int main(int argc, char** argv)
         "when an episode ends; training: trainer.eval_every=0, no final evaluation\n",
         static_cast<unsigned long long>(steps));
 
-    auto runPhysics = [&]
+    auto run_physics = [&]
     {
       double sink = 0.0;
       const Stopwatch watch;
@@ -172,9 +172,9 @@ int main(int argc, char** argv)
       std::fflush(stdout);
       return rate;
     };
-    auto runTraining = [&](int r)
+    auto run_training = [&](int r)
     {
-      train::Session session = makeSession("train_" + std::to_string(r));
+      train::Session session = make_session("train_" + std::to_string(r));
       train::Trainer& trainer = session.trainer();
       const Stopwatch watch;
       trainer.run();
@@ -191,19 +191,19 @@ int main(int argc, char** argv)
     };
 
     std::vector<double> physics_wall, physics_cpu, train_wall, train_cpu;
-    auto addPhysics = [&]
+    auto add_physics = [&]
     {
-      const Rate r = runPhysics();
+      const Rate r = run_physics();
       physics_wall.push_back(r.wall);
       physics_cpu.push_back(r.cpu);
     };
-    addPhysics();
+    add_physics();
     for (int r = 0; r < reps; ++r)
     {
-      const Rate t = runTraining(r);
+      const Rate t = run_training(r);
       train_wall.push_back(t.wall);
       train_cpu.push_back(t.cpu);
-      addPhysics();
+      add_physics();
     }
 
     const double physics = mean(physics_wall);

@@ -3,7 +3,7 @@
      on request. Topics, services and params: docs/ROS_API.md.
      roslaunch snake_rl sim.launch mode:=realtime rviz:=true -->
 <launch>
-  <arg name="mode" default="lockstep" doc="lockstep (each joint_commands message advances one control period) | realtime"/>
+  <arg name="mode" default="lockstep" doc="lockstep (each step_command or joint_commands message advances one control period) | realtime"/>
   <arg name="model" default="$(find snake_rl)/urdf/swimmer3.urdf" doc="URDF of the snake"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/swimmer.rviz"/>
   <arg name="ns" default="swimmer" doc="robot namespace of the topics"/>

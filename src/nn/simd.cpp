@@ -143,8 +143,8 @@ bool initialize()
 
 void ensureInitialized()
 {
-  static const bool initialized = initialize();
-  (void)initialized;
+  static const bool kInitialized = initialize();
+  (void)kInitialized;
 }
 }  // namespace
 

@@ -61,22 +61,20 @@ void checkNonNegative(double x, const char* key)
     bad(key, "must be finite and >= 0, got " + num(x));
 }
 
-// One stream per component (the Stream values below), common/random.h.
+// One stream per component (the k*Stream numbers below), common/random.h.
 uint64_t streamSeed(uint64_t seed, uint64_t stream)
 {
   constexpr uint32_t kDdpgDomain = 0x64647067U;  // "ddpg"
   return snake_rl::streamSeed(seed, stream, kDdpgDomain);
 }
 
-enum Stream : uint64_t
-{
-  kInitStream = 0,
-  kReplayStream = 1,
-  kActionNoiseStream = 2,
-  kParamNoiseStream = 3,
-  kActStream = 4,
-  kTargetNoiseStream = 5,
-};
+// The component streams.
+constexpr uint64_t kInitStream = 0;
+constexpr uint64_t kReplayStream = 1;
+constexpr uint64_t kActionNoiseStream = 2;
+constexpr uint64_t kParamNoiseStream = 3;
+constexpr uint64_t kActStream = 4;
+constexpr uint64_t kTargetNoiseStream = 5;
 
 nn::MlpConfig actorConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
 {

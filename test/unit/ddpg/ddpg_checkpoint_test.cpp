@@ -122,7 +122,7 @@ TEST(DdpgCheckpointErrors, MismatchedAgentsAreRejected)
   DdpgAgent a(smallConfig("ou"), pendulumObs(), pendulumAct(), 34);
   const std::string bytes = bytesOf(a);
 
-  const auto expectRejected = [&bytes](DdpgAgent& target, const std::string& needle)
+  const auto expect_rejected = [&bytes](DdpgAgent& target, const std::string& needle)
   {
     const std::string before = bytesOf(target);
     BinaryReader r(bytes, "checkpoint");
@@ -141,28 +141,28 @@ TEST(DdpgCheckpointErrors, MismatchedAgentsAreRejected)
   DdpgConfig wider = smallConfig("ou");
   wider.critic_hidden = {16, 17};
   DdpgAgent b(wider, pendulumObs(), pendulumAct(), 34);
-  expectRejected(b, "architecture mismatch");
+  expect_rejected(b, "architecture mismatch");
 
   DdpgAgent c(smallConfig("param"), pendulumObs(), pendulumAct(), 34);
-  expectRejected(c, "noise");
+  expect_rejected(c, "noise");
 
   DdpgAgent d(smallConfig("ou"), box(4, -1, 1), pendulumAct(), 34);
-  expectRejected(d, "obs_dim");
+  expect_rejected(d, "obs_dim");
 
   DdpgConfig bigger_buffer = smallConfig("ou");
   bigger_buffer.buffer_size = 6000;
   DdpgAgent e(bigger_buffer, pendulumObs(), pendulumAct(), 34);
-  expectRejected(e, "capacity");
+  expect_rejected(e, "capacity");
 
   DdpgConfig normalized = smallConfig("ou");
   normalized.normalize_observations = true;
   DdpgAgent f(normalized, pendulumObs(), pendulumAct(), 34);
-  expectRejected(f, "normalize_observations");
+  expect_rejected(f, "normalize_observations");
 
   DdpgConfig twin = smallConfig("ou");
   twin.twin_critics = true;
   DdpgAgent g(twin, pendulumObs(), pendulumAct(), 34);
-  expectRejected(g, "twin_critics");
+  expect_rejected(g, "twin_critics");
 }
 
 TEST(DdpgCheckpointErrors, TruncatedOrCorruptDataIsRejectedAndLeavesTheAgentUntouched)

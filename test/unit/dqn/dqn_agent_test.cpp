@@ -534,7 +534,7 @@ TEST(DqnCheckpoint, MismatchesAreRejectedAndLeaveTheAgentUntouched)
   driver.run(a, 100);
   const std::string bytes = agentBytes(a);
 
-  auto expectRejected = [](DqnAgent& agent, const std::string& data, const std::string& needle)
+  auto expect_rejected = [](DqnAgent& agent, const std::string& data, const std::string& needle)
   {
     const std::string before = agentBytes(agent);
     BinaryReader reader(data, "ckpt");
@@ -553,28 +553,28 @@ TEST(DqnCheckpoint, MismatchesAreRejectedAndLeaveTheAgentUntouched)
   DqnConfig wider = c;
   wider.hidden_sizes = {16, 17};
   DqnAgent b(wider, boxSpace(4), env::Space::discrete(2), 1);
-  expectRejected(b, bytes, "");  // the architecture differs (nn names both)
+  expect_rejected(b, bytes, "");  // the architecture differs (nn names both)
 
   DqnConfig uniform = c;
   uniform.prioritized = false;
   DqnAgent u(uniform, boxSpace(4), env::Space::discrete(2), 1);
-  expectRejected(u, bytes, "prioritized");
+  expect_rejected(u, bytes, "prioritized");
 
   DqnAgent three(c, boxSpace(4), env::Space::discrete(3), 1);
-  expectRejected(three, bytes, "actions");
+  expect_rejected(three, bytes, "actions");
 
   DqnConfig smaller = c;
   smaller.buffer_size = 1000;
   DqnAgent s(smaller, boxSpace(4), env::Space::discrete(2), 1);
-  expectRejected(s, bytes, "");  // replay capacity
+  expect_rejected(s, bytes, "");  // replay capacity
 
   BinaryWriter foreign;
   foreign.writeTag("ddpg");
   foreign.write<uint32_t>(1);
   DqnAgent d(c, boxSpace(4), env::Space::discrete(2), 1);
-  expectRejected(d, foreign.buffer(), "dqn");
+  expect_rejected(d, foreign.buffer(), "dqn");
 
   // Truncations anywhere, sampled: each fails cleanly.
   for (size_t n : {size_t(0), size_t(3), size_t(20), bytes.size() / 4, bytes.size() / 2, bytes.size() - 1})
-    expectRejected(d, bytes.substr(0, n), "");
+    expect_rejected(d, bytes.substr(0, n), "");
 }

@@ -637,7 +637,7 @@ TEST(PpoCheckpoint, MismatchedOrTruncatedDataIsRejectedAndLeavesTheAgentUntouche
     ASSERT_EQ(agentBytes(b), before) << "a failed load of " << n << " bytes changed the agent";
   }
 
-  const auto expectRejected =
+  const auto expect_rejected =
       [&](const PpoConfig& other, const env::Space& obs_space, const env::Space& act_space, const std::string& needle)
   {
     PpoAgent x(other, obs_space, act_space, 3);
@@ -656,15 +656,15 @@ TEST(PpoCheckpoint, MismatchedOrTruncatedDataIsRejectedAndLeavesTheAgentUntouche
   };
   PpoConfig wider = c;
   wider.actor_hidden_sizes = {16, 17};
-  expectRejected(wider, env.observationSpace(), env.actionSpace(), "architecture mismatch");
+  expect_rejected(wider, env.observationSpace(), env.actionSpace(), "architecture mismatch");
   PpoConfig normal = c;
   normal.std_mode = "normal";
-  expectRejected(normal, env.observationSpace(), env.actionSpace(), "std_mode");
+  expect_rejected(normal, env.observationSpace(), env.actionSpace(), "std_mode");
   PpoConfig longer = c;
   longer.n_steps = 33;
-  expectRejected(longer, env.observationSpace(), env.actionSpace(), "n_steps");
+  expect_rejected(longer, env.observationSpace(), env.actionSpace(), "n_steps");
   const env::Space obs4 = env::Space::box(Eigen::VectorXd::Constant(4, -1.0), Eigen::VectorXd::Constant(4, 1.0));
-  expectRejected(c, obs4, env.actionSpace(), "obs_dim");
+  expect_rejected(c, obs4, env.actionSpace(), "obs_dim");
 
   std::string wrong_tag = bytes;
   wrong_tag[8] = 'x';

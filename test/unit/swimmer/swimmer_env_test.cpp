@@ -303,7 +303,7 @@ TEST(Swimmer, SetFluidTakesEffectAtRunTime)
   quiet.reset_noise_scale = 0.0;
   Swimmer env(urdfPath("swimmer3"), quiet);
   const mjModel* m = env.model();
-  auto comX = [&]
+  auto com_x = [&]
   {
     // subtree_com in env.data() is one substep old; recompute it for the current qpos.
     mjData* d = mj_makeData(m);
@@ -320,13 +320,13 @@ TEST(Swimmer, SetFluidTakesEffectAtRunTime)
   for (int k = 0; k < 300; ++k)
     env.step(travellingWave(2, k, 0.04));
   EXPECT_GT(std::abs(env.basePose().x()), 0.05) << "the head does move";
-  EXPECT_LT(std::abs(comX()), 0.05);
+  EXPECT_LT(std::abs(com_x()), 0.05);
 
   env.setFluid(0.1, 4000.0);
   env.reset(0);
   for (int k = 0; k < 300; ++k)
     env.step(travellingWave(2, k, 0.04));
-  EXPECT_GT(comX(), 1.0);
+  EXPECT_GT(com_x(), 1.0);
   EXPECT_THROW(env.setFluid(-1.0, 4000.0), InvalidArgument);
   EXPECT_EQ(m->opt.density, 4000.0) << "a rejected setFluid changes nothing";
 }

@@ -356,7 +356,7 @@ TEST(Tasks, AStateOfAnotherTaskIsRefused)
 
 TEST(Tasks, BadParamsNameTheField)
 {
-  const auto expectField = [](const SwimmerParams& p, const std::string& field)
+  const auto expect_field = [](const SwimmerParams& p, const std::string& field)
   {
     try
     {
@@ -370,28 +370,28 @@ TEST(Tasks, BadParamsNameTheField)
   };
   SwimmerParams p;
   p.task = "circle";
-  expectField(p, "task");
+  expect_field(p, "task");
   p = velocityParams();
   p.cmd_speed_min = 0.5;
-  expectField(p, "cmd_speed_min");
+  expect_field(p, "cmd_speed_min");
   p = velocityParams();
   p.cmd_yaw_rate_min = 0.5;
-  expectField(p, "cmd_yaw_rate_min");
+  expect_field(p, "cmd_yaw_rate_min");
   p = velocityParams();
   p.cmd_zero_probability = 1.5;
-  expectField(p, "cmd_zero_probability");
+  expect_field(p, "cmd_zero_probability");
   p = velocityParams();
   p.velocity_filter_tau = 0;
-  expectField(p, "velocity_filter_tau");
+  expect_field(p, "velocity_filter_tau");
   p = goalParams();
   p.goal_radius = -1;
-  expectField(p, "goal_radius");
+  expect_field(p, "goal_radius");
   p = goalParams();
   p.goal_distance_max = 1.0;
-  expectField(p, "goal_distance_min");
+  expect_field(p, "goal_distance_min");
   p = goalParams();
   p.goal_count = -2;
-  expectField(p, "goal_count");
+  expect_field(p, "goal_count");
 }
 
 TEST(Tasks, AStepsObservationShowsTheTasksStateAfterTheStep)

@@ -199,7 +199,7 @@ TEST(Checkpoint, CorruptTruncatedAndForeignFilesAreRejectedAndTheRunningTrainerK
   const std::string good = s.saveCheckpoint("good");
   const std::string bytes = readFile(good);
 
-  auto writeVariant = [&](const std::string& name, const std::string& content)
+  auto write_variant = [&](const std::string& name, const std::string& content)
   {
     std::string p = out + "/" + name;
     std::ofstream(p, std::ios::binary) << content;
@@ -210,11 +210,11 @@ TEST(Checkpoint, CorruptTruncatedAndForeignFilesAreRejectedAndTheRunningTrainerK
   std::string wrong_version = bytes;
   wrong_version[8] = 99;
   const std::vector<std::string> bad = {
-      writeVariant("truncated.ckpt", bytes.substr(0, bytes.size() - 17)),
-      writeVariant("flipped.ckpt", flipped),
-      writeVariant("version.ckpt", wrong_version),
-      writeVariant("empty.ckpt", ""),
-      writeVariant("text.ckpt", "algorithm: ppo\n"),
+      write_variant("truncated.ckpt", bytes.substr(0, bytes.size() - 17)),
+      write_variant("flipped.ckpt", flipped),
+      write_variant("version.ckpt", wrong_version),
+      write_variant("empty.ckpt", ""),
+      write_variant("text.ckpt", "algorithm: ppo\n"),
       out + "/missing.ckpt",
   };
   const uint64_t step_before = s.trainer().state().step;
