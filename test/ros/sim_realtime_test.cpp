@@ -1,6 +1,7 @@
 // rostest, realtime mode (sim_realtime.test; hztest checks the rates there too): every control period is
 // published once at 25 Hz of wall time, the latest command is held until ~command_timeout, bad commands are
-// rejected while the node keeps running, ~step is refused, and pause stops the clock.
+// rejected while the node keeps running, step_command is answered IGNORED, ~step is refused, and pause stops
+// the clock.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "sim_test_client.h"
+#include "snake_rl/StepCommand.h"
 
 using snake_rl::bridge::test::SimClient;
 
@@ -93,6 +95,44 @@ TEST(SimRealtime, BadCommandsAreRejectedAndTheNodeKeepsRunning)
   EXPECT_GT(client->joint_states.size(), 5u);
   for (const auto& js : client->joint_states)
     EXPECT_TRUE(effortIs(js, 0.0, 0.0));  // nothing of the bad commands was applied
+}
+
+TEST(SimRealtime, StepCommandIsAnsweredIgnoredWithItsSeq)
+{
+  // step_command is the lockstep protocol's: a realtime sim answers it IGNORED, echoing the seq, and holds
+  // nothing of it.
+  ros::NodeHandle nh("swimmer");
+  ros::Publisher pub = nh.advertise<snake_rl::StepCommand>("step_command", 10);
+  ASSERT_TRUE(SimClient::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0));
+  client->clear();
+  snake_rl::StepCommand command;
+  command.seq = 77;
+  command.effort = {0.5, -0.5};
+  pub.publish(command);
+  const auto answered = [&]
+  {
+    for (const auto& info : client->infos)
+      if (info.seq == 77)
+        return true;
+    return false;
+  };
+  ASSERT_TRUE(SimClient::waitFor(answered, 2.0));
+  for (const auto& info : client->infos)
+    if (info.seq == 77)
+    {
+      EXPECT_EQ(info.status, snake_rl::StepInfo::IGNORED);
+      EXPECT_FALSE(info.accepted);
+      EXPECT_NE(info.message.find("lockstep"), std::string::npos) << info.message;
+    }
+    else
+    {
+      EXPECT_EQ(info.seq, 0u);  // the timer's own steps
+      EXPECT_EQ(info.status, snake_rl::StepInfo::STEPPED);
+    }
+  client->clear();
+  SimClient::spinFor(0.3);
+  for (const auto& js : client->joint_states)
+    EXPECT_TRUE(effortIs(js, 0.0, 0.0));  // nothing of it was held
 }
 
 TEST(SimRealtime, StepServiceIsRefused)
