@@ -4,7 +4,8 @@
 #      that drifts fails the check, named; `clang-format-14 -i FILE` fixes it.
 #   2. clang-tidy: the translation units a change touches get .clang-tidy's checks, every finding an error.
 #      "Touched": the .cpp files that differ from SNAKE_RL_TIDY_BASE (committed or not), and for a changed
-#      header every .cpp that includes it directly. Needs the build dir's compile_commands.json (the build exports it).
+#      header every .cpp that includes it directly. Needs the build dir's compile_commands.json (the build
+#      exports it).
 # Installs clang-format-14 and clang-tidy-14 when missing. Exits non-zero on any finding.
 #
 #   SNAKE_RL_TIDY_BASE=REV   what a change is measured against (default: HEAD~1, so the last commit plus
