@@ -25,7 +25,7 @@ namespace rl
 namespace
 {
 constexpr char kTag[] = "snake_rl::rl::DdpgAgent";
-constexpr uint32_t kVersion = 2;       // 2: TD3 options (twin critic, smoothing noise stream)
+constexpr uint32_t kVersion = 3;       // 2: TD3 options (twin critic, smoothing noise stream); 3: action diagnostics
 constexpr double kNormEpsilon = 1e-8;  // added to the running variance before the square root
 
 std::string num(double x)
@@ -520,6 +520,14 @@ void DdpgAgent::update(const Batch& batch)
 
   // actor: ascend Q_1(s, mu(s)) through the freshly updated critic
   actor_loss_ = actorLossAndGrad(obs_n_);
+  {
+    const auto mu = actor_.output();
+    action_abs_mean_ = mu.cwiseAbs().cast<double>().mean();
+    action_saturation_ = (mu.array().abs() > 0.99f).cast<double>().mean();
+    action_bias_ = mu.cast<double>().rowwise().mean().cwiseAbs().maxCoeff();
+    // sideInputGrad() is d(-mean Q)/da: -dQ/da / B per column.
+    dq_da_abs_mean_ = critic_.sideInputGrad().cwiseAbs().cast<double>().mean() * static_cast<double>(b);
+  }
   if (config_.max_grad_norm > 0.0)
     nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
   actor_adam_.step(actor_);
@@ -573,6 +581,13 @@ Metrics DdpgAgent::metrics() const
     m["losses/q_loss"] = q_loss_;
     m["losses/actor_loss"] = actor_loss_;
     m["losses/q_values"] = q_values_;
+    if (std::isfinite(action_abs_mean_))
+    {
+      m["charts/action_abs_mean"] = action_abs_mean_;
+      m["charts/action_saturation"] = action_saturation_;
+      m["charts/action_bias"] = action_bias_;
+      m["charts/dq_da_abs_mean"] = dq_da_abs_mean_;
+    }
     if (config_.twin_critics)
       m["losses/q2_loss"] = q2_loss_;
   }
@@ -626,6 +641,9 @@ void DdpgAgent::save(BinaryWriter& out, const SaveOptions& options) const
     out.write<double>(q2_loss_);
   }
   out.writeRng(target_rng_);
+  // version 3: the last actor step's diagnostics, so a resumed run reports what the original did
+  for (const double d : {action_abs_mean_, action_saturation_, action_bias_, dq_da_abs_mean_})
+    out.write<double>(d);
   // Last: the replay buffer's own load is all-or-nothing, so it can be the final step of ours.
   replay_.save(out, options.include_replay);
 }
@@ -635,8 +653,8 @@ void DdpgAgent::load(BinaryReader& in)
   in.expectTag(kTag);
   // Version 1 (before the TD3 options) reads as plain DDPG: no twin critic, no smoothing noise to continue.
   const auto version = in.read<uint32_t>();
-  if (version != 1 && version != kVersion)
-    in.fail("DdpgAgent format version " + std::to_string(version) + ", expected 1 or " + std::to_string(kVersion));
+  if (version < 1 || version > kVersion)
+    in.fail("DdpgAgent format version " + std::to_string(version) + ", expected 1 to " + std::to_string(kVersion));
   if (version == 1 && (config_.twin_critics || config_.target_noise > 0.0))
     in.fail("DdpgAgent format version 1 predates twin_critics and target_noise; this agent uses them");
   const std::string algo = in.readString();
@@ -697,6 +715,11 @@ void DdpgAgent::load(BinaryReader& in)
     }
     in.readRng(target_rng);
   }
+  double diagnostics[4];
+  std::fill(std::begin(diagnostics), std::end(diagnostics), std::numeric_limits<double>::quiet_NaN());
+  if (version >= 3)
+    for (double& d : diagnostics)
+      d = in.read<double>();
   replay_.load(in);
 
   // commit (nothing below throws)
@@ -719,6 +742,11 @@ void DdpgAgent::load(BinaryReader& in)
   perturbed_actor_.copyFrom(perturbed);
   actor_adam_ = std::move(actor_adam);
   critic_adam_ = std::move(critic_adam);
+  // The step sizes are this agent's config, not the checkpoint's: a resumed run may change them
+  // (`--resume CKPT --set agent.actor_lr=...`). Adam's moments and step count are the checkpoint's.
+  actor_adam_.setLearningRate(config_.actor_lr);
+  critic_adam_.setLearningRate(config_.critic_lr);
+  critic2_adam_.setLearningRate(config_.critic_lr);
   action_noise_ = std::move(action_noise);
   param_noise_ = param_noise;
   obs_rms_ = obs_rms;
@@ -727,6 +755,10 @@ void DdpgAgent::load(BinaryReader& in)
   actor_loss_ = actor_loss;
   q_values_ = q_values;
   param_noise_distance_ = distance;
+  action_abs_mean_ = diagnostics[0];
+  action_saturation_ = diagnostics[1];
+  action_bias_ = diagnostics[2];
+  dq_da_abs_mean_ = diagnostics[3];
 }
 
 }  // namespace rl

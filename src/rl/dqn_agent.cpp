@@ -406,6 +406,8 @@ void DqnAgent::load(BinaryReader& in)
   online_ = std::move(online);
   target_ = std::move(target);
   adam_ = std::move(adam);
+  // The step size is this agent's config, not the checkpoint's: a resumed run may change it.
+  adam_.setLearningRate(config_.learning_rate);
   rng_ = rng;
   steps_ = steps;
   updates_ = updates;

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -236,6 +237,14 @@ private:
   double q_loss_ = 0.0;
   double actor_loss_ = 0.0;
   double q_values_ = 0.0;
+  // The last actor step's batch: mean |a|, the share of |a| > 0.99 (tanh saturation), the largest |mean a_i|
+  // over the joints (a bias, such as one that turns a swimmer in circles) and mean |dQ/da|.
+  // Checkpointed (format 3) so a resumed run reports what the original would; NaN (not reported) before the
+  // first actor step and after loading an older format.
+  double action_abs_mean_ = std::numeric_limits<double>::quiet_NaN();
+  double action_saturation_ = std::numeric_limits<double>::quiet_NaN();
+  double action_bias_ = std::numeric_limits<double>::quiet_NaN();
+  double dq_da_abs_mean_ = std::numeric_limits<double>::quiet_NaN();
   double q2_loss_ = 0.0;
   double param_noise_distance_ = 0.0;
 

@@ -117,6 +117,34 @@ TEST(DdpgCheckpointOptions, WithoutReplayTheBufferStartsEmptyAndTheRestIsKept)
   EXPECT_EQ(b.act(obs, false), a.act(obs, false));
 }
 
+TEST(DdpgCheckpointOptions, TheLoadingAgentsLearningRatesApply)
+{
+  // `train --resume CKPT --set agent.actor_lr=...`: the resumed run steps with the new rates, not the file's.
+  const DdpgConfig c = smallConfig("gaussian");
+  DdpgAgent a(c, pendulumObs(), pendulumAct(), 34);
+  auto env = env::makePendulumV0(9);
+  Eigen::VectorXd obs;
+  bool need_reset = true;
+  drive(a, *env, 200, obs, need_reset);
+  ASSERT_GT(a.updates(), 0u);
+  const std::string bytes = bytesOf(a);
+
+  DdpgConfig slower = c;
+  slower.actor_lr = c.actor_lr / 10.0;
+  slower.critic_lr = c.critic_lr / 10.0;
+  DdpgAgent b(slower, pendulumObs(), pendulumAct(), 34);
+  loadInto(b, bytes);
+  EXPECT_EQ(b.actor().params(), a.actor().params());
+  EXPECT_FALSE(bytesOf(b) == bytes);  // the saved step sizes are b's
+
+  const Eigen::VectorXf critic_before = a.critic().params();
+  trainSideBySide(a, b, *env, 1, obs, need_reset);  // one step: one critic update each, from equal states
+  const double moved_a = (a.critic().params() - critic_before).norm();
+  const double moved_b = (b.critic().params() - critic_before).norm();
+  ASSERT_GT(moved_a, 0.0);
+  EXPECT_NEAR(moved_b / moved_a, 0.1, 1e-3);  // same gradient, same moments: Adam's step scales with the rate
+}
+
 TEST(DdpgCheckpointErrors, MismatchedAgentsAreRejected)
 {
   DdpgAgent a(smallConfig("ou"), pendulumObs(), pendulumAct(), 34);

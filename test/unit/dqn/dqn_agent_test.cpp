@@ -508,6 +508,23 @@ TEST(DqnCheckpoint, LoadedAgentContinuesExactly)
   EXPECT_EQ(agentBytes(a), agentBytes(b));
 }
 
+TEST(DqnCheckpoint, TheLoadingAgentsLearningRateApplies)
+{
+  // `train --resume CKPT --set agent.learning_rate=...` steps with the new rate, not the file's.
+  const DqnConfig c = smallTrainingConfig();
+  DqnAgent a(c, boxSpace(4), env::Space::discrete(2), 5);
+  CartPoleDriver driver(5);
+  driver.run(a, 300);
+  DqnConfig slower = c;
+  slower.learning_rate = c.learning_rate / 4.0;
+  DqnAgent b(slower, boxSpace(4), env::Space::discrete(2), 5);
+  const std::string bytes = agentBytes(a);
+  BinaryReader reader(bytes, "checkpoint");
+  b.load(reader);
+  EXPECT_EQ(b.optimizer().learningRate(), slower.learning_rate);
+  EXPECT_EQ(a.optimizer().learningRate(), c.learning_rate);
+}
+
 TEST(DqnCheckpoint, WithoutReplayLoadsWithAnEmptyBuffer)
 {
   const DqnConfig c = smallTrainingConfig();
