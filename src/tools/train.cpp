@@ -102,6 +102,10 @@ int main(int argc, char** argv)
               << "std_return: " << result.std_return << "\n"
               << "run_dir: " << session.directory().path() << "\n"
               << "checkpoint: " << session.directory().checkpointPath("final") << "\n";
+    if (trainer.config().keep_best && trainer.state().best_eval_step > 0)
+      std::cout << "best_eval_return: " << trainer.state().best_eval_return << "\n"
+                << "best_eval_step: " << trainer.state().best_eval_step << "\n"
+                << "best_checkpoint: " << session.directory().checkpointPath("best") << "\n";
     return 0;
   }
   catch (const snake_rl::Error& e)

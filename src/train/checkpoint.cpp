@@ -37,11 +37,11 @@ RunSpec readSpec(BinaryReader& r)
 }
 }  // namespace
 
-void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer& trainer)
+void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer& trainer, bool include_replay)
 {
   BinaryWriter w;
   writeSpec(w, spec);
-  trainer.save(w);
+  trainer.save(w, include_replay);
   w.writeTag("end");
   writeFileAtomic(path, wrapContainer(kMagic, kCheckpointVersion, kKind, w.buffer()));
 }

@@ -41,12 +41,14 @@ RunDirectory::RunDirectory(const std::string& out, bool force) : path_(out), sta
     throw IoError("cannot create '" + out + "/checkpoints': " + ec.message());
   episodes_.open(out + "/episodes.csv", std::ios::trunc);
   evaluations_.open(out + "/evaluations.csv", std::ios::trunc);
-  if (!episodes_ || !evaluations_)
+  metrics_.open(out + "/metrics.csv", std::ios::trunc);
+  if (!episodes_ || !evaluations_ || !metrics_)
     throw IoError("cannot write CSV files in '" + out + "': " + std::strerror(errno));
   episodes_ << "episode,step,return,length,terminated,truncated,wall_s\n" << std::flush;
   evaluations_ << "step,mean_return,std_return,episodes,tracking_rmse_speed,tracking_rmse_yaw_rate,success_rate,"
                   "mean_time_to_goal,wall_s\n"
                << std::flush;
+  metrics_ << "step,name,value\n" << std::flush;
 }
 
 void RunDirectory::writeConfig(const std::string& yaml) const
@@ -86,6 +88,15 @@ void RunDirectory::logEvaluation(const EvalResult& result)
   field(goal, t.successRate());
   field(goal, t.meanTimeToGoal());
   evaluations_ << ',' << std::setprecision(6) << wallSeconds() << '\n' << std::flush;
+}
+
+void RunDirectory::logMetrics(uint64_t step, const rl::Metrics& metrics)
+{
+  if (metrics.empty())
+    return;
+  for (const auto& [name, value] : metrics)
+    metrics_ << step << ',' << name << ',' << std::setprecision(8) << value << '\n';
+  metrics_ << std::flush;
 }
 
 std::string RunDirectory::checkpointPath(const std::string& name) const

@@ -15,9 +15,6 @@ namespace fs = std::filesystem;
 
 namespace
 {
-// Evaluation episodes use seeds far from the training seed's stream.
-constexpr uint64_t kEvalSeedOffset = 1000003;
-
 /// Merges `overlay` into `base`, map by map (scalars and lists replace).
 void mergeYaml(YAML::Node base, const YAML::Node& overlay)
 {
@@ -175,8 +172,17 @@ std::unique_ptr<Trainer> Session::buildTrainer() const
 
 void Session::attachHooks()
 {
-  trainer_->on_episode = [this](const EpisodeRecord& rec) { dir_->logEpisode(rec); };
-  trainer_->on_evaluation = [this](const EvalResult& r) { dir_->logEvaluation(r); };
+  trainer_->on_episode = [this](const EpisodeRecord& rec)
+  {
+    dir_->logEpisode(rec);
+    dir_->logMetrics(rec.step, trainer_->agent().metrics());
+  };
+  trainer_->on_evaluation = [this](const EvalResult& r)
+  {
+    dir_->logEvaluation(r);
+    if (r.best && trainer_->config().keep_best)
+      train::saveCheckpoint(dir_->checkpointPath("best"), spec_, *trainer_, false);
+  };
   trainer_->on_checkpoint_due = [this](uint64_t step)
   {
     saveCheckpoint("step_" + std::to_string(step));

@@ -261,8 +261,14 @@ bool Trainer::step()
 
   if (crossed(before, state_.step, config_.eval_every) && config_.eval_episodes > 0)
   {
-    const EvalResult result = evaluate(config_.eval_episodes, true);
+    EvalResult result = evaluate(config_.eval_episodes, true);
     ++state_.evaluations;
+    if (result.mean_return > state_.best_eval_return)
+    {
+      result.best = true;
+      state_.best_eval_return = result.mean_return;
+      state_.best_eval_step = result.step;
+    }
     last_evaluation_ = result;
     if (on_evaluation)
       on_evaluation(result);
@@ -389,7 +395,7 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
   return result;
 }
 
-void Trainer::save(BinaryWriter& out) const
+void Trainer::save(BinaryWriter& out, bool include_replay) const
 {
   out.writeTag("trainer");
   out.write<uint64_t>(seed_);
@@ -415,8 +421,12 @@ void Trainer::save(BinaryWriter& out) const
     out.writeTag("env_state");
     out.writeString(env_state.release());
   }
+  // Optional on reading: checkpoints written before best.ckpt existed go from the envs straight to "agent".
+  out.writeTag("best_eval");
+  out.write<double>(state_.best_eval_return);
+  out.write<uint64_t>(state_.best_eval_step);
   out.writeTag("agent");
-  agent_->save(out, rl::SaveOptions{config_.save_replay});
+  agent_->save(out, rl::SaveOptions{config_.save_replay && include_replay});
 }
 
 void Trainer::load(BinaryReader& in, bool skip_env_states)
@@ -467,6 +477,15 @@ void Trainer::load(BinaryReader& in, bool skip_env_states)
     {
       envs_[i]->loadState(in);  // format 2: inline, in the env's own layout
     }
+  }
+  if (in.readTagIf("best_eval"))
+  {
+    s.best_eval_return = in.read<double>();
+    s.best_eval_step = in.read<uint64_t>();
+    if (std::isnan(s.best_eval_return) || s.best_eval_step > s.step)
+      in.fail("the best evaluation (" + std::to_string(s.best_eval_return) + " at step " +
+              std::to_string(s.best_eval_step) + ") is not one of this run's first " + std::to_string(s.step) +
+              " steps");
   }
   in.expectTag("agent");
   agent_->load(in);

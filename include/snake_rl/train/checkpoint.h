@@ -24,8 +24,10 @@ struct RunSpec
   int action_dim = 0;
 };
 
-/// Writes spec + trainer state to `path` (temp file, fsync, rename).
-void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer& trainer);
+/// Writes spec + trainer state to `path` (temp file, fsync, rename). Without `include_replay` the agent's replay
+/// buffer is left out whatever trainer.save_replay says (a policy to evaluate or deploy, resumable with an
+/// empty buffer).
+void saveCheckpoint(const std::string& path, const RunSpec& spec, const Trainer& trainer, bool include_replay = true);
 
 /// Reads and verifies a checkpoint file and returns its spec; the payload stays in `payload_out` (if given)
 /// for loadCheckpointInto(). Throws SerializationError / IoError naming the path.

@@ -1,5 +1,6 @@
-// The files a run writes: OUT/config.yaml (the effective config), OUT/episodes.csv, OUT/evaluations.csv and
-// OUT/checkpoints/. Rows are flushed as they are written, so a plot or a user can follow a live run.
+// The files a run writes: OUT/config.yaml (the effective config), OUT/episodes.csv, OUT/evaluations.csv,
+// OUT/metrics.csv and OUT/checkpoints/. Rows are flushed as they are written, so a plot or a user can follow
+// a live run.
 #pragma once
 
 #include <chrono>
@@ -24,6 +25,9 @@ public:
   void writeConfig(const std::string& yaml) const;
   void logEpisode(const EpisodeRecord& rec);
   void logEvaluation(const EvalResult& result);
+  /// The agent's training diagnostics (losses, Q values, KL, ...) at `step`, one `step,name,value` row each:
+  /// long format, because which metrics exist depends on the algorithm and on whether it has updated yet.
+  void logMetrics(uint64_t step, const rl::Metrics& metrics);
 
   /// OUT/checkpoints/<name>.ckpt; throws InvalidArgument unless isSafeName(name).
   std::string checkpointPath(const std::string& name) const;
@@ -35,6 +39,7 @@ private:
   std::string path_;
   std::ofstream episodes_;
   std::ofstream evaluations_;
+  std::ofstream metrics_;
   std::chrono::steady_clock::time_point start_;
 };
 

@@ -17,6 +17,9 @@
 
 namespace snake_rl::train
 {
+/// A run's evaluation episodes use seeds from seed + kEvalSeedOffset on, far from the training seed's stream.
+constexpr uint64_t kEvalSeedOffset = 1000003;
+
 struct SessionOptions
 {
   std::string algorithm;                   // required unless resuming

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -32,6 +33,8 @@ struct TrainerConfig
   uint64_t checkpoint_every = 0;             // steps between checkpoints in OUT/checkpoints (0: only final)
   int keep_checkpoints = 3;                  // periodic checkpoints kept (the newest); 0: all
   bool save_replay = true;                   // off-policy checkpoints include the replay buffer (exact resume)
+  bool keep_best = true;  // OUT/checkpoints/best.ckpt: the policy of the best periodic evaluation so far
+                          // (without the replay buffer: for evaluate, rollout and deploy)
   double progress_interval = 0.25;           // seconds between progress-line refreshes (terminal only)
   int num_envs = 1;                          // training envs stepped together (the agent sees one column per env)
   int threads = 0;  // threads stepping them, the evaluation episodes and the agent's own parallel
@@ -50,6 +53,7 @@ struct TrainerConfig
     v("checkpoint_every", checkpoint_every, "steps between checkpoints (0: only the final one)");
     v("keep_checkpoints", keep_checkpoints, "periodic checkpoints kept, the newest (0: all)");
     v("save_replay", save_replay, "include the replay buffer in off-policy checkpoints");
+    v("keep_best", keep_best, "keep checkpoints/best.ckpt, the best periodic evaluation's policy");
     v("progress_interval", progress_interval, "seconds between progress-line refreshes");
     v("num_envs", num_envs, "training envs stepped together (env i's first reset uses seed + i)");
     v("threads", threads,
@@ -81,6 +85,7 @@ struct EvalResult
   std::vector<uint64_t> lengths;
   uint64_t cut_episodes = 0;  // episodes cut at trainer.eval_max_episode_steps
   env::TaskMetrics task;      // the task's measures over every step of every episode (task empty: none)
+  bool best = false;          // a periodic evaluation whose mean return beats every earlier one of the run
 };
 
 /// One training env's episode in flight.
@@ -102,6 +107,9 @@ struct TrainerState
   uint64_t interrupted_episodes = 0;  // episodes dropped because their env failed (a simulator restart)
   std::vector<EnvSlot> envs;
   std::deque<double> recent_returns;  // last 100 training episode returns
+  // The best periodic evaluation so far (mean return; -inf before the first), carried across a resume.
+  double best_eval_return = -std::numeric_limits<double>::infinity();
+  uint64_t best_eval_step = 0;
 };
 
 class Trainer
@@ -154,7 +162,8 @@ public:
   void setEvalSeed(uint64_t eval_seed) { eval_seed_ = eval_seed; }
 
   /// Trainer state + env state + agent state (the checkpoint payload's dynamic part).
-  void save(BinaryWriter& out) const;
+  /// `include_replay`: the agent's replay buffer too when config().save_replay (false: never, as for best.ckpt).
+  void save(BinaryWriter& out, bool include_replay = true) const;
   /// Restores what save() wrote; on a throw the trainer may be partially loaded, so callers load into a
   /// freshly built trainer and swap (see checkpoint.h).
   /// `skip_env_states`: keep the training envs as they are and mark their episodes for a reset (evaluation on

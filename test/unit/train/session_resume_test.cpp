@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
+#include "snake_rl/rl/ddpg_agent.h"
 #include "snake_rl/train/session.h"
 
 using namespace snake_rl;
@@ -31,8 +33,9 @@ std::string tempDir(const std::string& name)
   return p.string();
 }
 
-/// Rows of a CSV whose column `step_column` (0-based) is > step, without the last column (wall_s).
-std::vector<std::string> rowsAfter(const std::string& csv, uint64_t step, int step_column)
+/// Rows of a CSV whose column `step_column` (0-based) is > step, without the last column (wall_s) unless
+/// `keep_last`.
+std::vector<std::string> rowsAfter(const std::string& csv, uint64_t step, int step_column, bool keep_last = false)
 {
   std::ifstream in(csv);
   std::vector<std::string> rows;
@@ -45,7 +48,7 @@ std::vector<std::string> rowsAfter(const std::string& csv, uint64_t step, int st
     for (int c = 0; c <= step_column; ++c)
       std::getline(ss, at, ',');
     if (std::stoull(at) > step)
-      rows.push_back(line.substr(0, line.rfind(',')));  // drop wall_s
+      rows.push_back(keep_last ? line : line.substr(0, line.rfind(',')));  // drop wall_s
   }
   return rows;
 }
@@ -69,6 +72,7 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
   base.insert(base.end(), c.overrides.begin(), c.overrides.end());
 
   double final_a = 0.0;
+  TrainerState state_a;
   {
     SessionOptions o;
     o.algorithm = c.algorithm;
@@ -82,8 +86,10 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
     s.trainer().run();
     final_a = s.finish().mean_return;
     EXPECT_GT(s.trainer().agent().stepsObserved(), 0u);
+    state_a = s.trainer().state();
   }
   double final_b = 0.0;
+  TrainerState state_b;
   {
     SessionOptions o;
     o.resume = out_a + "/checkpoints/step_2000.ckpt";
@@ -93,6 +99,7 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
     ASSERT_EQ(s.trainer().state().step, 2000u);
     s.trainer().run();
     final_b = s.finish().mean_return;
+    state_b = s.trainer().state();
   }
   const auto rows_a = rowsAfter(out_a + "/episodes.csv", 2000, 1);
   const auto rows_b = rowsAfter(out_b + "/episodes.csv", 2000, 1);
@@ -100,6 +107,14 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
   EXPECT_EQ(rows_b, rows_a);
   EXPECT_EQ(final_b, final_a);
   EXPECT_EQ(rowsAfter(out_b + "/evaluations.csv", 2000, 0), rowsAfter(out_a + "/evaluations.csv", 2000, 0));
+  // The agent's diagnostics and the best evaluation so far continue too.
+  const auto metrics_a = rowsAfter(out_a + "/metrics.csv", 2000, 0, true);
+  EXPECT_EQ(rowsAfter(out_b + "/metrics.csv", 2000, 0, true), metrics_a);
+  if (c.algorithm != "wave")
+    EXPECT_FALSE(metrics_a.empty());
+  EXPECT_EQ(state_b.best_eval_return, state_a.best_eval_return);
+  EXPECT_EQ(state_b.best_eval_step, state_a.best_eval_step);
+  EXPECT_GT(state_a.best_eval_step, 0u);
   fs::remove_all(out_a);
   fs::remove_all(out_b);
 }
@@ -175,5 +190,93 @@ TEST(Checkpoints, OnlyTheNewestPeriodicCheckpointsAreKept)
     names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
   EXPECT_EQ(names, (std::vector<std::string>{"best.ckpt", "final.ckpt", "step_1000.ckpt", "step_800.ckpt"}));
+  fs::remove_all(out);
+}
+
+TEST(Checkpoints, BestCheckpointHoldsTheBestPeriodicEvaluationsPolicy)
+{
+  const std::string out = tempDir("best");
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = "pendulum";
+  o.total_steps = 3000;
+  o.seed = 4;
+  o.out = out;
+  o.overrides = {"agent.n_steps=200", "agent.minibatch_size=50", "trainer.eval_every=500", "trainer.eval_episodes=2",
+                 "agent.lr_actor=0.003"};
+  std::vector<EvalResult> evaluations;
+  {
+    Session s(o);
+    auto log = s.trainer().on_evaluation;
+    s.trainer().on_evaluation = [&](const EvalResult& r)
+    {
+      evaluations.push_back(r);
+      log(r);
+    };
+    s.trainer().run();
+    s.finish();
+  }
+  ASSERT_EQ(evaluations.size(), 6u);
+  const auto best = std::max_element(evaluations.begin(), evaluations.end(), [](const auto& a, const auto& b)
+                                     { return a.mean_return < b.mean_return; });
+  double running = -std::numeric_limits<double>::infinity();
+  for (const EvalResult& r : evaluations)
+  {
+    EXPECT_EQ(r.best, r.mean_return > running) << "step " << r.step;
+    running = std::max(running, r.mean_return);
+  }
+  // The test is only worth its name if the best is not simply the last.
+  ASSERT_NE(best->step, evaluations.back().step) << "pick a config whose evaluations do not rise monotonically";
+
+  RunSpec spec;
+  auto trainer = loadTrainerForEvaluation(out + "/checkpoints/best.ckpt", "", o.seed + kEvalSeedOffset, &spec);
+  EXPECT_EQ(trainer->state().step, best->step);
+  EXPECT_EQ(trainer->state().best_eval_return, best->mean_return);
+  EXPECT_EQ(trainer->evaluate(2, true).mean_return, best->mean_return);
+  fs::remove_all(out);
+}
+
+TEST(Checkpoints, BestCheckpointLeavesTheReplayBufferOut)
+{
+  const std::string out = tempDir("best_replay");
+  SessionOptions o;
+  o.algorithm = "ddpg";
+  o.env = "pendulum";
+  o.total_steps = 600;
+  o.seed = 4;
+  o.out = out;
+  o.overrides = {"agent.actor_hidden=[16]", "agent.critic_hidden=[16]", "agent.learning_starts=200",
+                 "agent.random_steps=200", "agent.buffer_size=1000", "trainer.eval_every=400",
+                 "trainer.eval_episodes=1"};
+  {
+    Session s(o);
+    s.trainer().run();
+    s.finish();
+  }
+  const auto replaySize = [](const std::string& path)
+  { return dynamic_cast<rl::DdpgAgent&>(loadTrainerForEvaluation(path, "", 0)->agent()).replay().size(); };
+  EXPECT_EQ(replaySize(out + "/checkpoints/best.ckpt"), 0u);
+  EXPECT_EQ(replaySize(out + "/checkpoints/final.ckpt"), 600u);
+  fs::remove_all(out);
+}
+
+TEST(Checkpoints, KeepBestOffWritesNoBestCheckpoint)
+{
+  const std::string out = tempDir("nobest");
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = "pendulum";
+  o.total_steps = 1000;
+  o.seed = 4;
+  o.out = out;
+  o.overrides = {"agent.n_steps=200", "agent.minibatch_size=50", "trainer.eval_every=500", "trainer.eval_episodes=1",
+                 "trainer.keep_best=false"};
+  {
+    Session s(o);
+    s.trainer().run();
+    s.finish();
+  }
+  EXPECT_FALSE(fs::exists(out + "/checkpoints/best.ckpt"));
+  EXPECT_TRUE(fs::exists(out + "/checkpoints/final.ckpt"));
   fs::remove_all(out);
 }
