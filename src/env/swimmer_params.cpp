@@ -37,6 +37,8 @@ void validate(const SwimmerParams& p)
 
   require(p.task == "forward" || p.task == "velocity" || p.task == "goal", "task",
           "must be forward, velocity or goal, got '" + p.task + "'");
+  require(p.heading_observation == "raw" || p.heading_observation == "sincos", "heading_observation",
+          "must be raw or sincos, got '" + p.heading_observation + "'");
   const auto finite_pos = [](double x) { return std::isfinite(x) && x > 0; };
   require(std::isfinite(p.cmd_speed_min) && std::isfinite(p.cmd_speed_max) && p.cmd_speed_min <= p.cmd_speed_max,
           "cmd_speed_min", "must be finite and <= cmd_speed_max");

@@ -1,20 +1,33 @@
 // gym Swimmer's observation and reward on raw generalized coordinates.
 #include "snake_rl/env/swimmer_task.h"
 
+#include <cmath>
+
 namespace snake_rl::env
 {
 SwimmerTask::SwimmerTask(int n_joints, const SwimmerParams& params)
-  : Task(n_joints, params), forward_reward_weight_(params.forward_reward_weight)
+  : Task(n_joints, params),
+    forward_reward_weight_(params.forward_reward_weight),
+    sincos_heading_(params.heading_observation == "sincos")
 {
 }
 
 void SwimmerTask::observe(const double* qpos, const double* qvel, double* obs) const
 {
-  const int n_pos = nq() - 2;
-  for (int i = 0; i < n_pos; ++i)
-    obs[i] = qpos[i + 2];
+  int k = 0;
+  if (sincos_heading_)
+  {
+    obs[k++] = std::cos(qpos[2]);
+    obs[k++] = std::sin(qpos[2]);
+  }
+  else
+  {
+    obs[k++] = qpos[2];
+  }
+  for (int i = 3; i < nq(); ++i)
+    obs[k++] = qpos[i];
   for (int i = 0; i < nv(); ++i)
-    obs[n_pos + i] = qvel[i];
+    obs[k++] = qvel[i];
 }
 
 double SwimmerTask::advance(const double* qpos_before, const double* qpos, const double* /*qvel*/,

@@ -146,10 +146,10 @@ TaskPtr makeTask(int n_joints, const SwimmerParams& params)
   return task;
 }
 
-int taskObservationSize(const std::string& task, int n_joints)
+int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation)
 {
   if (task == "forward")
-    return 2 * n_joints + 4;
+    return SwimmerTask::observationSizeFor(n_joints, heading_observation == "sincos");
   if (task == "velocity")
     return VelocityTask::observationSizeFor(n_joints);
   if (task == "goal")

@@ -252,10 +252,13 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
     throw ConfigError(name + ": " + node + " runs with ~mode " + info.mode + "; the ROS env needs ~mode lockstep");
   const size_t n = info.joint_names.size();
   const std::string task_name = info.task.empty() ? "forward" : info.task;
+  // The forward task's heading layout is a sim param, not part of get_info (unset: gym's raw angle).
+  std::string heading = "raw";
+  nh.param(node + "/heading_observation", heading, heading);
   int task_obs = -1;
   try
   {
-    task_obs = env::taskObservationSize(task_name, static_cast<int>(n));
+    task_obs = env::taskObservationSize(task_name, static_cast<int>(n), heading);
   }
   catch (const InvalidArgument& e)
   {
@@ -290,6 +293,7 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   p.viscosity = info.viscosity;
   p.density = info.density;
   p.task = task_name;
+  p.heading_observation = heading;
   d.task = task_name;
   try
   {

@@ -28,6 +28,12 @@ struct SwimmerParams
   // ---- which task (task.h): forward | velocity | goal ----
   std::string task = "forward";
 
+  // ---- forward task (SwimmerTask) ----
+  // The yaw of the head in the observation. "raw": gym's qpos[2], the unwrapped angle, which grows without
+  // bound as the swimmer turns (after a full circle the same pose reads 2 pi larger, a state the networks have
+  // never seen). "sincos": cos(yaw), sin(yaw), bounded and continuous (one more entry).
+  std::string heading_observation = "raw";
+
   // ---- velocity task (VelocityTask): commands drawn per episode and at random times ----
   double cmd_speed_min = 0.0;            // m/s, commanded forward speed in [min, max]
   double cmd_speed_max = 0.2;            // m/s
@@ -61,6 +67,8 @@ template <class V>
 void visitTaskFields(SwimmerParams& p, V& v)
 {
   v("task", p.task, "forward | velocity | goal (include/snake_rl/env/task.h)");
+  v("heading_observation", p.heading_observation,
+    "forward: the yaw as gym's unwrapped angle (raw) or as cos, sin (sincos: bounded, one more entry)");
   v("cmd_speed_min", p.cmd_speed_min, "velocity: commanded speed range, m/s");
   v("cmd_speed_max", p.cmd_speed_max, "velocity: commanded speed range, m/s");
   v("cmd_yaw_rate_min", p.cmd_yaw_rate_min, "velocity: commanded yaw rate range, rad/s (+: left)");

@@ -12,7 +12,8 @@ namespace snake_rl::env
 /// Layout (n = number of actuated joints = links - 1):
 ///   qpos (n + 3) = x, y, yaw of the head frame in the world, then the joint angles (URDF order)
 ///   qvel (n + 3) = vx, vy in the world frame, yaw rate, then the joint rates
-///   observation (2n + 4) = qpos[2:] then qvel (x, y excluded, as gym's default)
+///   observation (2n + 4) = qpos[2:] then qvel (x, y excluded, as gym's default); with heading_observation
+///   sincos (2n + 5) = cos(yaw), sin(yaw), the joint angles, then qvel
 ///   reward = forward_reward_weight * (x_after - x_before) / control_period - ctrl_cost_weight * |action|^2
 class SwimmerTask : public Task
 {
@@ -22,9 +23,10 @@ public:
 
   std::unique_ptr<Task> clone() const override { return std::make_unique<SwimmerTask>(*this); }
   std::string name() const override { return "forward"; }
-  int observationSize() const override { return 2 * n_joints_ + 4; }
+  int observationSize() const override { return observationSizeFor(n_joints_, sincos_heading_); }
+  static int observationSizeFor(int n_joints, bool sincos_heading) { return 2 * n_joints + (sincos_heading ? 5 : 4); }
 
-  /// obs = qpos[2:] then qvel.
+  /// obs = qpos[2:] then qvel, or with sincos heading cos(qpos[2]), sin(qpos[2]), qpos[3:], qvel.
   void observe(const double* qpos, const double* qvel, double* obs) const override;
   double advance(const double* qpos_before, const double* qpos, const double* qvel,
                  const Eigen::VectorXd& action) override;
@@ -38,6 +40,7 @@ public:
 
 private:
   double forward_reward_weight_;
+  bool sincos_heading_;
 };
 
 }  // namespace snake_rl::env

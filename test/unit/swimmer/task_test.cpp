@@ -71,6 +71,50 @@ TEST(Tasks, ForwardIsTheDefaultWithGymsLayout)
   EXPECT_EQ(makeTask(4, goalParams())->observationSize(), taskObservationSize("goal", 4));
 }
 
+TEST(Tasks, ForwardSinCosHeadingIsPeriodicAndKeepsTheRest)
+{
+  SwimmerParams raw_params;
+  SwimmerParams sc_params;
+  sc_params.heading_observation = "sincos";
+  const TaskPtr raw = makeTask(2, raw_params);
+  const TaskPtr sc = makeTask(2, sc_params);
+  EXPECT_EQ(sc->observationSize(), 9);
+  EXPECT_EQ(taskObservationSize("forward", 2, "sincos"), 9);
+  EXPECT_EQ(taskObservationSize("forward", 2, "raw"), 8);
+
+  State s(1.0, -2.0, 0.7, 0.3, 0.1, 0.2);
+  s.qpos[3] = 0.4;
+  s.qpos[4] = -0.5;
+  s.qvel[3] = 1.5;
+  s.qvel[4] = -2.5;
+  double r[8], c[9];
+  raw->observe(s.qpos.data(), s.qvel.data(), r);
+  sc->observe(s.qpos.data(), s.qvel.data(), c);
+  EXPECT_EQ(r[0], 0.7);  // gym's raw angle
+  EXPECT_EQ(c[0], std::cos(0.7));
+  EXPECT_EQ(c[1], std::sin(0.7));
+  for (int i = 1; i < 8; ++i)
+    EXPECT_EQ(c[i + 1], r[i]) << i;
+
+  // A full turn later the raw angle reads 2 pi more; the sincos observation is the same pose's.
+  State turned = s;
+  turned.qpos[2] += 2.0 * M_PI;
+  double r2[8], c2[9];
+  raw->observe(turned.qpos.data(), turned.qvel.data(), r2);
+  sc->observe(turned.qpos.data(), turned.qvel.data(), c2);
+  EXPECT_NEAR(r2[0] - r[0], 2.0 * M_PI, 1e-12);
+  for (int i = 0; i < 9; ++i)
+    EXPECT_NEAR(c2[i], c[i], 1e-12) << i;
+
+  // The reward does not depend on the layout.
+  const Eigen::VectorXd action = Eigen::Vector2d(0.3, -0.7);
+  State after = s;
+  after.qpos[0] += 0.01;
+  EXPECT_EQ(raw->advance(s.qpos.data(), after.qpos.data(), after.qvel.data(), action),
+            sc->advance(s.qpos.data(), after.qpos.data(), after.qvel.data(), action));
+
+}
+
 TEST(Tasks, TheBodyObservationIsRotationInvariant)
 {
   // The same motion seen at two headings gives the same body observation: the head's own frame.
@@ -371,6 +415,9 @@ TEST(Tasks, BadParamsNameTheField)
   SwimmerParams p;
   p.task = "circle";
   expect_field(p, "task");
+  p = SwimmerParams();
+  p.heading_observation = "degrees";
+  expect_field(p, "heading_observation");
   p = velocityParams();
   p.cmd_speed_min = 0.5;
   expect_field(p, "cmd_speed_min");
