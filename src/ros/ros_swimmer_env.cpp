@@ -10,6 +10,7 @@
 #include "snake_rl/StepInfo.h"
 
 #include "snake_rl/ros/ros_swimmer_env.h"
+#include "snake_rl/ros/service_call.h"
 
 #include <algorithm>
 #include <cmath>
@@ -240,8 +241,7 @@ void RosSwimmerEnv::Impl::notifyWaiting(bool w)
 std::optional<snake_rl::GetInfo::Response> RosSwimmerEnv::Impl::probe()
 {
   snake_rl::GetInfo srv;
-  ros::ServiceClient client = nh.serviceClient<snake_rl::GetInfo>(srv_prefix + "get_info");
-  if (!client.call(srv))
+  if (callWithin(nh, srv_prefix + "get_info", srv, options.step_timeout) != CallResult::Answered)
     return std::nullopt;
   return srv.response;
 }
@@ -493,7 +493,8 @@ Eigen::VectorXd RosSwimmerEnv::Impl::resetSim(std::optional<uint64_t> seed)
       reattach(deadline);
     snake_rl::Reset srv;
     srv.request.seed = seed ? static_cast<int64_t>(*seed) : -1;
-    if (reset_client.call(srv))
+    const CallResult called = callWithin(reset_client, srv, options.step_timeout);
+    if (called == CallResult::Answered)
     {
       const snake_rl::Reset::Response& r = srv.response;
       if (!r.success || r.observation.size() != static_cast<size_t>(obs_dim))
@@ -503,7 +504,8 @@ Eigen::VectorXd RosSwimmerEnv::Impl::resetSim(std::optional<uint64_t> seed)
       episode_lost = false;
       return view(r.observation);
     }
-    lose("~reset failed");
+    lose(called == CallResult::TimedOut ? "no answer to ~reset within " + seconds(options.step_timeout)
+                                        : "~reset failed");
   }
 }
 
@@ -634,15 +636,15 @@ void RosSwimmerEnv::Impl::saveState(BinaryWriter& out)
   if (connected && !episode_lost)
   {
     snake_rl::SaveState srv;
-    ros::ServiceClient client = nh.serviceClient<snake_rl::SaveState>(srv_prefix + "save_state");
-    if (client.call(srv) && srv.response.success)
+    const CallResult called = callWithin(nh, srv_prefix + "save_state", srv, options.step_timeout);
+    if (called == CallResult::Answered && srv.response.success)
     {
       out.write<uint8_t>(kLiveState);
       out.write<uint8_t>(has_pending ? 1 : 0);
       out.writeVector(srv.response.state);
       return;
     }
-    if (probe())
+    if (called != CallResult::TimedOut && probe())
     {
       // A sim without ~save_state (an older build): the live env goes on; a resumed one starts afresh.
       if (!warned_no_save)
@@ -679,8 +681,8 @@ void RosSwimmerEnv::Impl::loadState(BinaryReader& in)
   {
     if (!connected)
       reattach(deadline);
-    ros::ServiceClient client = nh.serviceClient<snake_rl::LoadState>(srv_prefix + "load_state");
-    if (client.call(srv))
+    const CallResult called = callWithin(nh, srv_prefix + "load_state", srv, options.step_timeout);
+    if (called == CallResult::Answered)
     {
       const snake_rl::LoadState::Response& r = srv.response;
       if (!r.success)
@@ -695,9 +697,10 @@ void RosSwimmerEnv::Impl::loadState(BinaryReader& in)
       episode_lost = false;
       return;
     }
-    if (probe())
+    if (called != CallResult::TimedOut && probe())
       throw SimUnavailable(name + ": " + node + "/load_state failed (a swimmer_sim without ~load_state?)");
-    lose("~load_state failed");
+    lose(called == CallResult::TimedOut ? "no answer to ~load_state within " + seconds(options.step_timeout)
+                                        : "~load_state failed");
   }
 }
 

@@ -1,8 +1,9 @@
 // rostest (sim_respawn.test: one lockstep sim with respawn="true", max_episode_steps 20, seed 0): the sim is killed
 // with SIGKILL (a crash: no unregistering, no goodbye) mid-episode. RosSwimmerEnv must not hang: step() reports
 // the wait, returns interrupted with the respawned sim's first state and steps on normally; a reset() waits the
-// same way; with should_abort set the blocked step() throws SimUnavailable at once; and a sim frozen (SIGSTOP) for
-// longer than the step timeout counts as lost, its late answer never taken for a reply.
+// same way; with should_abort set the blocked step() throws SimUnavailable at once; a sim frozen (SIGSTOP) for
+// longer than the step timeout counts as lost, its late answer never taken for a reply; and no service call to a
+// frozen sim (~reset, ~get_info, ~save_state) outlasts its deadline.
 
 #include "snake_rl/GetInfo.h"
 
@@ -18,12 +19,15 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "node_pid.h"
+#include "snake_rl/common/serialization.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
 
@@ -244,6 +248,109 @@ TEST(SimRespawn, ASimSlowerThanTheStepTimeoutCountsAsLostAndItsLateAnswerIsNever
     ASSERT_FALSE(s.interrupted) << "step " << k;
     EXPECT_TRUE(same(s.observation, twin->step(action(10 + k)).observation)) << "step " << k;
   }
+}
+
+namespace
+{
+/// Freezes the sim (SIGSTOP) now and thaws it (SIGCONT) after `seconds`, or when destroyed.
+class Freeze
+{
+public:
+  explicit Freeze(double seconds) : pid_(simPid())
+  {
+    EXPECT_GT(pid_, 0);
+    if (pid_ <= 0)
+      return;
+    EXPECT_EQ(kill(pid_, SIGSTOP), 0);
+    thaw_ = std::thread(
+        [this, seconds]
+        {
+          std::unique_lock<std::mutex> lock(mutex_);
+          cv_.wait_for(lock, std::chrono::duration<double>(seconds), [this] { return stop_; });
+          kill(pid_, SIGCONT);
+        });
+  }
+  ~Freeze()
+  {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    if (thaw_.joinable())
+      thaw_.join();
+  }
+  Freeze(const Freeze&) = delete;
+  Freeze& operator=(const Freeze&) = delete;
+
+private:
+  int pid_;
+  std::thread thaw_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+};
+}  // namespace
+
+TEST(SimRespawn, AStepToASimFrozenForLongGivesUpAtTheReconnectTimeoutAndTheEnvGoesOnWhenItThaws)
+{
+  RosSwimmerEnvOptions options;
+  options.step_timeout = 1.0;
+  options.reconnect_timeout = 3.0;
+  RosSwimmerEnv env("swimmer", options);
+  env.reset(6);
+  for (int k = 0; k < 3; ++k)
+    env.step(action(k));
+  {
+    // Its topics and services stay connected, so only deadlines can end the waits: the step's answer (1 s),
+    // then every ~get_info and ~reset call while the env looks for the sim again, until the reconnect timeout.
+    const Freeze freeze(20.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    bool threw = false;
+    try
+    {
+      env.step(action(3));
+    }
+    catch (const snake_rl::SimUnavailable& e)
+    {
+      threw = true;
+      EXPECT_NE(std::string(e.what()).find("gave up"), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(threw);
+    const double waited = since(t0);
+    EXPECT_GE(waited, options.step_timeout + options.reconnect_timeout - 0.2);
+    EXPECT_LT(waited, options.step_timeout + options.reconnect_timeout + options.step_timeout + 1.5);
+
+    // A seeded reset calls ~reset: that call has the same deadline.
+    const auto t1 = std::chrono::steady_clock::now();
+    EXPECT_THROW(env.reset(7), snake_rl::SimUnavailable);
+    EXPECT_LT(since(t1), options.reconnect_timeout + 2 * options.step_timeout + 1.5);
+  }
+  // Thawed: the env finds the same sim again and goes on.
+  const Eigen::VectorXd obs = env.reset(8);
+  EXPECT_EQ(obs.size(), 8);
+  for (int k = 0; k < 5; ++k)
+    EXPECT_FALSE(env.step(action(20 + k)).interrupted) << "step " << k;
+}
+
+TEST(SimRespawn, SavingTheStateOfAFrozenSimEndsAtTheStepTimeout)
+{
+  RosSwimmerEnvOptions options;
+  options.step_timeout = 1.0;
+  options.reconnect_timeout = 2.0;
+  RosSwimmerEnv env("swimmer", options);
+  env.reset(9);
+  env.step(action(0));
+  {
+    const Freeze freeze(20.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    snake_rl::BinaryWriter out;
+    env.saveState(out);  // the sim does not answer: the state is saved as lost, the next step starts afresh
+    EXPECT_LT(since(t0), options.step_timeout + 1.0);
+  }
+  const snake_rl::env::StepResult r = env.step(action(1));
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_FALSE(env.step(action(2)).interrupted);
 }
 
 int main(int argc, char** argv)
