@@ -100,6 +100,20 @@ struct RosSwimmerEnv::Impl
   // ---- waiting and connecting ----
   /// Throws SimUnavailable if ROS shuts down, the owner aborts or the deadline has passed.
   void checkStop(const std::optional<double>& deadline, const std::string& waiting_for, double since) const;
+  /// What ends a service call to the sim early: ROS shutting down or the owner's should_abort.
+  std::function<bool()> abortFn() const
+  {
+    return [this] { return !ros::ok() || (options.should_abort && options.should_abort()); };
+  }
+  /// Why a call to ~`service` did not answer, for lose().
+  std::string callProblem(CallResult called, const std::string& service) const
+  {
+    if (called == CallResult::Failed)
+      return "~" + service + " failed";
+    if (called == CallResult::Aborted)
+      return "~" + service + " cancelled by the owner";
+    return "no answer to ~" + service + " within " + seconds(options.step_timeout);
+  }
   /// now + reconnect_timeout, or none for 0.
   std::optional<double> reconnectDeadline() const;
   void notifyWaiting(bool waiting);
@@ -241,7 +255,7 @@ void RosSwimmerEnv::Impl::notifyWaiting(bool w)
 std::optional<snake_rl::GetInfo::Response> RosSwimmerEnv::Impl::probe()
 {
   snake_rl::GetInfo srv;
-  if (callWithin(nh, srv_prefix + "get_info", srv, options.step_timeout) != CallResult::Answered)
+  if (callWithin(nh, srv_prefix + "get_info", srv, options.step_timeout, abortFn()) != CallResult::Answered)
     return std::nullopt;
   return srv.response;
 }
@@ -493,7 +507,7 @@ Eigen::VectorXd RosSwimmerEnv::Impl::resetSim(std::optional<uint64_t> seed)
       reattach(deadline);
     snake_rl::Reset srv;
     srv.request.seed = seed ? static_cast<int64_t>(*seed) : -1;
-    const CallResult called = callWithin(reset_client, srv, options.step_timeout);
+    const CallResult called = callWithin(reset_client, srv, options.step_timeout, abortFn());
     if (called == CallResult::Answered)
     {
       const snake_rl::Reset::Response& r = srv.response;
@@ -504,8 +518,7 @@ Eigen::VectorXd RosSwimmerEnv::Impl::resetSim(std::optional<uint64_t> seed)
       episode_lost = false;
       return view(r.observation);
     }
-    lose(called == CallResult::TimedOut ? "no answer to ~reset within " + seconds(options.step_timeout)
-                                        : "~reset failed");
+    lose(callProblem(called, "reset"));
   }
 }
 
@@ -636,7 +649,7 @@ void RosSwimmerEnv::Impl::saveState(BinaryWriter& out)
   if (connected && !episode_lost)
   {
     snake_rl::SaveState srv;
-    const CallResult called = callWithin(nh, srv_prefix + "save_state", srv, options.step_timeout);
+    const CallResult called = callWithin(nh, srv_prefix + "save_state", srv, options.step_timeout, abortFn());
     if (called == CallResult::Answered && srv.response.success)
     {
       out.write<uint8_t>(kLiveState);
@@ -644,7 +657,7 @@ void RosSwimmerEnv::Impl::saveState(BinaryWriter& out)
       out.writeVector(srv.response.state);
       return;
     }
-    if (called != CallResult::TimedOut && probe())
+    if (called == CallResult::Failed && probe())
     {
       // A sim without ~save_state (an older build): the live env goes on; a resumed one starts afresh.
       if (!warned_no_save)
@@ -653,7 +666,7 @@ void RosSwimmerEnv::Impl::saveState(BinaryWriter& out)
     }
     else
     {
-      lose("~save_state failed");
+      lose(callProblem(called, "save_state"));
     }
   }
   out.write<uint8_t>(kLostState);
@@ -681,7 +694,7 @@ void RosSwimmerEnv::Impl::loadState(BinaryReader& in)
   {
     if (!connected)
       reattach(deadline);
-    const CallResult called = callWithin(nh, srv_prefix + "load_state", srv, options.step_timeout);
+    const CallResult called = callWithin(nh, srv_prefix + "load_state", srv, options.step_timeout, abortFn());
     if (called == CallResult::Answered)
     {
       const snake_rl::LoadState::Response& r = srv.response;
@@ -697,10 +710,9 @@ void RosSwimmerEnv::Impl::loadState(BinaryReader& in)
       episode_lost = false;
       return;
     }
-    if (called != CallResult::TimedOut && probe())
+    if (called == CallResult::Failed && probe())
       throw SimUnavailable(name + ": " + node + "/load_state failed (a swimmer_sim without ~load_state?)");
-    lose(called == CallResult::TimedOut ? "no answer to ~load_state within " + seconds(options.step_timeout)
-                                        : "~load_state failed");
+    lose(callProblem(called, "load_state"));
   }
 }
 

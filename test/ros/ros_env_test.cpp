@@ -157,7 +157,7 @@ TEST(RosEnv, SameSeedAndActionsGiveBitIdenticalEpisodesAcrossAutomaticResets)
   EXPECT_FALSE(same(other.observations[0], remote.observations[0]));
 }
 
-TEST(RosEnv, TheCommandTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
+TEST(RosEnv, TheTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
 {
   // The sims' task params, as ros_env.test sets them.
   snake_rl::train::RunConfig config;
@@ -165,29 +165,35 @@ TEST(RosEnv, TheCommandTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
   config.env = "swimmer";
   config.env_options.max_episode_steps = kMaxEpisodeSteps;
   snake_rl::env::SwimmerParams& p = config.env_options.swimmer;
-  for (const std::string task : {"velocity", "goal"})
+  for (const std::string variant : {"velocity", "goal", "sincos"})
   {
+    const std::string task = variant == "sincos" ? "forward" : variant;
     p.task = task;
+    p.heading_observation = variant == "sincos" ? "sincos" : "raw";
     p.cmd_resample_min = 0.2;
     p.cmd_resample_max = 0.5;
     p.goal_distance_min = 0.6;
     p.goal_distance_max = 0.9;
     p.goal_radius = 0.8;
-    RosSwimmerEnv env("swimmer_" + task);
+    RosSwimmerEnv env("swimmer_" + variant);
     EXPECT_EQ(env.description().task, task);
+    if (variant == "sincos")
+    {
+      EXPECT_EQ(env.observationSpace().dim(), 9);
+    }
     const snake_rl::env::EnvPtr local = snake_rl::train::makeEnv(config, 0);
-    ASSERT_EQ(env.observationSpace().dim(), local->observationSpace().dim()) << task;
+    ASSERT_EQ(env.observationSpace().dim(), local->observationSpace().dim()) << variant;
     const int n = 3 * kMaxEpisodeSteps + 4;
     const Trace remote = run(env, 21, n);
     const Trace inprocess = run(*local, 21, n);
-    expectSameTrace(remote, inprocess, task + ", seed 21");
+    expectSameTrace(remote, inprocess, variant + ", seed 21");
     // The task's own state travels with the sim's: a saved state continues exactly.
     snake_rl::BinaryWriter w;
     env.saveState(w);
     const Trace after = run(env, std::nullopt, 30, 500);
     snake_rl::BinaryReader r(w.buffer(), "ros env state");
     env.loadState(r);
-    expectSameTrace(run(env, std::nullopt, 30, 500), after, task + ", after load");
+    expectSameTrace(run(env, std::nullopt, 30, 500), after, variant + ", after load");
   }
 }
 

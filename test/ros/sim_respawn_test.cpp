@@ -333,6 +333,36 @@ TEST(SimRespawn, AStepToASimFrozenForLongGivesUpAtTheReconnectTimeoutAndTheEnvGo
     EXPECT_FALSE(env.step(action(20 + k)).interrupted) << "step " << k;
 }
 
+TEST(SimRespawn, AnAbortEndsACallToAFrozenSimAtOnce)
+{
+  // The policy node's slices: its should_abort ends waits after a fraction of a second so that its own services
+  // stay answered. A ~reset call to a frozen sim must end then too, not at the step timeout.
+  std::atomic<bool> abort{false};
+  RosSwimmerEnvOptions options;
+  options.step_timeout = 5.0;
+  options.should_abort = [&] { return abort.load(); };
+  RosSwimmerEnv env("swimmer", options);
+  env.reset(10);
+  {
+    const Freeze freeze(20.0);
+    std::thread trip(
+        [&abort]
+        {
+          std::this_thread::sleep_for(std::chrono::milliseconds(500));
+          abort = true;
+        });
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_THROW(env.reset(11), snake_rl::SimUnavailable);
+    const double waited = since(t0);
+    trip.join();
+    EXPECT_GE(waited, 0.45);
+    EXPECT_LT(waited, 0.8);
+  }
+  abort = false;
+  EXPECT_EQ(env.reset(12).size(), 8);
+  EXPECT_FALSE(env.step(action(0)).interrupted);
+}
+
 TEST(SimRespawn, SavingTheStateOfAFrozenSimEndsAtTheStepTimeout)
 {
   RosSwimmerEnvOptions options;

@@ -7,7 +7,9 @@
 #include <ros/ros.h>
 
 #include <chrono>
+#include <algorithm>
 #include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -20,12 +22,15 @@ enum class CallResult
   Answered,  // the server answered (srv holds its response)
   Failed,    // call() returned false at once: no such service, the connection dropped, the handler failed
   TimedOut,  // no answer within the timeout: the call was cancelled
+  Aborted,   // `abort` said so before the answer came: the call was cancelled
 };
 
 /// Calls `client` (made persistent: `nh.serviceClient<Srv>(name, true)`) with `srv`, waiting at most `timeout` s
-/// (wall) for the answer. After TimedOut the client is shut down; make a new one for the next call.
+/// (wall) for the answer, and looking at `abort` (if given) every 20 ms. After TimedOut or Aborted the client
+/// is shut down; make a new one for the next call.
 template <class Srv>
-CallResult callWithin(ros::ServiceClient& client, Srv& srv, double timeout)
+CallResult callWithin(ros::ServiceClient& client, Srv& srv, double timeout,
+                      const std::function<bool()>& abort = nullptr)
 {
   struct Shared
   {
@@ -52,26 +57,42 @@ CallResult callWithin(ros::ServiceClient& client, Srv& srv, double timeout)
       })
       .detach();
   std::unique_lock<std::mutex> lock(shared->mutex);
-  const auto wait = std::chrono::duration<double>(timeout);
-  if (shared->done_cv.wait_for(lock, wait, [&shared] { return shared->done; }))
+  const std::chrono::steady_clock::time_point deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout));
+  CallResult result = CallResult::TimedOut;
+  for (;;)
   {
-    srv = shared->srv;
-    return shared->ok ? CallResult::Answered : CallResult::Failed;
+    const std::chrono::steady_clock::time_point slice =
+        std::min(deadline, std::chrono::steady_clock::now() + std::chrono::milliseconds(20));
+    if (shared->done_cv.wait_until(lock, slice, [&shared] { return shared->done; }))
+    {
+      srv = shared->srv;
+      return shared->ok ? CallResult::Answered : CallResult::Failed;
+    }
+    if (std::chrono::steady_clock::now() >= deadline)
+      break;
+    if (abort && abort())
+    {
+      result = CallResult::Aborted;
+      break;
+    }
   }
   lock.unlock();
   client.shutdown();  // drops the connection: the helper's call() returns false
   lock.lock();
   // Normally at once; a helper still blocked after this only holds its own copies and exits when roscpp lets it.
   shared->done_cv.wait_for(lock, std::chrono::seconds(1), [&shared] { return shared->done; });
-  return CallResult::TimedOut;
+  return result;
 }
 
 /// The same over a client of its own, shut down before returning.
 template <class Srv>
-CallResult callWithin(ros::NodeHandle& nh, const std::string& service, Srv& srv, double timeout)
+CallResult callWithin(ros::NodeHandle& nh, const std::string& service, Srv& srv, double timeout,
+                      const std::function<bool()>& abort = nullptr)
 {
   ros::ServiceClient client = nh.serviceClient<Srv>(service, true);
-  const CallResult result = callWithin(client, srv, timeout);
+  const CallResult result = callWithin(client, srv, timeout, abort);
   client.shutdown();
   return result;
 }
