@@ -180,6 +180,11 @@ if(CATKIN_ENABLE_TESTING)
       target_link_libraries(snake_rl_test_${layer} ${test_lib_${layer}} gtest_main)
     endif()
   endforeach()
+  # The fault-injection test kills the train tool: it needs the binary.
+  if(TARGET snake_rl_test_train AND TARGET train)
+    add_dependencies(snake_rl_test_train train)
+    target_compile_definitions(snake_rl_test_train PRIVATE SNAKE_RL_TRAIN_BIN="$<TARGET_FILE:train>")
+  endif()
 endif()
 
 include(cmake/ros_nodes.cmake)

@@ -34,35 +34,56 @@ std::string parentDir(const std::string& path)
     return "/";
   return path.substr(0, slash);
 }
-/// Removes `path`.tmp.<pid>.<n> files of processes that no longer exist: what a write cut short by SIGKILL or
-/// a power loss leaves behind. Files of live processes (a write in progress elsewhere) stay.
-void removeStaleTemporaries(const std::string& path)
+/// The pid in a temporary file's name "<target>.tmp.<pid>.<n>" (writeFileAtomic's), or 0 if it is not one.
+long temporaryFilePid(const std::string& name)
 {
-  const std::string dir = parentDir(path);
-  const auto slash = path.find_last_of('/');
-  const std::string prefix = (slash == std::string::npos ? path : path.substr(slash + 1)) + ".tmp.";
+  const auto at = name.rfind(".tmp.");
+  if (at == std::string::npos || at == 0)
+    return 0;
+  const std::string rest = name.substr(at + 5);
+  const auto dot = rest.find('.');
+  if (dot == std::string::npos || dot == 0 || dot + 1 == rest.size() ||
+      rest.find_first_not_of("0123456789", dot + 1) != std::string::npos)
+    return 0;
+  char* end = nullptr;
+  const long pid = std::strtol(rest.substr(0, dot).c_str(), &end, 10);
+  return end != nullptr && *end == '\0' && pid > 0 ? pid : 0;
+}
+
+/// Removes the temporary files in `dir` whose name starts with `prefix` (all of them for "") and whose writer
+/// no longer exists. Returns how many.
+int removeStale(const std::string& dir, const std::string& prefix)
+{
   DIR* d = ::opendir(dir.c_str());
   if (!d)
-    return;
+    return 0;
+  int removed = 0;
   while (const dirent* e = ::readdir(d))
   {
     const std::string name = e->d_name;
     if (name.compare(0, prefix.size(), prefix) != 0)
       continue;
-    const std::string rest = name.substr(prefix.size());
-    const auto dot = rest.find('.');
-    if (dot == std::string::npos || dot == 0)
-      continue;
-    char* end = nullptr;
-    const long pid = std::strtol(rest.substr(0, dot).c_str(), &end, 10);
-    if (!end || *end != '\0' || pid <= 0)
-      continue;
-    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)
-      ::unlink((dir + "/" + name).c_str());
+    const long pid = temporaryFilePid(name);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH &&
+        ::unlink((dir + "/" + name).c_str()) == 0)
+      ++removed;
   }
   ::closedir(d);
+  return removed;
+}
+
+/// Removes `path`.tmp.<pid>.<n> files of processes that no longer exist.
+void removeStaleTemporaries(const std::string& path)
+{
+  const auto slash = path.find_last_of('/');
+  removeStale(parentDir(path), (slash == std::string::npos ? path : path.substr(slash + 1)) + ".tmp.");
 }
 }  // namespace
+
+int removeStaleTemporaryFiles(const std::string& dir)
+{
+  return removeStale(dir, "");
+}
 
 std::string readFile(const std::string& path)
 {

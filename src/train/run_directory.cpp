@@ -39,6 +39,9 @@ RunDirectory::RunDirectory(const std::string& out, bool force) : path_(out), sta
   fs::create_directories(fs::path(out) / "checkpoints", ec);
   if (ec)
     throw IoError("cannot create '" + out + "/checkpoints': " + ec.message());
+  // What writes of an earlier process cut short (SIGKILL, power loss) left behind.
+  removeStaleTemporaryFiles(out);
+  removeStaleTemporaryFiles(out + "/checkpoints");
   episodes_.open(out + "/episodes.csv", std::ios::trunc);
   evaluations_.open(out + "/evaluations.csv", std::ios::trunc);
   metrics_.open(out + "/metrics.csv", std::ios::trunc);

@@ -16,6 +16,11 @@ std::string readFile(const std::string& path);
 /// cut short by SIGKILL).
 void writeFileAtomic(const std::string& path, const std::string& bytes);
 
+/// Removes every temporary file of writeFileAtomic's in `dir` (`<name>.tmp.<pid>.<n>`) whose process no longer
+/// exists: what writes cut short by SIGKILL or a power loss left behind. Those of live processes stay. Returns
+/// how many were removed.
+int removeStaleTemporaryFiles(const std::string& dir);
+
 /// A self-checking container: magic (8 bytes), format version, kind string, payload size, CRC-32 of the
 /// payload, payload. Used for network files and checkpoints.
 std::string wrapContainer(const std::string& magic, uint32_t version, const std::string& kind,
