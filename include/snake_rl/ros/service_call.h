@@ -6,8 +6,8 @@
 
 #include <ros/ros.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <condition_variable>
 #include <functional>
 #include <memory>

@@ -33,13 +33,13 @@ struct TrainerConfig
   uint64_t checkpoint_every = 0;             // steps between checkpoints in OUT/checkpoints (0: only final)
   int keep_checkpoints = 3;                  // periodic checkpoints kept (the newest); 0: all
   bool save_replay = true;                   // off-policy checkpoints include the replay buffer (exact resume)
-  bool keep_best = true;  // OUT/checkpoints/best.ckpt: the policy of the best periodic evaluation so far
-                          // (without the replay buffer: for evaluate, rollout and deploy)
-  double progress_interval = 0.25;           // seconds between progress-line refreshes (terminal only)
-  int num_envs = 1;                          // training envs stepped together (the agent sees one column per env)
-  int threads = 0;  // threads stepping them, the evaluation episodes and the agent's own parallel
-                    // work (0: one per env, or as many as the agent can use if more, at most the
-                    // hardware threads); never changes the results, only the wall time
+  bool keep_best = true;            // OUT/checkpoints/best.ckpt: the policy of the best periodic evaluation so far
+                                    // (without the replay buffer: for evaluate, rollout and deploy)
+  double progress_interval = 0.25;  // seconds between progress-line refreshes (terminal only)
+  int num_envs = 1;                 // training envs stepped together (the agent sees one column per env)
+  int threads = 0;                  // threads stepping them, the evaluation episodes and the agent's own parallel
+                                    // work (0: one per env, or as many as the agent can use if more, at most the
+                                    // hardware threads); never changes the results, only the wall time
 
   template <class V>
   void visit(V& v)

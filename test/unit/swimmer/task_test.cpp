@@ -112,7 +112,6 @@ TEST(Tasks, ForwardSinCosHeadingIsPeriodicAndKeepsTheRest)
   after.qpos[0] += 0.01;
   EXPECT_EQ(raw->advance(s.qpos.data(), after.qpos.data(), after.qvel.data(), action),
             sc->advance(s.qpos.data(), after.qpos.data(), after.qvel.data(), action));
-
 }
 
 TEST(Tasks, TheBodyObservationIsRotationInvariant)

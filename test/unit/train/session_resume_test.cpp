@@ -111,7 +111,9 @@ TEST_P(ResumeTest, ResumedRunReproducesTheOriginalEpisodesExactly)
   const auto metrics_a = rowsAfter(out_a + "/metrics.csv", 2000, 0, true);
   EXPECT_EQ(rowsAfter(out_b + "/metrics.csv", 2000, 0, true), metrics_a);
   if (c.algorithm != "wave")
+  {
     EXPECT_FALSE(metrics_a.empty());
+  }
   EXPECT_EQ(state_b.best_eval_return, state_a.best_eval_return);
   EXPECT_EQ(state_b.best_eval_step, state_a.best_eval_step);
   EXPECT_GT(state_a.best_eval_step, 0u);
@@ -217,8 +219,8 @@ TEST(Checkpoints, BestCheckpointHoldsTheBestPeriodicEvaluationsPolicy)
     s.finish();
   }
   ASSERT_EQ(evaluations.size(), 6u);
-  const auto best = std::max_element(evaluations.begin(), evaluations.end(), [](const auto& a, const auto& b)
-                                     { return a.mean_return < b.mean_return; });
+  const auto best = std::max_element(evaluations.begin(), evaluations.end(),
+                                     [](const auto& a, const auto& b) { return a.mean_return < b.mean_return; });
   double running = -std::numeric_limits<double>::infinity();
   for (const EvalResult& r : evaluations)
   {
@@ -246,7 +248,7 @@ TEST(Checkpoints, BestCheckpointLeavesTheReplayBufferOut)
   o.seed = 4;
   o.out = out;
   o.overrides = {"agent.actor_hidden=[16]", "agent.critic_hidden=[16]", "agent.learning_starts=200",
-                 "agent.random_steps=200", "agent.buffer_size=1000", "trainer.eval_every=400",
+                 "agent.random_steps=200",  "agent.buffer_size=1000",   "trainer.eval_every=400",
                  "trainer.eval_episodes=1"};
   {
     Session s(o);
