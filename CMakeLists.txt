@@ -121,6 +121,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/src/train/agent_factory.cpp)
   snake_rl_tool(train src/tools/train.cpp snake_rl_train)
   snake_rl_tool(evaluate src/tools/evaluate.cpp snake_rl_train)
   snake_rl_tool(rollout src/tools/rollout.cpp snake_rl_train)
+  snake_rl_tool(probe_critic src/tools/probe_critic.cpp snake_rl_train)
 endif()
 
 # ---- benchmarks (not tests) ----
