@@ -20,6 +20,9 @@
             the default assumes the same checkout path and build/ there"/>
   <arg name="algorithm" default="ppo" doc="ppo | ddpg | dqn | random"/>
   <arg name="config" default="" doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml"/>
+  <arg name="heading_observation" default="$(eval 'sincos' if algorithm == 'ddpg' else 'raw')"
+       doc="the sims' ~heading_observation: the run config's env_options.heading_observation (sincos in
+       config/ddpg_swimmer.yaml, raw in the other shipped configs)"/>
   <arg name="config_overrides" default="" doc="YAML text applied after the config, e.g. 'agent: {n_steps: 2046}'
        (PPO: agent.n_steps must be a multiple of the number of sims)"/>
   <arg name="total_steps" default="0" doc="training env steps over all sims; 0: the config's trainer.total_steps"/>
@@ -37,6 +40,7 @@
     <arg name="count" value="$(arg local_sims)"/>
     <arg name="model" value="$(arg model)"/>
     <arg name="clock_index" value="$(eval 0 if use_sim_time else -1)"/>
+    <arg name="heading_observation" value="$(arg heading_observation)"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="$(arg exit_when_done)">
@@ -64,6 +68,7 @@
       <arg name="count" value="$(eval num_envs - local_sims)"/>
       <arg name="model" value="$(arg model)"/>
       <arg name="clock_index" value="$(eval 0 if use_sim_time else -1)"/>
+      <arg name="heading_observation" value="$(arg heading_observation)"/>
     </include>
   </group>
 </launch>

@@ -9,6 +9,8 @@
   <arg name="ns" default="swimmer" doc="robot namespace of the topics"/>
   <arg name="max_episode_steps" default="1000" doc="the sim's ~max_episode_steps: the episode's time limit (0: none)"/>
   <arg name="task" default="forward" doc="forward | velocity | goal: the observation and reward the sim computes (~task)"/>
+  <arg name="heading_observation" default="raw" doc="forward task: the yaw as gym's unwrapped angle (raw) or as cos, sin
+       (sincos) (~heading_observation)"/>
   <arg name="use_sim_time" default="false"
        doc="true: set /use_sim_time so every node (RViz, robot_state_publisher) follows the sim's /clock"/>
 
@@ -23,6 +25,7 @@
       <param name="model" value="$(arg model)"/>
       <param name="mode" value="$(arg mode)"/>
       <param name="task" value="$(arg task)"/>
+      <param name="heading_observation" value="$(arg heading_observation)"/>
       <param name="max_episode_steps" value="$(arg max_episode_steps)"/>
     </node>
 

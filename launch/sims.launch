@@ -13,6 +13,8 @@
   <arg name="model" default="$(find snake_rl)/urdf/swimmer3.urdf" doc="URDF of the snake every sim runs"/>
   <arg name="clock_index" default="-1" doc="index of the one sim that publishes /clock (-1: none of these)"/>
   <arg name="respawn" default="true" doc="restart a sim that dies (the learner waits for it)"/>
+  <arg name="heading_observation" default="raw" doc="the sims' ~heading_observation: the run config's
+       env_options.heading_observation (raw | sincos)"/>
 
   <include file="$(find snake_rl)/launch/swimmer_instance.launch">
     <arg name="ns" value="$(arg ns_prefix)_$(arg first)"/>
@@ -20,6 +22,7 @@
     <arg name="frame_prefix" value="$(arg ns_prefix)_$(arg first)"/>
     <arg name="publish_clock" value="$(eval first == clock_index)"/>
     <arg name="respawn" value="$(arg respawn)"/>
+    <arg name="heading_observation" value="$(arg heading_observation)"/>
   </include>
   <include if="$(eval count > 1)" file="$(find snake_rl)/launch/sims.launch">
     <arg name="count" value="$(eval count - 1)"/>
@@ -28,5 +31,6 @@
     <arg name="model" value="$(arg model)"/>
     <arg name="clock_index" value="$(arg clock_index)"/>
     <arg name="respawn" value="$(arg respawn)"/>
+    <arg name="heading_observation" value="$(arg heading_observation)"/>
   </include>
 </launch>

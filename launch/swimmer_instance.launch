@@ -8,6 +8,7 @@
   <arg name="frame_prefix" default="" doc="tf prefix of the links (several sims in one tf tree), e.g. swimmer_0"/>
   <arg name="publish_clock" default="false" doc="publish /clock (only one sim may)"/>
   <arg name="respawn" default="true" doc="restart the sim if it dies"/>
+  <arg name="heading_observation" default="raw" doc="the sim's ~heading_observation: raw | sincos"/>
 
   <group ns="$(arg ns)">
     <param name="robot_description" textfile="$(arg model)"/>
@@ -16,6 +17,7 @@
     <node name="swimmer_sim" pkg="snake_rl" type="swimmer_sim" respawn="$(arg respawn)" respawn_delay="1" output="screen">
       <param name="model" value="$(arg model)"/>
       <param name="mode" value="$(arg mode)"/>
+      <param name="heading_observation" value="$(arg heading_observation)"/>
       <param name="publish_clock" value="$(arg publish_clock)"/>
       <param name="frame_prefix" value="$(arg frame_prefix)/" if="$(eval frame_prefix != '')"/>
     </node>

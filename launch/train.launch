@@ -16,6 +16,9 @@
        evaluation env, e.g. the package's urdf/snake5.urdf; the swimmer configs drive any snake"/>
   <arg name="config" default="$(eval '' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml')"
        doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml"/>
+  <arg name="heading_observation" default="$(eval 'sincos' if algorithm == 'ddpg' and task == 'forward' else 'raw')"
+       doc="the sim's ~heading_observation: it must be the run config's env_options.heading_observation (sincos in
+       config/ddpg_swimmer.yaml, raw in every other shipped config)"/>
   <arg name="config_overrides" default="" doc="YAML text applied after the config, e.g. 'agent: {n_steps: 2046}'
        (PPO: agent.n_steps must be a multiple of the number of sims)"/>
   <arg name="total_steps" default="0" doc="training env steps; 0: the config's trainer.total_steps"/>
@@ -34,6 +37,7 @@
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="use_sim_time" value="$(arg use_sim_time)"/>
     <arg name="task" value="$(arg task)"/>
+    <arg name="heading_observation" value="$(arg heading_observation)"/>
     <!-- the shipped configs' episode lengths: the goal task's episodes are 2000 steps (80 s), the others 1000 -->
     <arg name="max_episode_steps" value="$(eval 2000 if task == 'goal' else 1000)"/>
   </include>
