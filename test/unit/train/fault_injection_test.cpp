@@ -1,7 +1,8 @@
 // Fault injection: the `train` tool is killed with SIGKILL 20 times at random moments (some of them inside a
 // checkpoint write). After every kill each checkpoint file the run left loads, and the run resumes from the
 // newest one; the chain of resumed runs gives exactly the episodes of a run that was never killed, and a run
-// directory opened again removes the temporary files the killed writes left behind.
+// directory opened again removes the temporary files the killed writes left behind. SIGINT and SIGTERM stop the
+// tool with interrupted.ckpt, from which the run resumes to the same episodes.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -12,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <random>
 #include <sstream>
 #include <string>
@@ -21,6 +23,7 @@
 #include "snake_rl/common/file_io.h"
 #include "snake_rl/train/checkpoint.h"
 #include "snake_rl/train/run_directory.h"
+#include "snake_rl/train/session.h"
 
 namespace fs = std::filesystem;
 
@@ -177,9 +180,12 @@ TEST(FaultInjection, ARunKilledTwentyTimesResumesFromItsNewestCheckpointToTheSam
     ASSERT_TRUE(killed && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
     ++kills;
 
-    // Whatever the moment, every checkpoint file there is loads (a write cut short never has the final name).
+    // Whatever the moment, every checkpoint file there loads in full, agent and replay buffer included (a write
+    // cut short never has the final name).
     for (const auto& [step, path] : periodicCheckpoints(out))
-      EXPECT_NO_THROW(snake_rl::train::readCheckpointSpec(path)) << path << " (attempt " << attempt << ")";
+    {
+      EXPECT_NO_THROW(snake_rl::train::loadTrainerForEvaluation(path, "", 0)) << path << " (attempt " << attempt << ")";
+    }
     // The episodes it logged before it died are the reference's.
     const std::vector<std::string> rows = episodeRows(out);
     for (const std::string& row : rows)
@@ -236,6 +242,54 @@ TEST(FaultInjection, ARunKilledTwentyTimesResumesFromItsNewestCheckpointToTheSam
     fs::remove_all(tempDir("attempt" + std::to_string(k)));
   fs::remove_all(reference);
   fs::remove_all(last);
+}
+
+TEST(FaultInjection, SigintAndSigtermSaveTheRunWhichThenResumesToTheSameEpisodes)
+{
+  const std::string reference = tempDir("sig_reference");
+  {
+    const pid_t pid = spawn(trainArgs(reference, ""), reference + ".log");
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "see " << reference << ".log";
+  }
+  const std::vector<std::string> expected = episodeRows(reference);
+  for (const int sig : {SIGINT, SIGTERM})
+  {
+    SCOPED_TRACE(sig == SIGINT ? "SIGINT" : "SIGTERM");
+    const std::string out = tempDir(std::string("sig") + std::to_string(sig));
+    const pid_t pid = spawn(trainArgs(out, ""), out + ".log");
+    // Late enough that it is training (the first episodes are logged), early enough that it is not done.
+    for (int k = 0; k < 400 && episodeRows(out).size() < 2; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    ASSERT_EQ(::kill(pid, sig), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status)) << "see " << out << ".log";
+    EXPECT_EQ(WEXITSTATUS(status), 130);  // 128 + SIGINT, as a shell reports an interrupted command
+    const std::string saved = out + "/checkpoints/interrupted.ckpt";
+    ASSERT_TRUE(fs::exists(saved)) << "see " << out << ".log";
+    const uint64_t at = snake_rl::train::loadTrainerForEvaluation(saved, "", 0)->state().step;
+    EXPECT_GT(at, 0u);
+    EXPECT_LT(at, kSteps);
+    std::ifstream log(out + ".log");
+    const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("resume with --resume " + saved), std::string::npos) << text;
+
+    const std::string resumed = out + "_resumed";
+    fs::remove_all(resumed);
+    const pid_t again = spawn(trainArgs(resumed, saved), resumed + ".log");
+    ASSERT_EQ(::waitpid(again, &status, 0), again);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "see " << resumed << ".log";
+    std::vector<std::string> tail;
+    for (const std::string& row : expected)
+      if (stepOfRow(row) > at)
+        tail.push_back(row);
+    EXPECT_EQ(episodeRows(resumed), tail);
+    fs::remove_all(out);
+    fs::remove_all(resumed);
+  }
+  fs::remove_all(reference);
 }
 
 TEST(FaultInjection, OpeningARunDirectoryRemovesTheTemporaryFilesOfDeadWritersOnly)
