@@ -81,6 +81,8 @@ int main(int argc, char** argv)
               << session.spec().seed << ", run directory " << session.directory().path() << "\n";
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
+    // A signal also ends an evaluation in progress (one of many episodes would otherwise hold it).
+    trainer.should_stop = [] { return g_interrupted != 0; };
     snake_rl::train::ProgressLine progress(trainer.config().progress_interval, !quiet);
     progress.update(trainer);
     while (!trainer.done() && !g_interrupted)
@@ -89,13 +91,17 @@ int main(int argc, char** argv)
       progress.update(trainer);
     }
     progress.finish(trainer);
-    if (g_interrupted)
+    const auto interrupted = [&session, &trainer]
     {
       const std::string path = session.saveCheckpoint("interrupted");
       std::cerr << "train: interrupted at step " << trainer.state().step << "; resume with --resume " << path << "\n";
       return 130;
-    }
+    };
+    if (g_interrupted)
+      return interrupted();
     const auto result = session.finish();
+    if (result.interrupted)
+      return interrupted();
     std::cout << "steps: " << trainer.state().step << "\n"
               << "episodes: " << trainer.state().episode << "\n"
               << "mean_return: " << result.mean_return << "\n"

@@ -240,6 +240,8 @@ void Session::loadCheckpoint(const std::string& path)
 EvalResult Session::finish()
 {
   EvalResult result = trainer_->evaluate(std::max(1, trainer_->config().eval_episodes), true);
+  if (result.interrupted)
+    return result;  // the owner saves what it needs (the CLI: interrupted.ckpt)
   dir_->logEvaluation(result);
   saveCheckpoint("final");
   return result;

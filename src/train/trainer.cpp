@@ -262,6 +262,8 @@ bool Trainer::step()
   if (crossed(before, state_.step, config_.eval_every) && config_.eval_episodes > 0)
   {
     EvalResult result = evaluate(config_.eval_episodes, true);
+    if (result.interrupted)
+      return !done();  // the owner stops; the checkpoint it writes is at this step, past this evaluation
     ++state_.evaluations;
     if (result.mean_return > state_.best_eval_return)
     {
@@ -358,6 +360,11 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
         active.push_back(j);
     if (active.empty())
       break;
+    if (should_stop && should_stop())
+    {
+      result.interrupted = true;
+      break;
+    }
     for (size_t j : active)
       actions[j] = agent_->act(obs[j], !deterministic);
     const auto step_one = [&](size_t k)
@@ -382,6 +389,22 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
       if (r.terminated || r.truncated || r.interrupted || cut)
         start(j);
     }
+  }
+  if (result.interrupted)
+  {
+    // Only the episodes that ended count.
+    std::vector<double> finished;
+    std::vector<uint64_t> lengths;
+    for (size_t k = 0; k < result.returns.size(); ++k)
+      if (static_cast<int>(k) < next && std::find(current.begin(), current.end(), static_cast<int>(k)) == current.end())
+      {
+        finished.push_back(result.returns[k]);
+        lengths.push_back(result.lengths[k]);
+      }
+    result.returns = std::move(finished);
+    result.lengths = std::move(lengths);
+    if (result.returns.empty())
+      return result;
   }
   for (const env::EnvPtr& e : eval_envs_)
     if (const env::TaskMetrics* metrics = e->taskMetrics())

@@ -59,7 +59,8 @@ public:
   /// current trainer is untouched and the error is thrown.
   void loadCheckpoint(const std::string& path);
 
-  /// Runs the final evaluation (logged to evaluations.csv) and writes checkpoints/final.ckpt.
+  /// Runs the final evaluation (logged to evaluations.csv) and writes checkpoints/final.ckpt; an evaluation
+  /// the trainer's should_stop interrupted is returned as it is, with nothing logged or written.
   EvalResult finish();
 
   /// Effective config text as written to OUT/config.yaml.

@@ -86,6 +86,7 @@ struct EvalResult
   uint64_t cut_episodes = 0;  // episodes cut at trainer.eval_max_episode_steps
   env::TaskMetrics task;      // the task's measures over every step of every episode (task empty: none)
   bool best = false;          // a periodic evaluation whose mean return beats every earlier one of the run
+  bool interrupted = false;   // should_stop ended it early: the figures cover only the episodes finished by then
 };
 
 /// One training env's episode in flight.
@@ -146,6 +147,10 @@ public:
   std::function<void(const EpisodeRecord&)> on_episode;
   std::function<void(const EvalResult&)> on_evaluation;
   std::function<void(uint64_t step)> on_checkpoint_due;
+  /// Looked at before every evaluation step: true ends the evaluation early (EvalResult::interrupted), so a
+  /// signal need not wait for an evaluation of many episodes. An interrupted periodic evaluation is neither
+  /// logged nor counted. Unset: evaluations always run to the end.
+  std::function<bool()> should_stop;
 
   const TrainerConfig& config() const { return config_; }
   TrainerConfig& mutableConfig() { return config_; }

@@ -31,6 +31,7 @@ namespace
 {
 constexpr int kKills = 20;
 constexpr uint64_t kSteps = 6000;
+const std::string kLongEvaluation = "trainer.eval_episodes=20000";  // 4M Pendulum steps, many seconds
 
 // DDPG on Pendulum, small, with a checkpoint (replay buffer included: a few hundred KB, each write fsync'ed)
 // every 300 steps, so that a random moment often falls inside a write.
@@ -290,6 +291,57 @@ TEST(FaultInjection, SigintAndSigtermSaveTheRunWhichThenResumesToTheSameEpisodes
     fs::remove_all(resumed);
   }
   fs::remove_all(reference);
+}
+
+TEST(FaultInjection, ASignalEndsALongEvaluationAtOnceAndSavesTheRunAtItsStep)
+{
+  // An evaluation of 20,000 Pendulum episodes (4M steps, many seconds): a periodic one at step 3000, or the
+  // final one. Without should_stop a signal would wait for it.
+  for (const uint64_t at : {uint64_t{3000}, kSteps})
+  {
+    SCOPED_TRACE("evaluation at step " + std::to_string(at));
+    const std::string out = tempDir("evalsig" + std::to_string(at));
+    std::vector<std::string> args = trainArgs(out, "");
+    const std::string every = "trainer.eval_every=" + std::string(at == kSteps ? "0" : "3000");
+    for (const std::string* o : {&every, &kLongEvaluation})
+    {
+      args.emplace_back("--set");
+      args.push_back(*o);
+    }
+    const pid_t pid = spawn(args, out + ".log");
+    // The episode that ends at `at` is logged before the evaluation starts.
+    bool reached = false;
+    for (int k = 0; k < 6000 && !reached; ++k)
+    {
+      const std::vector<std::string> rows = episodeRows(out);
+      reached = !rows.empty() && stepOfRow(rows.back()) >= at;
+      if (!reached)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_TRUE(reached);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // well inside the evaluation
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_EQ(::kill(pid, SIGINT), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(WIFEXITED(status)) << "see " << out << ".log";
+    EXPECT_EQ(WEXITSTATUS(status), 130);
+    EXPECT_LT(took, 2.0);  // the whole evaluation would take many seconds
+    const std::string saved = out + "/checkpoints/interrupted.ckpt";
+    ASSERT_TRUE(fs::exists(saved));
+    EXPECT_EQ(snake_rl::train::loadTrainerForEvaluation(saved, "", 0)->state().step, at);
+    EXPECT_FALSE(fs::exists(out + "/checkpoints/final.ckpt"));
+    // The interrupted evaluation is not logged.
+    std::ifstream evals(out + "/evaluations.csv");
+    std::string line;
+    int rows = 0;
+    while (std::getline(evals, line))
+      ++rows;
+    EXPECT_EQ(rows, 1) << "a header only; see " << out;
+    if (!HasFailure())
+      fs::remove_all(out);
+  }
 }
 
 TEST(FaultInjection, OpeningARunDirectoryRemovesTheTemporaryFilesOfDeadWritersOnly)
