@@ -1,12 +1,13 @@
 # DDPG on the 3-link swimmer: our tuned defaults (the CLI's default for `--algorithm ddpg --env swimmer`).
 # Keys of `agent` are DdpgConfig's (include/snake_rl/rl/ddpg_agent.h), one for one.
-# Plain DDPG (gamma 0.999, tau 0.001, the three TD3 keys off) finds the gait but mostly does not keep it:
-# 100-episode evaluations of final.ckpt at 1M steps on seeds 1-3: 56.2, 352.0, 34.7 (seed 1 evaluated
-# 326-348 from 300k to 850k steps first); a global gradient clip of 1.0 never learned (best 48). With TD3's
-# fixes (twin critics, actor and targets every second critic step, target smoothing noise 0.2 clipped at
-# 0.5), seeds 1-5: 345.8, 345.9, 356.0, 354.9, 298.3 (median 345.9), each keeping the gait once found.
-# In the plain-DDPG search only gamma 0.999 with tau 0.001 found the gait on both of seeds 1 and 2
-# (gamma 0.9999 / tau 0.005: below 100 in 300k steps). docs/RESULTS.md has the curves.
+# TD3's three fixes are on (twin critics, actor and targets every second critic step, target smoothing noise
+# 0.2 clipped at 0.5): without them two of three seeds lost the gait they had found (measured with gym's raw
+# yaw, before the heading option below existed).
+# The swimmer observes its yaw as cos, sin (env_options.heading_observation): with gym's unwrapped angle the
+# critic rates yaw values beyond those it was trained on higher and higher, and on some seeds the actor
+# learns to turn towards them and swims in circles (docs/RESULTS.md, "DDPG: the turning collapse").
+# gamma 0.999 with tau 0.001 is the only pair of the plain-DDPG search that found the gait on both of
+# seeds 1 and 2.
 algorithm: ddpg
 env: swimmer
 trainer:
@@ -15,7 +16,8 @@ trainer:
   eval_episodes: 5
   threads: 0                # 0: the twin critics step on two threads (same numbers on one)
   checkpoint_every: 250000   # checkpoints/step_N.ckpt (with the 1M replay buffer: about 160 MB each), the newest 3 kept
-env_options: {}
+env_options:
+  heading_observation: sincos  # cos, sin of the yaw instead of gym's unwrapped angle
 agent:
   actor_hidden: [128, 128]
   critic_hidden: [128, 128]
