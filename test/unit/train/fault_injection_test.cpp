@@ -76,6 +76,7 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& log)
   if (pid == 0)
   {
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (const std::string& a : args)
       argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);

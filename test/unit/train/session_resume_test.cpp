@@ -255,10 +255,10 @@ TEST(Checkpoints, BestCheckpointLeavesTheReplayBufferOut)
     s.trainer().run();
     s.finish();
   }
-  const auto replaySize = [](const std::string& path)
+  const auto replay_size = [](const std::string& path)
   { return dynamic_cast<rl::DdpgAgent&>(loadTrainerForEvaluation(path, "", 0)->agent()).replay().size(); };
-  EXPECT_EQ(replaySize(out + "/checkpoints/best.ckpt"), 0u);
-  EXPECT_EQ(replaySize(out + "/checkpoints/final.ckpt"), 600u);
+  EXPECT_EQ(replay_size(out + "/checkpoints/best.ckpt"), 0u);
+  EXPECT_EQ(replay_size(out + "/checkpoints/final.ckpt"), 600u);
   fs::remove_all(out);
 }
 
