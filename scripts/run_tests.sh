@@ -2,7 +2,8 @@
 # Installs what is missing, builds, and runs every test (gtest unit suites and rostest suites), then the unit
 # tests again under qemu as a CPU without AVX (scripts/check_portable.sh) and the common and nn layers
 # cross-built for aarch64 under qemu-aarch64 (scripts/check_aarch64.sh); those two on x86-64 hosts. Last, the
-# style checks (scripts/check_style.sh: clang-format on every file, clang-tidy on the files a change touches).
+# style checks (scripts/check_style.sh: clang-format on every file, clang-tidy on the files a change touches) and
+# the libFuzzer targets under AddressSanitizer and UBSan (scripts/run_fuzzers.sh, SNAKE_RL_FUZZ_SECONDS per target).
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -40,6 +41,12 @@ snake_rl_log "style: clang-format and clang-tidy (scripts/check_style.sh)"
 style_status=0
 "$SNAKE_RL_ROOT/scripts/check_style.sh" || style_status=$?
 
+# The fuzz targets (fuzz/*_fuzzer.cpp) built with clang, ASan and UBSan, each run over its seed corpus and on for
+# SNAKE_RL_FUZZ_SECONDS (default 20): a crash, sanitizer report, leak or broken property fails the run.
+snake_rl_log "fuzzing: scripts/run_fuzzers.sh (${SNAKE_RL_FUZZ_SECONDS:-20}s per target)"
+fuzz_status=0
+"$SNAKE_RL_ROOT/scripts/run_fuzzers.sh" || fuzz_status=$?
+
 # catkin_test_results gives the verdict catkin users know (and catches missing result files);
 # test_summary.py prints the honest count (catkin double-counts gtest >= 1.10 files) as the closing line.
 catkin_out=$(catkin_test_results --all "$SNAKE_RL_BUILD/test_results" 2>&1) && catkin_status=0 || catkin_status=$?
@@ -51,6 +58,10 @@ fi
 if [ "$style_status" -ne 0 ]; then
   snake_rl_log "style check failed (scripts/check_style.sh, above)"
 fi
-if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ] || [ "$portable_status" -ne 0 ] || [ "$style_status" -ne 0 ]; then
+if [ "$fuzz_status" -ne 0 ]; then
+  snake_rl_log "fuzzing found something or did not build (scripts/run_fuzzers.sh, above)"
+fi
+if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ] || [ "$portable_status" -ne 0 ] || [ "$style_status" -ne 0 ] ||
+  [ "$fuzz_status" -ne 0 ]; then
   exit 1
 fi

@@ -27,6 +27,40 @@ std::string num(double x)
   return buffer;
 }
 
+/// `text` for an XML attribute value: URDF names may hold any character, and a quote (say) must not end the attribute
+/// or change the model. MuJoCo's XML parser (tinyxml2) reads the references back, so the names stay the URDF's.
+std::string xmlAttr(const std::string& text)
+{
+  std::string out;
+  for (const char c : text)
+    switch (c)
+    {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      case '\t':
+      case '\n':
+      case '\r':  // as character references: XML parsers normalize raw line ends and whitespace in attributes
+        out += "&#" + std::to_string(static_cast<int>(c)) + ";";
+        break;
+      default:
+        out += c;
+    }
+  return out;
+}
+
 std::string vec(const Eigen::Vector3d& v)
 {
   return num(v.x()) + " " + num(v.y()) + " " + num(v.z());
@@ -59,7 +93,7 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
       "\" density=\"" + num(params.geom_density) + "\" contype=\"0\" conaffinity=\"0\" condim=\"1\"/>\n";
 
   std::ostringstream x;
-  x << "<mujoco model=\"" << (robot.name.empty() ? "swimmer" : robot.name) << "\">\n"
+  x << "<mujoco model=\"" << xmlAttr(robot.name.empty() ? "swimmer" : robot.name) << "\">\n"
     << "  <compiler autolimits=\"true\" angle=\"radian\" inertiafromgeom=\"true\"/>\n"
     << "  <option timestep=\"" << num(params.timestep) << "\" integrator=\"" << params.integrator << "\" viscosity=\""
     << num(params.viscosity) << "\" density=\"" << num(params.density) << "\"/>\n"
@@ -69,7 +103,7 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
   for (size_t i = 0; i < robot.links.size(); ++i)
   {
     const LinkModel& link = robot.links[i];
-    x << indent << "<body name=\"" << link.name << "\"";
+    x << indent << "<body name=\"" << xmlAttr(link.name) << "\"";
     if (i == 0)
     {
       x << " pos=\"0 0 0\">\n";
@@ -89,12 +123,12 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
       if (q.vec().squaredNorm() != 0.0)
         x << " quat=\"" << num(q.w()) << " " << num(q.x()) << " " << num(q.y()) << " " << num(q.z()) << "\"";
       x << ">\n";
-      x << indent << "  <joint name=\"" << joint.name << "\" type=\"hinge\" pos=\"0 0 0\" axis=\"" << vec(joint.axis)
-        << "\" limited=\"true\" range=\"" << num(joint.lower) << " " << num(joint.upper) << "\" armature=\"" << armature
-        << "\"/>\n";
+      x << indent << "  <joint name=\"" << xmlAttr(joint.name) << "\" type=\"hinge\" pos=\"0 0 0\" axis=\""
+        << vec(joint.axis) << "\" limited=\"true\" range=\"" << num(joint.lower) << " " << num(joint.upper)
+        << "\" armature=\"" << armature << "\"/>\n";
     }
-    x << indent << "  <geom name=\"" << link.name << "\" type=\"capsule\" fromto=\"" << vec(link.capsule_from) << " "
-      << vec(link.capsule_to) << "\" size=\"" << num(link.radius) << geom_common;
+    x << indent << "  <geom name=\"" << xmlAttr(link.name) << "\" type=\"capsule\" fromto=\"" << vec(link.capsule_from)
+      << " " << vec(link.capsule_to) << "\" size=\"" << num(link.radius) << geom_common;
     indent += "  ";
   }
   for (size_t i = robot.links.size(); i > 0; --i)
@@ -105,8 +139,8 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
   x << "  </worldbody>\n  <actuator>\n";
   const std::string ctrl_limit = num(params.ctrl_limit);
   for (const JointModel& joint : robot.joints)
-    x << "    <motor name=\"" << joint.name << "\" joint=\"" << joint.name << "\" gear=\"" << num(params.gear)
-      << "\" ctrllimited=\"true\" ctrlrange=\"-" << ctrl_limit << " " << ctrl_limit << "\"/>\n";
+    x << "    <motor name=\"" << xmlAttr(joint.name) << "\" joint=\"" << xmlAttr(joint.name) << "\" gear=\""
+      << num(params.gear) << "\" ctrllimited=\"true\" ctrlrange=\"-" << ctrl_limit << " " << ctrl_limit << "\"/>\n";
   x << "  </actuator>\n</mujoco>\n";
   return x.str();
 }

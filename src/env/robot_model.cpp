@@ -193,7 +193,10 @@ urdf::ModelInterfaceSharedPtr parseWithMessages(const std::string& xml, const st
   std::string exception_text;
   try
   {
-    model = urdf::parseURDF(xml);
+    // TinyXML 2.6.2, urdfdom's parser, takes the length of a UTF-8 character from its lead byte and copies that many
+    // bytes: text that ends inside a character is read past its terminating NUL, and parsed on from whatever lies
+    // beyond it in memory. NULs after the text (as many as the longest character) stop it at the end.
+    model = urdf::parseURDF(xml + std::string(4, '\0'));
   }
   catch (const std::exception& e)
   {
@@ -209,6 +212,20 @@ urdf::ModelInterfaceSharedPtr parseWithMessages(const std::string& xml, const st
   }
   return model;
 }
+
+/// urdfdom ties every link to its children with shared_ptrs (Link::child_links), so joints that form a cycle make a
+/// model that owns itself, and dropping it leaks the links on the cycle. validateGraph refuses such a model; this
+/// cuts those edges when the model goes, whatever became of it.
+struct ChildLinksCut
+{
+  urdf::ModelInterface& model;
+  ~ChildLinksCut()
+  {
+    for (const auto& [name, link] : model.links_)
+      if (link)
+        link->child_links.clear();
+  }
+};
 }  // namespace
 
 /// The link graph before anything walks it: every link has at most one parent joint, no joint leads back to an
@@ -254,6 +271,7 @@ static void validateGraph(const urdf::ModelInterface& model, const std::string& 
 RobotModel parseRobotModel(const std::string& urdf_xml, const std::string& context)
 {
   const urdf::ModelInterfaceSharedPtr urdf_model = parseWithMessages(urdf_xml, context);
+  const ChildLinksCut cut{*urdf_model};
   validateGraph(*urdf_model, context);
   RobotModel robot;
   robot.name = urdf_model->getName();

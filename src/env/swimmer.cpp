@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <utility>
 
@@ -33,6 +34,14 @@ void installWarningHandler()
                    if (!mju_user_warning)
                      mju_user_warning = warningToStderr;
                  });
+}
+
+/// ++n, stopping at INT_MAX: an episode without a step limit (or a loaded state) may reach it, and int overflow is
+/// undefined.
+void countUp(int& n)
+{
+  if (n < std::numeric_limits<int>::max())
+    ++n;
 }
 
 bool allFinite(const mjtNum* x, int n)
@@ -125,7 +134,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   const int warnings_before = badStateWarnings();
   for (int k = 0; k < params_.frame_skip; ++k)
     mj_step(m, d);
-  ++steps_;
+  countUp(steps_);
 
   StepResult result;
   result.observation.resize(task_->observationSize());
@@ -133,7 +142,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   // the primary signal; the finiteness check catches what slipped through within the last step.
   if (badStateWarnings() != warnings_before || !allFinite(d->qpos, m->nq) || !allFinite(d->qvel, m->nv))
   {
-    ++divergences_;
+    countUp(divergences_);
     mj_resetData(m, d);
     mj_forward(m, d);
     task_->observe(d->qpos, d->qvel, result.observation.data());
@@ -199,6 +208,24 @@ void Swimmer::loadState(BinaryReader& in)
   const auto time = in.read<double>();
   const auto steps = in.read<int32_t>();
   const auto divergences = in.read<int32_t>();
+  // What step() saves is finite (a diverged step resets first) with counters >= 0; anything else is corrupt, and
+  // would be published (the sim node's ~load_state) or stepped from as it is.
+  const auto require_finite = [&](const char* field, const std::vector<mjtNum>& values)
+  {
+    for (size_t i = 0; i < values.size(); ++i)
+      if (!std::isfinite(values[i]))
+        in.fail(name_ + ": state's " + field + "[" + std::to_string(i) + "] is " + std::to_string(values[i]));
+  };
+  require_finite("qpos", qpos);
+  require_finite("qvel", qvel);
+  require_finite("act", act);
+  require_finite("qacc_warmstart", warmstart);
+  require_finite("ctrl", ctrl);
+  if (!std::isfinite(time))
+    in.fail(name_ + ": state's time is " + std::to_string(time));
+  if (steps < 0 || divergences < 0)
+    in.fail(name_ + ": state's step count " + std::to_string(steps) + " or divergence count " +
+            std::to_string(divergences) + " is negative");
   Rng rng;
   in.readRng(rng);
   TaskPtr task = task_->clone();

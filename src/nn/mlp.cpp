@@ -3,6 +3,7 @@
 #include "snake_rl/nn/mlp.h"
 
 #include <cstring>
+#include <iomanip>
 #include <sstream>
 #include <utility>
 
@@ -148,8 +149,13 @@ MlpConfig readHeader(BinaryReader& in)
   if (c.head == Head::Gaussian)
     count += static_cast<double>(c.sizes.back());
   if (count * sizeof(Scalar) > static_cast<double>(in.remaining()))
-    in.fail("a " + c.describe() + " network needs " + std::to_string(static_cast<uint64_t>(count)) +
-            " parameters, more than the " + std::to_string(in.remaining()) + " bytes left");
+  {
+    // Printed as the double it is: a corrupt count may exceed 2^64, and converting that to an integer is undefined.
+    std::ostringstream needs;
+    needs << std::setprecision(15) << count;
+    in.fail("a " + c.describe() + " network needs " + needs.str() + " parameters, more than the " +
+            std::to_string(in.remaining()) + " bytes left");
+  }
   return c;
 }
 }  // namespace

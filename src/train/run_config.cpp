@@ -64,7 +64,7 @@ RunConfig parseRunConfig(const YAML::Node& root, const std::string& source)
   RunConfig cfg;
   for (const auto& kv : root)
   {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyName(kv.first, source);
     if (key == "algorithm" || key == "env")
     {
       if (!kv.second.IsScalar())

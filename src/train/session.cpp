@@ -16,15 +16,15 @@ namespace fs = std::filesystem;
 namespace
 {
 /// Merges `overlay` into `base`, map by map (scalars and lists replace).
-void mergeYaml(YAML::Node base, const YAML::Node& overlay)
+void mergeYaml(YAML::Node base, const YAML::Node& overlay, const std::string& where)
 {
   if (!overlay || overlay.IsNull())
     return;
   for (const auto& kv : overlay)
   {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyName(kv.first, where);
     if (kv.second.IsMap() && base[key] && base[key].IsMap())
-      mergeYaml(base[key], kv.second);
+      mergeYaml(base[key], kv.second, where);
     else
       base[key] = kv.second;
   }
@@ -56,7 +56,7 @@ RunConfig resolveConfig(const SessionOptions& o, const RunSpec* resumed)
     const YAML::Node extra = parseYaml(o.config_text, "config overrides");
     if (!extra.IsNull() && !extra.IsMap())
       throw ConfigError("config overrides: expected a map");
-    mergeYaml(root, extra);
+    mergeYaml(root, extra, "config overrides");
   }
   for (const auto& s : o.overrides)
     applyOverride(root, s);

@@ -110,6 +110,8 @@ public:
   void readBytes(void* out, size_t size)
   {
     need(size, "bytes");
+    if (size == 0)
+      return;  // `out` may be null then (an empty vector's data()), which memcpy does not allow even for 0 bytes
     std::memcpy(out, data_ + pos_, size);
     pos_ += size;
   }
@@ -167,6 +169,13 @@ public:
       fail("negative matrix size");
     if (resize)
     {
+      // A vector (or any fixed dimension) resizes only along its free one.
+      constexpr Eigen::Index kFixedRows = Derived::RowsAtCompileTime;
+      constexpr Eigen::Index kFixedCols = Derived::ColsAtCompileTime;
+      if ((kFixedRows != Eigen::Dynamic && rows != kFixedRows) || (kFixedCols != Eigen::Dynamic && cols != kFixedCols))
+        fail("matrix is " + std::to_string(rows) + "x" + std::to_string(cols) + ", expected " +
+             (kFixedRows == Eigen::Dynamic ? std::string("N") : std::to_string(kFixedRows)) + "x" +
+             (kFixedCols == Eigen::Dynamic ? std::string("N") : std::to_string(kFixedCols)));
       // Checked without overflow: a corrupt size near 2^32 x 2^32 must not wrap around.
       if (cols != 0 && static_cast<uint64_t>(rows) > (size_ - pos_) / sizeof(Scalar) / static_cast<uint64_t>(cols))
         fail("matrix of " + std::to_string(rows) + "x" + std::to_string(cols) + " exceeds the data");

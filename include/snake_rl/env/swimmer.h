@@ -52,7 +52,8 @@ public:
   /// qpos, qvel, act, qacc_warmstart, time, step counter, divergence count, RNG, the task's state: continues
   /// bit-exactly.
   void saveState(BinaryWriter& out) const override;
-  /// Throws SerializationError if the state belongs to a model of another size.
+  /// Throws SerializationError if the state belongs to a model of another size or is corrupt (a value that is not
+  /// finite, a negative counter); the env is unchanged then.
   void loadState(BinaryReader& in) override;
 
   // ---- for the ROS sim node and tools ----
@@ -79,7 +80,7 @@ public:
 
   double simTime() const;                                          // s, mjData::time (0 at reset)
   double controlPeriod() const { return task_->controlPeriod(); }  // s, timestep * frame_skip
-  int stepCount() const { return steps_; }                         // steps in the current episode
+  int stepCount() const { return steps_; }                         // steps in the current episode (up to INT_MAX)
   int divergences() const { return divergences_; }                 // episodes cut by divergence, ever
 
   /// Changes the fluid at run time (MuJoCo reads opt.viscosity and opt.density every step).

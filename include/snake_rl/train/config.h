@@ -19,6 +19,16 @@
 
 namespace snake_rl::train
 {
+/// A map key as text. YAML allows a map or a list as a key ("? [a, b]: 1"), which converts to no name: a
+/// ConfigError naming `where` and the line, not yaml-cpp's bad conversion.
+inline std::string keyName(const YAML::Node& key, const std::string& where)
+{
+  if (key.IsMap() || key.IsSequence())
+    throw ConfigError((where.empty() ? std::string("config") : where) + ": a key must be a name, got a " +
+                      (key.IsMap() ? "map" : "list") + " at line " + std::to_string(key.Mark().line + 1));
+  return key.as<std::string>();
+}
+
 namespace detail
 {
 template <typename T>
@@ -97,7 +107,7 @@ public:
   {
     for (const auto& kv : node_)
     {
-      const std::string key = kv.first.as<std::string>();
+      const std::string key = keyName(kv.first, where_);
       if (!known_.count(key))
       {
         std::string list;

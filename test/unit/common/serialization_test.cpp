@@ -79,6 +79,58 @@ TEST(BinarySerialization, WrongTagShapeOrTruncationThrowsNamingContext)
   EXPECT_THROW(r.readMatrix(m), SerializationError);
 }
 
+TEST(BinarySerialization, ResizingReadRefusesAShapeTheTargetCannotTake)
+{
+  // Found by fuzz/checkpoint_fuzzer: a checkpoint whose PPO rollout buffer held a 2x3 matrix where a vector belongs
+  // (readMatrixAs<VectorXf>). The resize failed Eigen's assertion; without assertions a vector took the matrix and a
+  // fixed-size target (which cannot resize) was filled with the wrong number of elements.
+  BinaryWriter w;
+  w.writeMatrix(Eigen::MatrixXf::Ones(2, 3));
+  w.writeMatrix(Eigen::MatrixXd::Ones(2, 1));
+  const std::string bytes = w.buffer();
+  {
+    BinaryReader r(bytes, "ctx");
+    Eigen::VectorXf v;
+    try
+    {
+      r.readMatrix(v, true);
+      FAIL() << "no throw";
+    }
+    catch (const SerializationError& e)
+    {
+      EXPECT_NE(std::string(e.what()).find("matrix is 2x3, expected Nx1"), std::string::npos) << e.what();
+    }
+  }
+  {
+    BinaryReader r(bytes, "ctx");
+    Eigen::RowVectorXf row;
+    EXPECT_THROW(r.readMatrix(row, true), SerializationError);
+  }
+  BinaryReader r(bytes, "ctx");
+  Eigen::MatrixXf any;
+  r.readMatrix(any, true);
+  EXPECT_EQ(any.rows(), 2);
+  EXPECT_EQ(any.cols(), 3);
+  Eigen::Vector3d fixed;
+  EXPECT_THROW(r.readMatrix(fixed, true), SerializationError);
+}
+
+TEST(BinarySerialization, ZeroBytesReadIntoAnEmptyBuffer)
+{
+  // Found by fuzz/sim_command_fuzzer under UBSan: Swimmer::loadState reads its model's `act` (na = 0) into an empty
+  // vector, whose data() is null, and memcpy must not be given a null pointer even for 0 bytes. (Only a sanitizer
+  // build sees it fail.)
+  const std::string bytes = "ab";
+  BinaryReader r(bytes, "ctx");
+  std::vector<double> none;
+  r.readBytes(none.data(), 0);
+  r.readBytes(nullptr, 0);
+  EXPECT_EQ(r.position(), 0U);
+  char c = 0;
+  r.readBytes(&c, 1);
+  EXPECT_EQ(c, 'a');
+}
+
 TEST(Container, RejectsBadMagicVersionKindTruncationAndCorruption)
 {
   const std::string payload = "some payload bytes";

@@ -177,5 +177,20 @@ TEST(MlpSerialization, CorruptSizesInABufferFailBeforeAllocating)
   catch (const SerializationError& e)
   {
     EXPECT_NE(std::string(e.what()).find("4-1000000-1000000"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("needs 1000006000000 parameters"), std::string::npos) << e.what();
+  }
+  // Found by fuzz/checkpoint_fuzzer (UBSan): a damaged DQN checkpoint whose sizes ask for ~2.6e19 parameters, more
+  // than a uint64_t holds; the message converted that count to an integer (undefined behaviour; in practice a
+  // wrong number).
+  const std::string huge = craft(4, int64_t{1} << 32, int64_t{1} << 32);
+  BinaryReader worse(huge, "buffer");
+  try
+  {
+    Mlp<float>::fromReader(worse);
+    FAIL() << "no throw";
+  }
+  catch (const SerializationError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("needs 1.84467440994794e+19 parameters"), std::string::npos) << e.what();
   }
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -53,6 +54,25 @@ std::vector<double> qpos(const SwimmerSimCore& sim)
 std::vector<double> action(int k)
 {
   return {std::sin(0.3 * k), std::cos(0.2 * k)};
+}
+
+// Where fields lie in saveState()'s bytes (Swimmer::saveState: the tag as length + text, nq, nv, na, nu as int32,
+// then qpos, qvel, act, qacc_warmstart, ctrl, time as doubles, then the step count as int32).
+constexpr size_t kSavedQposAt = sizeof(uint64_t) + sizeof("snake_rl.env.Swimmer/2") - 1 + 4 * sizeof(int32_t);
+
+size_t savedStepCountAt(const SwimmerSimCore& sim)
+{
+  const mjModel* m = sim.swimmer().model();
+  return kSavedQposAt + static_cast<size_t>(m->nq + 2 * m->nv + m->na + m->nu + 1) * sizeof(double);
+}
+
+/// `state` with `value`'s bytes written at `at`.
+template <typename T>
+std::string patched(std::string state, size_t at, T value)
+{
+  EXPECT_LE(at + sizeof(value), state.size());
+  std::memcpy(&state[at], &value, sizeof(value));
+  return state;
 }
 }  // namespace
 
@@ -283,6 +303,54 @@ TEST(SwimmerSimCore, SetFluidRejectsBadValuesAndKeepsTheOldOnes)
   sim.setFluid(0.2, 1000);
   EXPECT_EQ(sim.swimmer().model()->opt.viscosity, 0.2);
   EXPECT_EQ(sim.config().swimmer.density, 1000);
+}
+
+TEST(SwimmerSimCore, LoadStateRefusesANonFiniteOrNegativeStateAndKeepsTheOld)
+{
+  // Found by fuzz/sim_command_fuzzer: ~load_state of a saved state with a NaN written over qpos[0] was taken, and
+  // the node then published NaN joint states, odom and tf; a negative step count went out as a huge uint32.
+  SwimmerSimCore sim(config());
+  sim.step(action(0), 3, true);
+  const std::string saved = sim.saveState();
+  const std::vector<double> before = qpos(sim);
+  try
+  {
+    sim.loadState(patched(saved, kSavedQposAt, std::nan("")));
+    FAIL() << "a NaN qpos loaded";
+  }
+  catch (const snake_rl::SerializationError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("qpos[0]"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(sim.loadState(patched(saved, kSavedQposAt + 8, std::numeric_limits<double>::infinity())),
+               snake_rl::SerializationError);
+  try
+  {
+    sim.loadState(patched(saved, savedStepCountAt(sim), int32_t{-5}));
+    FAIL() << "a negative step count loaded";
+  }
+  catch (const snake_rl::SerializationError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("step count -5"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(qpos(sim), before);
+  EXPECT_EQ(sim.swimmer().stepCount(), 3);
+  EXPECT_TRUE(sim.state().observation.allFinite());
+  sim.loadState(saved);
+  EXPECT_EQ(qpos(sim), before);
+}
+
+TEST(SwimmerSimCore, StepCountStopsAtIntMaxInsteadOfOverflowing)
+{
+  // Found by fuzz/sim_command_fuzzer (UBSan): ~load_state of a state whose step count is INT_MAX, then a step:
+  // ++steps_ overflowed (undefined behaviour; in practice the count went negative).
+  SwimmerSimCore sim(config(0));  // no step limit: the count is what an endless episode reaches
+  const int32_t most = std::numeric_limits<int32_t>::max();
+  sim.loadState(patched(sim.saveState(), savedStepCountAt(sim), most));
+  ASSERT_EQ(sim.swimmer().stepCount(), most);
+  EXPECT_TRUE(sim.step(action(0), 2, false).accepted());
+  EXPECT_EQ(sim.swimmer().stepCount(), most);
+  EXPECT_EQ(sim.state().episode_step, most);
 }
 
 TEST(SwimmerSimCore, HeadFrameCarriesThePrefix)

@@ -1,6 +1,7 @@
 // URDF -> RobotModel: the shipped robots read as the intended chains, and every kind of bad URDF fails with
 // a ModelError naming the file and the offending element.
 #include <gtest/gtest.h>
+#include <malloc.h>
 
 #include <cstdio>
 #include <fstream>
@@ -147,6 +148,58 @@ TEST(RobotModel, LinkWithTwoParentsIsRefusedNamingIt)
   const std::string m = loadError("loop.urdf", replaced(swimmerText(), "</robot>", back));
   EXPECT_TRUE(contains(m, "link 'link_2' has two parent joints")) << m;
   EXPECT_TRUE(contains(m, "joint_back")) << m;
+}
+
+TEST(RobotModel, RefusedCycleLeavesNoMemoryBehind)
+{
+  // Found by fuzz/urdf_fuzzer (LeakSanitizer): urdfdom links every link to its children with shared_ptrs, so a joint
+  // cycle below the root (link_3 -> link_2) made the refused model own itself, and every such parse leaked its links.
+  const std::string back = R"(  <joint name="joint_back" type="revolute">
+    <parent link="link_3"/>
+    <child link="link_2"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="150" velocity="10"/>
+  </joint>
+</robot>)";
+  const std::string text = replaced(swimmerText(), "</robot>", back);
+  const auto refuse = [&] { EXPECT_THROW(parseRobotModel(text, "cycle.urdf"), ModelError); };
+  refuse();  // the first parse sets up what lives for the process (console_bridge, statics)
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
+  const auto in_use = [] { return static_cast<long long>(mallinfo2().uordblks); };
+  const long long before = in_use();
+  for (int i = 0; i < 50; ++i)
+    refuse();
+  // A leak is ~2 kB of links, joints and geometry per parse.
+  EXPECT_LT(in_use() - before, 16 * 1024) << "bytes still allocated after 50 refused parses";
+#else
+  GTEST_SKIP() << "needs glibc's mallinfo2";
+#endif
+}
+
+TEST(RobotModel, TextEndingInsideACharacterIsNotReadPastItsEnd)
+{
+  // Found by fuzz/urdf_fuzzer (AddressSanitizer, heap-buffer-overflow in TinyXML's TiXmlBase::ReadName): a URDF that
+  // ends in the lead byte of a 4-byte UTF-8 character inside an attribute. TinyXML copies the whole character,
+  // terminating NUL included, and parses on from the bytes beyond the text. Here those bytes (the string's own
+  // buffer, past its end) hold a valid robot, which was read as if the text held it.
+  const std::string cylinder = R"(<collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision>)";
+  const std::string visible = "<?xml version=\"1.0\"?>\n<robot name=\"r\" note=\"\xf1";
+  const std::string beyond =
+      R"(xx"><link name="a">)" + cylinder + R"(</link><link name="b">)" + cylinder +
+      R"(</link><joint name="j" type="revolute"><parent link="a"/><child link="b"/>)" +
+      R"(<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>)";
+  std::string text = visible + '\0' + beyond;
+  text.resize(visible.size());  // keeps the buffer: `beyond` still follows the terminating NUL
+  ASSERT_GT(text.capacity(), visible.size() + beyond.size());
+  try
+  {
+    const RobotModel robot = parseRobotModel(text, "cut.urdf");
+    FAIL() << "read " << robot.numLinks() << " links from beyond the end of the text";
+  }
+  catch (const ModelError& e)
+  {
+    EXPECT_TRUE(contains(e.what(), "cut.urdf")) << e.what();
+  }
 }
 
 TEST(RobotModel, CycleThroughTheRootIsRefused)

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/mjcf_builder.h"
@@ -250,4 +251,25 @@ TEST(SwimmerModel, MjcfCompileErrorCarriesMuJoCosMessage)
     EXPECT_GT(std::string(e.what()).size(), std::string("broken.xml: MuJoCo cannot compile the MJCF: ").size())
         << "MuJoCo's own text is missing: " << e.what();
   }
+}
+
+TEST(SwimmerModel, NamesWithXmlSpecialCharactersReachMuJoCoUnchanged)
+{
+  // Found with fuzz/urdf_fuzzer's MJCF check: URDF names went into the MJCF attributes as they were, so a quote in a
+  // link or robot name broke the MJCF (MuJoCo refused a valid URDF), and a joint named `j" damping="1000` would have
+  // added an attribute of its own.
+  RobotModel robot = loadRobotModel(urdfPath("swimmer3"));
+  robot.name = "swimmer \"3\"";
+  robot.links[1].name = "link<2> & 'co'";
+  robot.joints[0].name = "j\" damping=\"1000";
+  robot.joints[1].name = "tab\tand\nnew\rline";
+  const MjModelPtr m = compileMjcf(buildMjcf(robot, SwimmerParams()));
+  for (const auto& [type, name] :
+       {std::pair{mjOBJ_BODY, robot.links[1].name}, std::pair{mjOBJ_GEOM, robot.links[1].name},
+        std::pair{mjOBJ_JOINT, robot.joints[0].name}, std::pair{mjOBJ_ACTUATOR, robot.joints[0].name},
+        std::pair{mjOBJ_JOINT, robot.joints[1].name}})
+    EXPECT_GE(mj_name2id(m.get(), type, name.c_str()), 0) << "no MuJoCo object named '" << name << "'";
+  const int hinge = mj_name2id(m.get(), mjOBJ_JOINT, robot.joints[0].name.c_str());
+  ASSERT_GE(hinge, 0);
+  EXPECT_EQ(m->dof_damping[m->jnt_dofadr[hinge]], 0.0);
 }

@@ -137,3 +137,23 @@ TEST(RunConfig, YamlSyntaxErrorNamesTheSourceAndLine)
     EXPECT_NE(std::string(e.what()).find("my.yaml"), std::string::npos) << e.what();
   }
 }
+
+TEST(RunConfig, AKeyThatIsAMapOrAListIsAConfigErrorNamingWhereItIs)
+{
+  // Found by fuzz/config_fuzzer: "? gamma: 0.99" (a complex key: the map {gamma: 0.99} as a key) in a config file
+  // ended the program with yaml-cpp's bad conversion instead of a ConfigError.
+  const std::string text = "algorithm: dqn\nenv: cartpole\n? gamma: 0.99\n";
+  try
+  {
+    parseRunConfig(parseYaml(text, "my.yaml"), "my.yaml");
+    FAIL() << "no throw";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("my.yaml: a key must be a name, got a map at line 3"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(parseRunConfig(YAML::Load("{algorithm: dqn, env: cartpole, trainer: {? [a, b]: 1}}"), "t"), ConfigError);
+  const std::string e = errorOf("{gamma: 0.5, ? [1, 2]: 3}");
+  EXPECT_NE(e.find("agent: a key must be a name, got a list"), std::string::npos) << e;
+}

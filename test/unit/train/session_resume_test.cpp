@@ -282,3 +282,27 @@ TEST(Checkpoints, KeepBestOffWritesNoBestCheckpoint)
   EXPECT_TRUE(fs::exists(out + "/checkpoints/final.ckpt"));
   fs::remove_all(out);
 }
+
+TEST(SessionConfig, OverrideTextWithAMapAsAKeyIsAConfigErrorNamingTheOverrides)
+{
+  // The start service's YAML overrides are merged into the config file's tree before it is parsed; a complex key
+  // there ("? [a, b]: 1") must be refused as one in a config file is, not end in yaml-cpp's bad conversion.
+  SessionOptions o;
+  o.algorithm = "ppo";
+  o.env = "pendulum";
+  o.out = tempDir("complex_key");
+  for (const char* text : {"agent: {? [a, b]: 1}", "? {x: 1}: 2"})
+  {
+    o.config_text = text;
+    try
+    {
+      Session s(o);
+      ADD_FAILURE() << "no throw for " << text;
+    }
+    catch (const ConfigError& e)
+    {
+      EXPECT_NE(std::string(e.what()).find("config overrides: a key must be a name"), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(o.out);
+}

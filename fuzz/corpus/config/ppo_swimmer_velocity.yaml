@@ -1,0 +1,54 @@
+# PPO on the 3-link swimmer, velocity task: track a commanded speed and yaw rate (env/velocity_task.h).
+# train --algorithm ppo --env swimmer --config config/ppo_swimmer_velocity.yaml
+algorithm: ppo
+env: swimmer
+trainer:
+  total_steps: 2000000
+  eval_every: 100000
+  eval_episodes: 10
+  num_envs: 2
+  threads: 0
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
+env_options:
+  task: velocity
+  cmd_speed_min: 0.0
+  cmd_speed_max: 0.2
+  cmd_yaw_rate_min: -0.15
+  cmd_yaw_rate_max: 0.15
+  cmd_zero_probability: 0.1
+  cmd_resample_min: 5.0
+  cmd_resample_max: 15.0
+agent:
+  actor_hidden_sizes: [64, 64]
+  critic_hidden_sizes: [64, 64]
+  activation: tanh
+  init: orthogonal
+  log_std_init: 0.0
+  n_steps: 2048          # the rollout over both envs: 1024 steps each
+  rollout_episodes: 0
+  lr_actor: 0.0003
+  lr_critic: 0.0003
+  anneal_lr: false
+  anneal_steps: 2000000
+  adam_epsilon: 0.00001
+  n_epochs: 10
+  minibatch_size: 64
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  clip_range_vf: 0.0
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  target_kl: 0.0
+  normalize_advantage: true
+  normalize_observations: true
+  obs_clip: 10.0
+  normalize_reward: true # lets the critic track the large discounted returns; the std then narrows late
+  reward_clip: 10.0
+  std_mode: learned
+  fixed_std: 1.0
+  uniform_std_low: 0.5
+  uniform_std_high: 1.5
+  normal_std_mean: 1.0
+  normal_std_stddev: 0.5
+  normal_std_min: 0.05
