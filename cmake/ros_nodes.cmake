@@ -76,6 +76,7 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(snake_rl_test_policy_services PRIVATE ${SNAKE_RL_WARNINGS})
   target_link_libraries(snake_rl_test_policy_services snake_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(snake_rl_test_policy_services snake_policy)
+  target_compile_definitions(snake_rl_test_policy_services PRIVATE SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>")
 endif()
 
 # ---- the ROS env (RosSwimmerEnv, in snake_rl_ros) against running sims ----

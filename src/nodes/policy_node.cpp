@@ -2,6 +2,7 @@
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 
+#include <atomic>
 #include <csignal>
 #include <exception>
 
@@ -9,7 +10,10 @@
 
 namespace
 {
-volatile std::sig_atomic_t g_signal = 0;
+// Read by the node's threads too (a signal ends an evaluation in progress): a lock-free atomic, which a signal
+// handler may store to.
+std::atomic<int> g_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
 
 void onSignal(int signal)
 {
@@ -27,11 +31,12 @@ int main(int argc, char** argv)
   ros::NodeHandle pnh("~");
   try
   {
-    snake_rl::bridge::PolicyNode node(pnh);
+    snake_rl::bridge::PolicyNode node(pnh, [] { return g_signal.load() != 0; });
     ros::CallbackQueue* queue = ros::getGlobalCallbackQueue();
-    while (ros::ok() && g_signal == 0)
+    while (ros::ok() && g_signal.load() == 0)
       queue->callAvailable(ros::WallDuration(0.05));
-    node.onExit(g_signal == SIGINT ? "SIGINT" : g_signal == SIGTERM ? "SIGTERM" : "ROS shutdown");
+    const int signal = g_signal.load();
+    node.onExit(signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "ROS shutdown");
     ros::shutdown();
   }
   catch (const std::exception& e)

@@ -428,8 +428,20 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
     return action;
   }
   if (parallel_envs_ != 1)
-    throw InvalidArgument("PpoAgent::act: the agent runs " + std::to_string(parallel_envs_) +
-                          " envs; explore through actParallel");
+  {
+    // Not one of the training envs (they act through actParallel): an exploring evaluation. A sample of the
+    // current policy (the per-trajectory std modes: training env 0's std), clipped; the training envs' pending
+    // state is left alone.
+    normalizeInto(obs, eval_col_);
+    const auto mean = actor_.forward(eval_col_);
+    for (int i = 0; i < act_dim_; ++i)
+    {
+      const float log_std = sampledMode(std_mode_) ? traj_log_std_[0] : actor_.gaussianHead().logStd()(i);
+      const double sample = static_cast<double>(mean(i, 0) + std::exp(log_std) * static_cast<float>(normal(rng_)));
+      action[i] = std::clamp(sample, act_low_[i], act_high_[i]);
+    }
+    return action;
+  }
   pending_obs_.col(0) = obs;
   actPending();
   action = action_out_.col(0);

@@ -170,9 +170,10 @@ TrainingStatus PolicyNode::toMessage(const train::PolicyStatus& s)
   return m;
 }
 
-PolicyNode::PolicyNode(const ros::NodeHandle& pnh)
-  : pnh_(pnh), config_(readConfig(pnh)), controller_(config_.controller)
+PolicyNode::PolicyNode(const ros::NodeHandle& pnh, std::function<bool()> exit_requested)
+  : pnh_(pnh), config_(readConfig(pnh)), exit_requested_(std::move(exit_requested)), controller_(config_.controller)
 {
+  controller_.setAbortPredicate([this] { return exit_requested_ && exit_requested_(); });
   status_pub_ = pnh_.advertise<TrainingStatus>("status", 1, true);
   episode_pub_ = pnh_.advertise<EpisodeStats>("episode", 100);
   controller_.on_episode = [this](const train::EpisodeRecord& rec)
@@ -188,18 +189,23 @@ PolicyNode::PolicyNode(const ros::NodeHandle& pnh)
   if (config_.controller.env == "ros")
     controller_.setEnvFactory([this](const train::RunConfig& c, int i) { return makeRosEnv(c, i); });
 
+  // The worker's services on the global queue, the control services and the ~status timer on control_queue_.
+  ros::NodeHandle control_nh(pnh_);
+  control_nh.setCallbackQueue(&control_queue_);
   services_.push_back(pnh_.advertiseService("start", &PolicyNode::startService, this));
-  services_.push_back(pnh_.advertiseService("pause", &PolicyNode::pauseService, this));
+  services_.push_back(control_nh.advertiseService("pause", &PolicyNode::pauseService, this));
   services_.push_back(pnh_.advertiseService("resume", &PolicyNode::resumeService, this));
-  services_.push_back(pnh_.advertiseService("stop", &PolicyNode::stopService, this));
+  services_.push_back(control_nh.advertiseService("stop", &PolicyNode::stopService, this));
   services_.push_back(pnh_.advertiseService("save_checkpoint", &PolicyNode::saveCheckpointService, this));
   services_.push_back(pnh_.advertiseService("load_checkpoint", &PolicyNode::loadCheckpointService, this));
   services_.push_back(pnh_.advertiseService("evaluate", &PolicyNode::evaluateService, this));
-  services_.push_back(pnh_.advertiseService("get_status", &PolicyNode::getStatusService, this));
+  services_.push_back(control_nh.advertiseService("get_status", &PolicyNode::getStatusService, this));
 
   // Back-to-back slices: each callback trains for at most `slice` seconds, then the spinner serves what queued.
   train_timer_ = pnh_.createSteadyTimer(ros::WallDuration(0.001), &PolicyNode::trainTimerCallback, this);
-  status_timer_ = pnh_.createSteadyTimer(ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
+  status_timer_ = control_nh.createSteadyTimer(ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
+  // Two threads: get_status answers while the other carries out a stop (its checkpoint save).
+  control_spinner_ = std::make_unique<ros::AsyncSpinner>(2, &control_queue_);
   if (config_.progress_every > 0.0 && config_.mode == "train")
     progress_timer_ =
         pnh_.createSteadyTimer(ros::WallDuration(config_.progress_every), &PolicyNode::progressTimerCallback, this);
@@ -207,12 +213,15 @@ PolicyNode::PolicyNode(const ros::NodeHandle& pnh)
   if (config_.mode == "deploy")
   {
     setupDeploy();
+    control_spinner_->start();
     return;
   }
   ROS_INFO_STREAM("snake_policy: algorithm " << config_.controller.algorithm << ", env " << config_.controller.env
                                              << ", runs in " << config_.controller.run_dir_root);
+  control_spinner_->start();
   if (config_.autostart)
   {
+    const auto lock = lockForWork("the autostart");
     train::StartRequest r;
     r.algorithm = config_.checkpoint.empty() ? config_.controller.algorithm : "";
     r.config_text = config_.config_text;
@@ -224,6 +233,63 @@ PolicyNode::PolicyNode(const ros::NodeHandle& pnh)
       throw ConfigError("autostart failed: " + result.message);
   }
   status_pub_.publish(toMessage(controller_.status()));
+}
+
+PolicyNode::~PolicyNode()
+{
+  // Before any member it serves goes.
+  control_spinner_->stop();
+}
+
+std::unique_lock<std::timed_mutex> PolicyNode::lockForWork(const char* what)
+{
+  std::unique_lock<std::timed_mutex> lock(worker_mutex_);
+  if (!control_waiting_)
+    applyRequestLocked();
+  busy_ = what;
+  return lock;
+}
+
+void PolicyNode::applyRequestLocked()
+{
+  const train::PolicyController::Request request = controller_.pendingRequest();
+  if (request == train::PolicyController::Request::None)
+    return;
+  busy_ = request == train::PolicyController::Request::Stop ? "a stop (its checkpoint save)" : "a pause";
+  // A stop saves the run: env ros talks to its sims then (~save_state).
+  allowSimWait(config_.sim_step_timeout);
+  const train::ControlResult result = controller_.applyPendingRequest();
+  logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);
+}
+
+train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
+{
+  std::unique_lock<std::timed_mutex> lock(worker_mutex_, std::defer_lock);
+  // A pause lets an evaluation finish: no use waiting for it.
+  const bool locked = what == "pause" && controller_.state() == train::PolicyState::Evaluating
+                          ? lock.try_lock()
+                          : lock.try_lock_for(kControlWait);
+  control_waiting_ = false;
+  if (!locked)
+  {
+    // The worker is inside a call that does not end at an env step (a checkpoint save or load, a start, an agent
+    // update): it carries the request out as that call returns.
+    const train::ControlResult result{true, what + " requested: " + busy_.load() +
+                                                " in progress ends first (get_status says " +
+                                                (what == "stop" ? "stopping" : "pausing") + " until then)"};
+    logResult(what, result);
+    return result;
+  }
+  const train::PolicyController::Request request = controller_.pendingRequest();
+  if (request == train::PolicyController::Request::None)
+  {
+    // Carried out meanwhile by the worker (lockForWork) or by the other control thread.
+    return {true, what + ": done, the run is " + controller_.status().state + " now"};
+  }
+  allowSimWait(config_.sim_step_timeout);
+  const train::ControlResult result = controller_.applyPendingRequest();
+  logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);
+  return result;
 }
 
 void PolicyNode::logResult(const std::string& what, const train::ControlResult& result) const
@@ -248,6 +314,7 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
   r.total_steps = req.total_steps;
   r.seed = req.seed;
   r.resume_checkpoint = req.resume_checkpoint;
+  const auto lock = lockForWork("a start");
   allowSimWait(config_.sim_connect_timeout + 1.0);
   const train::ControlResult result = controller_.start(r);
   logResult("start", result);
@@ -263,8 +330,18 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
 
 bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
-  const train::ControlResult result = controller_.pause();
-  logResult("pause", result);
+  // The control thread: never waits longer than kControlWait for the worker.
+  control_waiting_ = true;
+  train::ControlResult result = controller_.requestPause();
+  if (result.success)
+  {
+    result = carryOutRequest("pause");
+  }
+  else
+  {
+    control_waiting_ = false;
+    logResult("pause", result);
+  }
   res.success = result.success;
   res.message = result.message;
   return true;
@@ -272,6 +349,7 @@ bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Re
 
 bool PolicyNode::resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
+  const auto lock = lockForWork("a resume");
   const train::ControlResult result = controller_.resume();
   logResult("resume", result);
   res.success = result.success;
@@ -281,11 +359,19 @@ bool PolicyNode::resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::R
 
 bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
-  // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
-  // wait for a sim as long as a step may.
-  allowSimWait(config_.sim_step_timeout);
-  const train::ControlResult result = controller_.stop();
-  logResult("stop", result);
+  // The control thread: the request aborts the worker's slice or evaluation, then the stop (its checkpoint save)
+  // runs here if the worker let go within kControlWait.
+  control_waiting_ = true;
+  train::ControlResult result = controller_.requestStop();
+  if (result.success)
+  {
+    result = carryOutRequest("stop");
+  }
+  else
+  {
+    control_waiting_ = false;
+    logResult("stop", result);
+  }
   res.success = result.success;
   res.message = result.message;
   return true;
@@ -294,6 +380,7 @@ bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
 bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, snake_rl::SaveCheckpoint::Response& res)
 {
   std::string path;
+  const auto lock = lockForWork("a checkpoint save");
   // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
   // wait for a sim as long as a step may.
   allowSimWait(config_.sim_step_timeout);
@@ -307,6 +394,7 @@ bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, s
 
 bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, snake_rl::LoadCheckpoint::Response& res)
 {
+  const auto lock = lockForWork("a checkpoint load");
   // env ros: saving or loading a run's state talks to its sims (~save_state, ~load_state); let those calls
   // wait for a sim as long as a step may.
   allowSimWait(config_.sim_step_timeout);
@@ -320,6 +408,7 @@ bool PolicyNode::loadCheckpointService(snake_rl::LoadCheckpoint::Request& req, s
 bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Evaluate::Response& res)
 {
   train::EvalResult r;
+  const auto lock = lockForWork("an evaluation");
   const train::ControlResult result =
       controller_.evaluate(req.episodes > 10000 ? -1 : static_cast<int>(req.episodes), req.deterministic, &r);
   logResult("evaluate", result);
@@ -348,7 +437,20 @@ bool PolicyNode::getStatusService(snake_rl::GetStatus::Request&, snake_rl::GetSt
 
 void PolicyNode::trainTimerCallback(const ros::SteadyTimerEvent&)
 {
-  const train::PolicyState before = controller_.state();
+  if (controller_.pendingRequest() != train::PolicyController::Request::None)
+  {
+    // A control thread carries it out, or gave up waiting and left it to the worker.
+    if (!control_waiting_)
+    {
+      const std::lock_guard<std::timed_mutex> lock(worker_mutex_);
+      applyRequestLocked();
+    }
+    return;
+  }
+  if (controller_.state() != train::PolicyState::Training && controller_.state() != train::PolicyState::WaitingForSim)
+    return;
+  const auto lock = lockForWork("a training slice");
+  const train::PolicyState before = controller_.state();  // a request carried out by lockForWork may have changed it
   if (before != train::PolicyState::Training && before != train::PolicyState::WaitingForSim)
     return;
   // A lost sim may hold a step or reset about this long before the env gives up and the spinner runs again.
@@ -380,7 +482,7 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   o.should_abort = [this]
   {
     const auto now = std::chrono::steady_clock::now().time_since_epoch();
-    return ros::isShuttingDown() ||
+    return ros::isShuttingDown() || (exit_requested_ && exit_requested_()) ||
            std::chrono::duration_cast<std::chrono::nanoseconds>(now).count() > sim_wait_deadline_ns_.load();
   };
   o.on_wait_for_sim = [ns](bool waiting)
@@ -433,6 +535,7 @@ void PolicyNode::statusTimerCallback(const ros::SteadyTimerEvent&)
 void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
 {
   // The CLI's progress line, through rosconsole so roslaunch's screen output shows it.
+  const auto lock = lockForWork("a progress line");
   if (controller_.state() == train::PolicyState::Training)
     ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());
 }
@@ -588,6 +691,7 @@ void PolicyNode::onExit(const std::string& why)
     ROS_INFO_STREAM("snake_policy: " << why << ": deploy ends");
     return;
   }
+  const std::lock_guard<std::timed_mutex> lock(worker_mutex_);
   // env ros: the sims may be going too; a sim that no longer answers is saved as lost (its episode restarts).
   allowSimWait(2.0);
   std::string path;

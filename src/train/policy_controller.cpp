@@ -42,7 +42,10 @@ std::string toString(PolicyState state)
   return "unknown";
 }
 
-PolicyController::PolicyController(ControllerOptions options) : options_(std::move(options)) {}
+PolicyController::PolicyController(ControllerOptions options) : options_(std::move(options))
+{
+  refreshStatus();
+}
 
 PolicyController::~PolicyController() = default;
 
@@ -69,7 +72,7 @@ std::string PolicyController::makeRunId(const std::string& algorithm, uint64_t s
   return id;
 }
 
-void PolicyController::hookEpisodes()
+void PolicyController::hookTrainer()
 {
   // Chain onto the session's hook (it writes episodes.csv); the session re-attaches its own after a load.
   Trainer& trainer = session_->trainer();
@@ -79,13 +82,60 @@ void PolicyController::hookEpisodes()
     if (log)
       log(rec);
     last_return_ = rec.episode_return;
+    refreshStatus();
     if (on_episode)
       on_episode(rec);
   };
+  // Checked at every env step of an evaluation (periodic, final or asked for).
+  trainer.should_stop = [this] { return interruptNow(true); };
+}
+
+bool PolicyController::interruptNow(bool evaluation) const
+{
+  const Request r = request_.load();
+  if (r == Request::Stop || (r == Request::Pause && !evaluation))
+    return true;
+  return abort_ && abort_();
+}
+
+ControlResult PolicyController::requestPause()
+{
+  const PolicyState s = state_.load();
+  if (s != PolicyState::Training && s != PolicyState::WaitingForSim && s != PolicyState::Evaluating)
+    return refuse("pause");
+  Request expected = Request::None;
+  if (!request_.compare_exchange_strong(expected, Request::Pause) && expected == Request::Stop)
+    return {true, "a stop is pending already"};
+  return {true, "pause requested"};
+}
+
+ControlResult PolicyController::requestStop()
+{
+  const PolicyState s = state_.load();
+  if (s == PolicyState::Idle || s == PolicyState::Deploying)
+    return refuse("stop");
+  request_.store(Request::Stop);
+  return {true, "stop requested"};
+}
+
+ControlResult PolicyController::applyPendingRequest()
+{
+  const RefreshOnExit refresh{*this};
+  const Request r = request_.exchange(Request::None);
+  if (r == Request::Stop)
+    return stop();
+  if (r == Request::Pause)
+  {
+    if (state_ == PolicyState::Training || state_ == PolicyState::WaitingForSim)
+      return pause();
+    return {false, "the pause requested is dropped: the run is " + toString(state_) + " now"};
+  }
+  return {true, ""};
 }
 
 ControlResult PolicyController::start(const StartRequest& request)
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Idle && state_ != PolicyState::Done && state_ != PolicyState::Error)
     return refuse("start");
   if (options_.env != "inprocess" && options_.env != "ros")
@@ -137,7 +187,7 @@ ControlResult PolicyController::start(const StartRequest& request)
   run_start_ = Clock::now();
   training_seconds_ = 0.0;
   trained_steps_ = 0;
-  hookEpisodes();
+  hookTrainer();
   state_ = PolicyState::Training;
   return {true, "training " + algorithm_ + " for " + std::to_string(session_->trainer().config().total_steps) +
                     " steps in " + run_dir_};
@@ -145,14 +195,18 @@ ControlResult PolicyController::start(const StartRequest& request)
 
 ControlResult PolicyController::pause()
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Training && state_ != PolicyState::WaitingForSim)
     return refuse("pause");
+  Request pending = Request::Pause;
+  request_.compare_exchange_strong(pending, Request::None);  // done, whoever asked
   state_ = PolicyState::Paused;
   return {true, "paused at step " + std::to_string(session_->trainer().state().step)};
 }
 
 ControlResult PolicyController::resume()
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Paused)
     return refuse("resume");
   state_ = PolicyState::Training;
@@ -161,8 +215,10 @@ ControlResult PolicyController::resume()
 
 ControlResult PolicyController::stop()
 {
+  const RefreshOnExit refresh{*this};
   if (!hasRun() || state_ == PolicyState::Evaluating)
     return refuse("stop");
+  request_.store(Request::None);  // a pending pause or stop is moot once stopped
   std::string message = "stopped run " + run_id_;
   if (state_ == PolicyState::Training || state_ == PolicyState::Paused || state_ == PolicyState::WaitingForSim)
   {
@@ -204,6 +260,7 @@ ControlResult PolicyController::saveCheckpoint(const std::string& name, std::str
 
 ControlResult PolicyController::interrupt(const std::string& why, std::string* path)
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::WaitingForSim)
     return {true, "nothing to save (" + toString(state_) + ")"};
   std::string written;
@@ -234,6 +291,7 @@ ControlResult PolicyController::interrupt(const std::string& why, std::string* p
 
 ControlResult PolicyController::loadCheckpoint(const std::string& path)
 {
+  const RefreshOnExit refresh{*this};
   if (!hasRun() || state_ == PolicyState::Evaluating)
     return refuse("load a checkpoint");
   if (path.empty() || !fs::is_regular_file(path))
@@ -246,7 +304,7 @@ ControlResult PolicyController::loadCheckpoint(const std::string& path)
   {
     return {false, std::string("load failed: ") + e.what()};
   }
-  hookEpisodes();
+  hookTrainer();
   std::string message = "loaded " + path + " (step " + std::to_string(session_->trainer().state().step) + ")";
   if ((state_ == PolicyState::Done && !session_->trainer().done()) || state_ == PolicyState::Error)
   {
@@ -259,6 +317,7 @@ ControlResult PolicyController::loadCheckpoint(const std::string& path)
 
 ControlResult PolicyController::evaluate(int episodes, bool deterministic, EvalResult* result)
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Training && state_ != PolicyState::Paused && state_ != PolicyState::Done &&
       state_ != PolicyState::WaitingForSim)
     return refuse("evaluate");
@@ -273,6 +332,9 @@ ControlResult PolicyController::evaluate(int episodes, bool deterministic, EvalR
   {
     const EvalResult r = trainer.evaluate(n, deterministic);
     state_ = before;
+    if (r.interrupted)
+      return {false, "evaluation aborted at step " + std::to_string(r.step) +
+                         (request_ == Request::Stop ? ": a stop was requested" : ": the process is shutting down")};
     if (result)
       *result = r;
     return {true, "evaluated " + std::to_string(n) + (deterministic ? " deterministic" : " exploring") +
@@ -288,6 +350,7 @@ ControlResult PolicyController::evaluate(int episodes, bool deterministic, EvalR
 
 ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
 {
+  const RefreshOnExit refresh{*this};
   if (state_ != PolicyState::Training && state_ != PolicyState::WaitingForSim)
     return refuse("train");
   Trainer& trainer = session_->trainer();
@@ -298,6 +361,9 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
   {
     for (uint64_t k = 0; k < max_steps && !trainer.done(); ++k)
     {
+      // A request (or the owner's abort) ends the slice before the next step: the owner answers it.
+      if (interruptNow(false))
+        break;
       trainer.step();
       if (state_ == PolicyState::WaitingForSim && trainer.state().step > step0)
         state_ = PolicyState::Training;
@@ -333,7 +399,14 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
 
   try
   {
-    summary_.evaluation = session_->finish();
+    // The final evaluation shows as evaluating; a stop (or the owner's abort) ends it, and the run stays training
+    // with its budget spent: the stop saves it, or the next slice evaluates again.
+    state_ = PolicyState::Evaluating;
+    const EvalResult final_evaluation = session_->finish();
+    state_ = PolicyState::Training;
+    if (final_evaluation.interrupted)
+      return {true, "the final evaluation was interrupted at step " + std::to_string(trainer.state().step)};
+    summary_.evaluation = final_evaluation;
     summary_.run_id = run_id_;
     summary_.run_dir = run_dir_;
     summary_.checkpoint = (fs::path(run_dir_) / "checkpoints" / "final.ckpt").string();
@@ -355,13 +428,40 @@ ControlResult PolicyController::stepFor(uint64_t max_steps, double max_seconds)
 PolicyStatus PolicyController::status() const
 {
   PolicyStatus s;
+  bool has_run = false;
+  Clock::time_point start;
+  {
+    const std::lock_guard<std::mutex> lock(status_mutex_);
+    s = status_;
+    has_run = status_has_run_;
+    start = status_start_;
+  }
+  // The state as of now (the worker sets it before a long call), the rest as of the last refresh.
   s.state = toString(state_);
+  const Request r = request_.load();
+  if (r == Request::Pause)
+    s.state = "pausing";
+  else if (r == Request::Stop)
+    s.state = "stopping";
+  if (has_run)
+    s.elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  return s;
+}
+
+void PolicyController::refreshStatus()
+{
+  PolicyStatus s;
   s.run_id = run_id_;
   s.run_dir = run_dir_;
   s.algorithm = algorithm_;
   s.mean_return_100 = std::numeric_limits<double>::quiet_NaN();  // no episode yet
   if (!hasRun())
-    return s;
+  {
+    const std::lock_guard<std::mutex> lock(status_mutex_);
+    status_ = s;
+    status_has_run_ = false;
+    return;
+  }
   const Trainer& trainer = session_->trainer();
   s.step = trainer.state().step;
   s.total_steps = trainer.config().total_steps;
@@ -369,13 +469,15 @@ PolicyStatus PolicyController::status() const
   s.last_return = last_return_;
   s.mean_return_100 = trainer.meanRecentReturn();
   s.steps_per_second = training_seconds_ > 0.0 ? static_cast<double>(trained_steps_) / training_seconds_ : 0.0;
-  s.elapsed = std::chrono::duration<double>(Clock::now() - run_start_).count();
   for (const auto& [name, value] : trainer.agent().metrics())
   {
     s.loss_names.push_back(name);
     s.loss_values.push_back(value);
   }
-  return s;
+  const std::lock_guard<std::mutex> lock(status_mutex_);
+  status_ = std::move(s);
+  status_has_run_ = true;
+  status_start_ = run_start_;
 }
 
 void PolicyController::writeResult(const std::string& error) const

@@ -81,6 +81,22 @@ public:
     return false;
   }
 
+  /// Sends `signal` and waits up to `timeout` s for the child to end; true (and its wait status) if it did.
+  bool signalAndWait(int signal, double timeout, int* status = nullptr)
+  {
+    if (pid_ <= 0)
+      return true;
+    kill(pid_, signal);
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+    while (ros::WallTime::now() < end)
+    {
+      if (exited(status))
+        return true;
+      ros::WallDuration(0.02).sleep();
+    }
+    return false;
+  }
+
   void stop()
   {
     if (pid_ <= 0)

@@ -5,10 +5,15 @@
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <iostream>
 #include <string>
+#include <thread>
+#include <vector>
 
+#include "child_process.h"
 #include "snake_rl/EpisodeStats.h"
 #include "snake_rl/Evaluate.h"
 #include "snake_rl/GetStatus.h"
@@ -185,6 +190,112 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   EXPECT_FALSE(trigger("stop"));
   std::error_code ec;
   std::filesystem::remove_all(run_dir, ec);
+}
+
+TEST_F(PolicyServicesTest, GetStatusPauseAndStopAnswerWhileAnEvaluationRunsAndStopAbortsIt)
+{
+  snake_rl::StartTraining start;
+  start.request.algorithm = "ppo";
+  start.request.config = kSmallPpo;
+  start.request.total_steps = 1000000;
+  start.request.seed = 4;
+  ASSERT_TRUE(ros::service::call("/snake_policy/start", start));
+  ASSERT_TRUE(start.response.success) << start.response.message;
+  const std::string run_dir = start.response.run_dir;
+  ASSERT_TRUE(waitForState("training", 10.0));
+
+  // 10000 episodes of 100 steps: minutes, unless the stop below aborts them.
+  snake_rl::Evaluate eval;
+  eval.request.episodes = 10000;
+  eval.request.deterministic = true;
+  std::atomic<bool> eval_called{false};
+  std::thread evaluator([&] { eval_called = ros::service::call("/snake_policy/evaluate", eval); });
+  ASSERT_TRUE(waitForState("evaluating", 10.0));
+
+  // Each answer timed from the call to the reply (a new connection each time, as rosservice makes).
+  std::vector<double> status_ms;
+  for (int k = 0; k < 10; ++k)
+  {
+    const ros::WallTime t0 = ros::WallTime::now();
+    const snake_rl::TrainingStatus s = status();
+    status_ms.push_back((ros::WallTime::now() - t0).toSec() * 1e3);
+    EXPECT_EQ(s.state, "evaluating");
+    EXPECT_EQ(s.run_id, start.response.run_id);
+  }
+  std::sort(status_ms.begin(), status_ms.end());
+  std::cout << "get_status during an evaluation: median " << status_ms[5] << " ms, max " << status_ms.back() << " ms\n";
+  EXPECT_LT(status_ms[5], 100.0);
+
+  // pause: the evaluation is not cut short by it, so the run pauses once the evaluation ends
+  std::string message;
+  ros::WallTime t0 = ros::WallTime::now();
+  EXPECT_TRUE(trigger("pause", &message));
+  const double pause_ms = (ros::WallTime::now() - t0).toSec() * 1e3;
+  EXPECT_NE(message.find("an evaluation in progress ends first"), std::string::npos) << message;
+  EXPECT_EQ(status().state, "pausing");
+
+  // stop: aborts the evaluation, then saves the run and goes idle
+  t0 = ros::WallTime::now();
+  EXPECT_TRUE(trigger("stop", &message));
+  const double stop_ms = (ros::WallTime::now() - t0).toSec() * 1e3;
+  std::cout << "pause answered in " << pause_ms << " ms, stop (with its checkpoint) in " << stop_ms << " ms\n";
+  EXPECT_LT(pause_ms, 1000.0);  // loose bounds for a loaded machine; the medians are a few ms
+  EXPECT_LT(stop_ms, 1000.0);
+  EXPECT_NE(message.find("stopped.ckpt"), std::string::npos) << message;
+  evaluator.join();
+  EXPECT_TRUE(eval_called.load());
+  EXPECT_FALSE(eval.response.success);
+  EXPECT_NE(eval.response.message.find("evaluation aborted"), std::string::npos) << eval.response.message;
+  EXPECT_EQ(status().state, "idle");
+  EXPECT_TRUE(std::filesystem::is_regular_file(run_dir + "/checkpoints/stopped.ckpt"));
+  std::error_code ec;
+  std::filesystem::remove_all(run_dir, ec);
+}
+
+TEST(PolicyNodeSignals, SigintDuringAnEvaluationEndsItSavesTheRunAndExitsCleanly)
+{
+  // A second node of our own (the launch file's stays up for the other tests), training at once.
+  const std::string root = "/tmp/snake_rl_policy_signal_test_" + std::to_string(::getpid());
+  std::filesystem::remove_all(root);
+  snake_rl::test::ChildProcess node;
+  ASSERT_TRUE(node.start({SNAKE_POLICY_BIN, "__name:=snake_policy_signal", "_algorithm:=ppo", "_env:=inprocess",
+                          "_run_dir:=" + root, "_autostart:=true", "_total_steps:=1000000",
+                          std::string("_config_overrides:=") + kSmallPpo}));
+  const std::string ns = "/snake_policy_signal/";
+  ASSERT_TRUE(ros::service::waitForService(ns + "evaluate", ros::Duration(30.0)));
+  const auto state = [&]
+  {
+    snake_rl::GetStatus srv;
+    return ros::service::call(ns + "get_status", srv) ? srv.response.status.state : std::string("(no answer)");
+  };
+  ASSERT_TRUE(snake_rl::test::waitFor([&] { return state() == "training"; }, 10.0)) << state();
+  std::thread evaluator(
+      [&]
+      {
+        snake_rl::Evaluate eval;
+        eval.request.episodes = 10000;              // minutes
+        ros::service::call(ns + "evaluate", eval);  // the node goes: the answer is an abort or none
+      });
+  // No ASSERT from here to the join: the thread must be joined whatever happens.
+  EXPECT_TRUE(snake_rl::test::waitFor([&] { return state() == "evaluating"; }, 10.0)) << state();
+  int status = 0;
+  const ros::WallTime t0 = ros::WallTime::now();
+  const bool exited = node.signalAndWait(SIGINT, 20.0, &status);
+  evaluator.join();
+  ASSERT_TRUE(exited) << "SIGINT did not end snake_policy within 20 s of an evaluation";
+  std::cout << "SIGINT during a 10000-episode evaluation: snake_policy exited after "
+            << (ros::WallTime::now() - t0).toSec() << " s\n";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "wait status " << status;
+  // Its one run: interrupted.ckpt and result.yaml saying so.
+  std::vector<std::filesystem::path> runs;
+  for (const auto& e : std::filesystem::directory_iterator(root))
+    runs.push_back(e.path());
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_TRUE(std::filesystem::is_regular_file(runs[0] / "checkpoints" / "interrupted.ckpt"));
+  const std::string result = snake_rl::test::tail(runs[0] / "result.yaml");
+  EXPECT_NE(result.find("state: interrupted"), std::string::npos) << result;
+  EXPECT_NE(result.find("signal: SIGINT"), std::string::npos) << result;
+  std::filesystem::remove_all(root);
 }
 
 }  // namespace

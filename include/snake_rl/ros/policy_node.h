@@ -1,19 +1,31 @@
 // The ROS face of the learner (node snake_policy): reads the params once, owns the services, the ~status and
 // ~episode publishers and the training timer; every handler converts messages and delegates to
 // train::PolicyController. Params, services and topics are documented in docs/ROS_API.md.
+//
+// Threads: the global callback queue (the node's main loop) is the worker: training slices, start, resume,
+// evaluate, save_checkpoint, load_checkpoint and deploy's callbacks, one at a time under worker_mutex_. A queue of
+// its own, served by two threads, holds get_status, pause, stop and the ~status timer, so they answer while the
+// worker is busy: get_status from the controller's snapshot, pause and stop by a request that ends the worker's
+// slice or evaluation at its next env step, then carried out within kControlWait if the worker lets go by then
+// (else the worker carries it out when its call ends, and the reply says so).
 #pragma once
 
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <ros/spinner.h>
 #include <sensor_msgs/JointState.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
 #include <atomic>
+#include <chrono>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -53,8 +65,16 @@ struct PolicyNodeConfig
 class PolicyNode
 {
 public:
-  /// `pnh`: the node's private namespace (params, services, topics). Throws ConfigError for a bad param.
-  explicit PolicyNode(const ros::NodeHandle& pnh);
+  /// `pnh`: the node's private namespace (params, services, topics). `exit_requested` (main's: a signal came)
+  /// ends a training slice, an evaluation or a wait for a sim at its next step, so the main loop gets to onExit.
+  /// Throws ConfigError for a bad param.
+  explicit PolicyNode(const ros::NodeHandle& pnh, std::function<bool()> exit_requested = {});
+  ~PolicyNode();
+  PolicyNode(const PolicyNode&) = delete;
+  PolicyNode& operator=(const PolicyNode&) = delete;
+
+  /// How long pause and stop wait for the worker to let go before they answer that it carries them out later.
+  static constexpr std::chrono::milliseconds kControlWait{40};
 
   static PolicyNodeConfig readConfig(const ros::NodeHandle& pnh);
   static TrainingStatus toMessage(const train::PolicyStatus& status);
@@ -91,6 +111,14 @@ private:
   /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
   void actIfPaired();
   train::PolicyStatus currentStatus() const;
+  /// The control thread: pause or stop, asked for already (controller_.requestPause/Stop), carried out now if the
+  /// worker lets go within kControlWait.
+  train::ControlResult carryOutRequest(const std::string& what);
+  /// The worker: locks worker_mutex_ for `what` ("an evaluation", ...) and first carries out a request that no
+  /// control thread is waiting to carry out.
+  std::unique_lock<std::timed_mutex> lockForWork(const char* what);
+  /// Under worker_mutex_: carries out a pending request, and logs it.
+  void applyRequestLocked();
   /// Logs a lifecycle call's outcome (info on success, warn on refusal).
   void logResult(const std::string& what, const train::ControlResult& result) const;
 
@@ -101,6 +129,12 @@ private:
 
   ros::NodeHandle pnh_;
   PolicyNodeConfig config_;
+  std::function<bool()> exit_requested_;
+  // The worker's calls into controller_ hold it; the control thread takes it to carry out pause and stop.
+  std::timed_mutex worker_mutex_;
+  std::atomic<bool> control_waiting_{false};  // a control thread waits for worker_mutex_ to carry out a request
+  std::atomic<const char*> busy_{"no call"};  // what the worker does, for the replies ("an evaluation", ...)
+  ros::CallbackQueue control_queue_;
   // env ros: a blocked sim wait gives up (SimUnavailable) after this steady-clock time, so a lost sim costs
   // one slice of the single-threaded spinner, not the node's responsiveness.
   std::atomic<int64_t> sim_wait_deadline_ns_{0};
@@ -126,7 +160,7 @@ private:
   StepInfo::ConstPtr last_step_info_;  // null until the robot publishes one (a real robot may not)
   ros::Time last_acted_;
   std::unique_ptr<StateTracker> tracker_;
-  uint64_t commands_sent_ = 0;
+  std::atomic<uint64_t> commands_sent_{0};
   std::chrono::steady_clock::time_point deploy_start_;
   // deploy, command tasks: what the operator asked for, and the task state it drives
   std::string world_frame_;  // the sim's odom frame: goals are resolved into it
@@ -143,6 +177,9 @@ private:
   bool has_previous_ = false;  // the state before: the task's filters advance from it
   Eigen::VectorXd previous_qpos_;
   Eigen::VectorXd last_action_;
+
+  // Last: started once everything it serves exists, stopped first.
+  std::unique_ptr<ros::AsyncSpinner> control_spinner_;
 };
 
 }  // namespace snake_rl::bridge

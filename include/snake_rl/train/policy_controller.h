@@ -1,14 +1,22 @@
 // The policy node's training lifecycle as a ROS-free state machine (idle, training, waiting_for_sim, paused,
 // evaluating, done, error; deploying is the node's deploy mode). The node's services only
-// convert messages and call these methods; its timer calls stepFor() so training advances in short slices and
-// a single-threaded spinner stays responsive. Every call that does not fit the state is refused with the reason
-// and changes nothing. Unit-tested without a master (test/unit/controller/policy_controller_test.cpp).
+// convert messages and call these methods; its timer calls stepFor() so training advances in short slices.
+// Every call that does not fit the state is refused with the reason and changes nothing.
+//
+// Threads: one thread (the owner's worker) makes the lifecycle calls. status(), requestPause(), requestStop() and
+// pendingRequest() may be called from any other thread at any time and never wait for the worker: status() reads a
+// snapshot the worker refreshes after every call, episode and training slice; a request makes the worker's
+// current slice, evaluation or final evaluation end at its next env step (a pause lets an evaluation finish), and
+// the worker carries it out with applyPendingRequest(). Unit-tested without a master
+// (test/unit/controller/policy_controller_test.cpp).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -69,7 +77,7 @@ struct PolicyStatus
 {
   std::string run_id;
   std::string run_dir;
-  std::string state;
+  std::string state;  // toString(state()), or "pausing" / "stopping" while such a request waits for the worker
   std::string algorithm;
   uint64_t step = 0;
   uint64_t total_steps = 0;
@@ -132,11 +140,34 @@ public:
     options_.env_factory = std::move(factory);
   }
 
+  /// Any thread: the snapshot of the worker's last refresh, with `elapsed` as of now. Never waits for the worker.
   PolicyStatus status() const;
+
+  /// What a request asks for; None: nothing pending.
+  enum class Request
+  {
+    None,
+    Pause,
+    Stop
+  };
+  /// Any thread: asks the worker to pause (training or waiting for a sim; an evaluation in progress finishes
+  /// first) or to stop (anything in progress is aborted at its next env step: a training slice, an evaluation,
+  /// the final evaluation). A stop replaces a pending pause. Refused (and nothing pending) when the state does not
+  /// allow it, with the reason; success says that the request is pending.
+  ControlResult requestPause();
+  ControlResult requestStop();
+  /// Any thread: the request still waiting for the worker.
+  Request pendingRequest() const { return request_.load(); }
+  /// The worker: carries out the pending request (pause() or stop()) and clears it; without one, success and an
+  /// empty message. A pause that no longer fits (the run ended meanwhile) is dropped, and the result says why.
+  ControlResult applyPendingRequest();
+  /// A predicate checked with the requests (the node's: a signal arrived): when it is true, the slice or
+  /// evaluation in progress ends at its next env step, as for a stop, and the owner decides what follows.
+  void setAbortPredicate(std::function<bool()> abort) { abort_ = std::move(abort); }
   /// formatProgress of the run over the time spent training (pauses and evaluations left out); "" without
   /// a run.
   std::string progressLine() const;
-  PolicyState state() const { return state_; }
+  PolicyState state() const { return state_.load(); }
   const std::string& runDir() const { return run_dir_; }
   const std::string& runId() const { return run_id_; }
   /// The last finished run's summary (valid in done).
@@ -150,14 +181,42 @@ private:
   using Clock = std::chrono::steady_clock;
 
   ControlResult refuse(const std::string& what) const;
+  /// Rebuilds the status snapshot from the run (the worker, after every call, episode and slice).
+  void refreshStatus();
+  /// Calls refreshStatus() when a lifecycle call returns, however it returns.
+  struct RefreshOnExit
+  {
+    PolicyController& controller;
+    ~RefreshOnExit()
+    {
+      try
+      {
+        controller.refreshStatus();
+      }
+      catch (...)
+      {
+        // Out of memory for a few strings: the snapshot stays one call old.
+      }
+    }
+  };
+  /// A request or the abort predicate says the work in progress should end now; `evaluation`: a pause lets
+  /// evaluations finish.
+  bool interruptNow(bool evaluation) const;
+  /// Points the trainer's should_stop at interruptNow (a load replaces the trainer).
+  void hookTrainer();
   bool hasRun() const { return session_ != nullptr; }
-  void hookEpisodes();
   std::string makeRunId(const std::string& algorithm, uint64_t seed) const;
   /// run_dir/result.yaml when a run ends in done or error (`error`: why), for scripts (run_main.sh).
   void writeResult(const std::string& error) const;
 
   ControllerOptions options_;
-  PolicyState state_ = PolicyState::Idle;
+  std::atomic<PolicyState> state_{PolicyState::Idle};
+  std::atomic<Request> request_{Request::None};
+  std::function<bool()> abort_;
+  mutable std::mutex status_mutex_;
+  PolicyStatus status_;             // the snapshot (status_mutex_)
+  bool status_has_run_ = false;     // (status_mutex_)
+  Clock::time_point status_start_;  // run_start_ as of the snapshot (status_mutex_)
   std::unique_ptr<Session> session_;
   std::string run_id_;
   std::string run_dir_;

@@ -4,10 +4,13 @@
 
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/wrapper.h"
@@ -65,6 +68,19 @@ protected:
     for (int k = 0; k < 1000 && controller_->state() == PolicyState::Training; ++k)
       ASSERT_TRUE(controller_->stepFor(50, 1.0).success);
     ASSERT_EQ(controller_->state(), PolicyState::Done);
+  }
+
+  /// Waits (from this thread) until the worker's state is `state`, or 60 s.
+  bool waitForState(PolicyState state) const
+  {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < end)
+    {
+      if (controller_->state() == state)
+        return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return false;
   }
 
   fs::path root_;
@@ -369,6 +385,194 @@ TEST_F(PolicyControllerTest, AnInterruptSavesTheRunInProgressAndSaysSoInResultYa
   PolicyController resumed(o);
   ASSERT_TRUE(resumed.start(r).success);
   EXPECT_EQ(resumed.status().step, step);
+}
+
+}  // namespace
+}  // namespace snake_rl::train
+
+namespace snake_rl::train
+{
+namespace
+{
+// The threads of the node: a worker makes the lifecycle calls, another thread asks for the status, a pause or a
+// stop meanwhile (the node's control services).
+
+TEST_F(PolicyControllerTest, StatusAnswersFromAnotherThreadWhileTheWorkerEvaluates)
+{
+  PolicyController& c = *controller_;
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ASSERT_TRUE(c.stepFor(200, 10.0).success);
+  const uint64_t step = c.status().step;
+  std::atomic<bool> finished{false};
+  ControlResult evaluated;
+  // 400 episodes of 100 steps: far longer than the status calls below take.
+  std::thread worker(
+      [&]
+      {
+        evaluated = c.evaluate(400, true);
+        finished = true;
+      });
+  ASSERT_TRUE(waitForState(PolicyState::Evaluating));
+  int answered_while_evaluating = 0;
+  for (int k = 0; k < 20; ++k)
+  {
+    const PolicyStatus s = c.status();
+    if (!finished)
+    {
+      EXPECT_EQ(s.state, "evaluating");
+      EXPECT_EQ(s.step, step);
+      EXPECT_EQ(s.run_dir, c.runDir());
+      ++answered_while_evaluating;
+    }
+  }
+  ASSERT_TRUE(c.requestStop().success);  // ends the 400 episodes early
+  worker.join();
+  EXPECT_GE(answered_while_evaluating, 10) << "status() waited for the evaluation";
+  EXPECT_FALSE(evaluated.success);
+  EXPECT_NE(evaluated.message.find("evaluation aborted"), std::string::npos) << evaluated.message;
+  EXPECT_EQ(c.status().state, "stopping");
+  const ControlResult stopped = c.applyPendingRequest();
+  ASSERT_TRUE(stopped.success) << stopped.message;
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+  EXPECT_EQ(c.status().state, "idle");
+  EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
+}
+
+TEST_F(PolicyControllerTest, AStopRequestAbortsAnEvaluationAndTheStopSavesTheRun)
+{
+  PolicyController& c = *controller_;
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ASSERT_TRUE(c.stepFor(250, 10.0).success);
+  ControlResult evaluated;
+  // 10000 episodes (the most it takes) would run for minutes.
+  std::thread worker([&] { evaluated = c.evaluate(10000, true); });
+  ASSERT_TRUE(waitForState(PolicyState::Evaluating));
+  const auto asked = std::chrono::steady_clock::now();
+  ASSERT_TRUE(c.requestStop().success);
+  worker.join();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
+  EXPECT_LT(seconds, 30.0);  // a loose bound: the abort comes within one env step, the whole run takes minutes
+  EXPECT_FALSE(evaluated.success);
+  EXPECT_NE(evaluated.message.find("a stop was requested"), std::string::npos) << evaluated.message;
+  EXPECT_EQ(c.state(), PolicyState::Training);  // as before the evaluation; the stop is the worker's next call
+  const std::string run_dir = c.runDir();
+  const ControlResult stopped = c.applyPendingRequest();
+  ASSERT_TRUE(stopped.success) << stopped.message;
+  EXPECT_NE(stopped.message.find("stopped.ckpt"), std::string::npos) << stopped.message;
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+  EXPECT_TRUE(fs::is_regular_file(fs::path(run_dir) / "checkpoints" / "stopped.ckpt"));
+  // An aborted evaluation is not logged as one.
+  std::ifstream evaluations(fs::path(run_dir) / "evaluations.csv");
+  std::string line;
+  int rows = 0;
+  while (std::getline(evaluations, line))
+    ++rows;
+  EXPECT_LE(rows, 1);  // the header at most
+}
+
+TEST_F(PolicyControllerTest, APauseRequestLetsTheEvaluationFinishThenPauses)
+{
+  PolicyController& c = *controller_;
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ASSERT_TRUE(c.stepFor(150, 10.0).success);
+  EvalResult result;
+  ControlResult evaluated;
+  std::thread worker([&] { evaluated = c.evaluate(30, true, &result); });
+  ASSERT_TRUE(waitForState(PolicyState::Evaluating));
+  const ControlResult requested = c.requestPause();
+  worker.join();
+  ASSERT_TRUE(requested.success) << requested.message;
+  ASSERT_TRUE(evaluated.success) << evaluated.message;
+  EXPECT_EQ(result.returns.size(), 30u);
+  EXPECT_EQ(c.state(), PolicyState::Training);
+  EXPECT_EQ(c.status().state, "pausing");
+  // A pending pause ends a slice before its first step.
+  const uint64_t step = c.status().step;
+  ASSERT_TRUE(c.stepFor(1000, 10.0).success);
+  EXPECT_EQ(c.status().step, step);
+  const ControlResult paused = c.applyPendingRequest();
+  ASSERT_TRUE(paused.success) << paused.message;
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+  EXPECT_EQ(c.status().state, "paused");
+  // Nothing pending now: applying is a no-op.
+  const ControlResult nothing = c.applyPendingRequest();
+  EXPECT_TRUE(nothing.success);
+  EXPECT_TRUE(nothing.message.empty());
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+}
+
+TEST_F(PolicyControllerTest, RequestsAreRefusedWhereTheirCallIsAndAStopOutranksAPause)
+{
+  PolicyController& c = *controller_;
+  EXPECT_FALSE(c.requestPause().success);  // idle
+  EXPECT_FALSE(c.requestStop().success);
+  EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ASSERT_TRUE(c.pause().success);
+  EXPECT_FALSE(c.requestPause().success);  // paused already
+  EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
+  ASSERT_TRUE(c.resume().success);
+  ASSERT_TRUE(c.requestStop().success);
+  const ControlResult pause = c.requestPause();
+  EXPECT_TRUE(pause.success);
+  EXPECT_NE(pause.message.find("stop is pending"), std::string::npos) << pause.message;
+  EXPECT_EQ(c.pendingRequest(), PolicyController::Request::Stop);
+  ASSERT_TRUE(c.applyPendingRequest().success);
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+}
+
+TEST_F(PolicyControllerTest, AStopRequestDuringTheFinalEvaluationStopsWithoutAFinalCheckpoint)
+{
+  PolicyController& c = *controller_;
+  StartRequest r = smallRun(200);
+  // The final evaluation of 10000 episodes would run for minutes.
+  r.config_text =
+      "trainer: {eval_every: 0, eval_episodes: 10000, num_envs: 1}\n"
+      "env_options: {max_episode_steps: 100}\n"
+      "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 2, actor_hidden_sizes: [16, 16], "
+      "critic_hidden_sizes: [16, 16]}\n";
+  ASSERT_TRUE(c.start(r).success);
+  ControlResult last;
+  std::thread worker(
+      [&]
+      {
+        for (int k = 0;
+             k < 1000 && c.state() == PolicyState::Training && c.pendingRequest() == PolicyController::Request::None;
+             ++k)
+          last = c.stepFor(1000, 10.0);
+      });
+  ASSERT_TRUE(waitForState(PolicyState::Evaluating));  // the budget is spent: the final evaluation runs
+  ASSERT_TRUE(c.requestStop().success);
+  worker.join();
+  EXPECT_TRUE(last.success) << last.message;
+  EXPECT_NE(last.message.find("final evaluation was interrupted"), std::string::npos) << last.message;
+  EXPECT_EQ(c.state(), PolicyState::Training);
+  const std::string run_dir = c.runDir();
+  ASSERT_TRUE(c.applyPendingRequest().success);
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+  EXPECT_FALSE(fs::exists(fs::path(run_dir) / "checkpoints" / "final.ckpt"));
+  EXPECT_TRUE(fs::is_regular_file(fs::path(run_dir) / "checkpoints" / "stopped.ckpt"));
+}
+
+TEST_F(PolicyControllerTest, TheAbortPredicateEndsAnEvaluationAndASliceAndTheInterruptSaves)
+{
+  PolicyController& c = *controller_;
+  std::atomic<bool> signalled{false};
+  c.setAbortPredicate([&] { return signalled.load(); });
+  ASSERT_TRUE(c.start(smallRun(600)).success);
+  ControlResult evaluated;
+  std::thread worker([&] { evaluated = c.evaluate(10000, true); });
+  ASSERT_TRUE(waitForState(PolicyState::Evaluating));
+  signalled = true;
+  worker.join();
+  EXPECT_FALSE(evaluated.success);
+  EXPECT_NE(evaluated.message.find("shutting down"), std::string::npos) << evaluated.message;
+  const uint64_t step = c.status().step;
+  ASSERT_TRUE(c.stepFor(1000, 10.0).success);
+  EXPECT_EQ(c.status().step, step);  // the slice ended before its first step
+  std::string path;
+  ASSERT_TRUE(c.interrupt("SIGINT", &path).success);
+  EXPECT_TRUE(fs::is_regular_file(path));
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // (the learning agents have their own resume tests in session_resume_test.cpp).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -393,4 +394,37 @@ TEST(Checkpoint, ARunTrainedOnAnotherEnvKindEvaluatesOnTheInProcessEnv)
   }
   fs::remove_all(out);
   fs::remove_all(out + "_resumed");
+}
+
+TEST(Trainer, AnExploringEvaluationWorksForEveryAgentWithSeveralTrainingEnvs)
+{
+  // The ~evaluate service's deterministic: false. PPO with 2 training envs acts on them through actParallel only,
+  // and once refused an exploring act() for the evaluation env.
+  for (const std::string algorithm : {"ppo", "ddpg", "dqn", "random"})
+  {
+    const std::string out = tempDir("explore_eval_" + algorithm);
+    SessionOptions o;
+    o.algorithm = algorithm;
+    o.env = algorithm == "dqn" ? "cartpole" : "pendulum";
+    o.total_steps = 300;
+    o.seed = 5;
+    o.out = out;
+    o.overrides = {"trainer.num_envs=2", "trainer.eval_every=0", "trainer.eval_episodes=2"};
+    if (algorithm == "ppo")
+      o.overrides.insert(o.overrides.end(), {"agent.n_steps=64", "agent.minibatch_size=32"});
+    Session s(o);
+    s.trainer().run();
+    const EvalResult exploring = s.trainer().evaluate(3, false);
+    ASSERT_EQ(exploring.returns.size(), 3u) << algorithm;
+    EXPECT_FALSE(exploring.interrupted);
+    for (double r : exploring.returns)
+      EXPECT_TRUE(std::isfinite(r)) << algorithm;
+    if (algorithm != "random")
+    {
+      // Exploring, so not the deterministic policy's returns (its episodes start from the same seeds).
+      const EvalResult greedy = s.trainer().evaluate(3, true);
+      EXPECT_NE(exploring.returns, greedy.returns) << algorithm;
+    }
+    fs::remove_all(out);
+  }
 }
