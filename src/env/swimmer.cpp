@@ -63,6 +63,7 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
     params_(params),
     model_(buildSwimmerModel(robot, params)),
     task_(makeTask(robot.numJoints(), params)),
+    randomizer_(params, *model_, task_->observationSize()),
     rng_(params.seed)
 {
   installWarningHandler();
@@ -105,9 +106,11 @@ Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
   {
     rng_.seed(*seed);
     task_->seed(*seed);
+    randomizer_.seed(*seed);
   }
-  const mjModel* m = model_.get();
+  mjModel* m = model_.get();
   mjData* d = data_.get();
+  randomizer_.beginEpisode(m, d);
   mj_resetData(m, d);
   // gym's order: all qpos draws, then all qvel draws.
   const double s = params_.reset_noise_scale;
@@ -120,6 +123,7 @@ Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
   task_->reset(d->qpos, d->qvel);
   Eigen::VectorXd obs(task_->observationSize());
   task_->observe(d->qpos, d->qvel, obs.data());
+  randomizer_.addNoise(obs.data(), static_cast<int>(obs.size()));
   return obs;
 }
 
@@ -128,8 +132,9 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   checkAction(action_space_, action, name_);
   const mjModel* m = model_.get();
   mjData* d = data_.get();
+  const Eigen::VectorXd applied = randomizer_.delayed(action);
   for (int i = 0; i < m->nu; ++i)
-    d->ctrl[i] = action[i];
+    d->ctrl[i] = applied[i];
   std::copy(d->qpos, d->qpos + m->nq, qpos_before_.begin());
   const int warnings_before = badStateWarnings();
   for (int k = 0; k < params_.frame_skip; ++k)
@@ -146,6 +151,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
     mj_resetData(m, d);
     mj_forward(m, d);
     task_->observe(d->qpos, d->qvel, result.observation.data());
+    randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
     result.reward = 0.0;
     result.truncated = true;
     return result;
@@ -153,6 +159,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   // The task advances first: the observation shows its new state (filters, a new command or target).
   result.reward = task_->advance(qpos_before_.data(), d->qpos, d->qvel, action);
   task_->observe(d->qpos, d->qvel, result.observation.data());
+  randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
   result.terminated = task_->terminated();
   result.truncated = task_->truncated(steps_);
   return result;
@@ -179,6 +186,9 @@ void Swimmer::saveState(BinaryWriter& out) const
   out.write<int32_t>(divergences_);
   out.writeRng(rng_);
   task_->saveState(out);
+  // Last, and only when on: states of envs without randomization stay as they were.
+  if (randomizer_.enabled())
+    randomizer_.save(out);
 }
 
 void Swimmer::loadState(BinaryReader& in)
@@ -231,8 +241,15 @@ void Swimmer::loadState(BinaryReader& in)
   TaskPtr task = task_->clone();
   if (!v1)
     task->loadState(in);
+  std::optional<DomainRandomizer::State> randomization;
+  if (randomizer_.enabled())
+    randomization = randomizer_.read(in);
+  else if (in.remaining() > 0 && in.readTagIf("snake_rl.env.DomainRandomizer/1"))
+    in.fail(name_ + ": the state has domain randomization, this env has none (env_options.dr_*)");
 
   mjData* d = data_.get();
+  if (randomization)
+    randomizer_.apply(*randomization, model_.get(), d);
   mj_resetData(m, d);
   std::copy(qpos.begin(), qpos.end(), d->qpos);
   std::copy(qvel.begin(), qvel.end(), d->qvel);
@@ -277,6 +294,15 @@ double Swimmer::simTime() const
   return data_->time;
 }
 
+Eigen::VectorXd Swimmer::observation() const
+{
+  Eigen::VectorXd obs(task_->observationSize());
+  task_->observe(data_->qpos, data_->qvel, obs.data());
+  if (randomizer_.lastNoise().size() == obs.size())
+    obs += randomizer_.lastNoise();
+  return obs;
+}
+
 void Swimmer::setFluid(double viscosity, double density)
 {
   if (!std::isfinite(viscosity) || viscosity < 0 || !std::isfinite(density) || density < 0)
@@ -286,6 +312,7 @@ void Swimmer::setFluid(double viscosity, double density)
   model_->opt.density = density;
   params_.viscosity = viscosity;
   params_.density = density;
+  randomizer_.setNominalFluid(viscosity, density);
 }
 
 }  // namespace snake_rl::env

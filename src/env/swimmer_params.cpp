@@ -58,6 +58,20 @@ void validate(const SwimmerParams& p)
   require(std::isfinite(p.tracking_settle_time) && p.tracking_settle_time >= 0, "tracking_settle_time",
           "must be finite and >= 0");
   require(finite_pos(p.goal_radius), "goal_radius", "must be > 0");
+  const auto factor_range = [&](double lo, double hi, const char* key)
+  {
+    require(finite_pos(lo) && finite_pos(hi) && lo <= hi && lo >= 0.01 && hi <= 100.0, key,
+            "must be a range of factors with 0.01 <= min <= max <= 100 (1, 1: off), got [" + std::to_string(lo) + ", " +
+                std::to_string(hi) + "]");
+  };
+  factor_range(p.dr_viscosity_min, p.dr_viscosity_max, "dr_viscosity_min");
+  factor_range(p.dr_density_min, p.dr_density_max, "dr_density_min");
+  factor_range(p.dr_gear_min, p.dr_gear_max, "dr_gear_min");
+  factor_range(p.dr_mass_min, p.dr_mass_max, "dr_mass_min");
+  require(std::isfinite(p.dr_observation_noise) && p.dr_observation_noise >= 0, "dr_observation_noise",
+          "must be finite and >= 0");
+  require(p.dr_action_delay_max >= 0 && p.dr_action_delay_max <= 100, "dr_action_delay_max",
+          "must be in [0, 100] control periods, got " + std::to_string(p.dr_action_delay_max));
   require(finite_pos(p.goal_distance_min) && std::isfinite(p.goal_distance_max) &&
               p.goal_distance_min <= p.goal_distance_max,
           "goal_distance_min", "must be > 0 and <= goal_distance_max");

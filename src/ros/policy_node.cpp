@@ -15,6 +15,7 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/goal_task.h"
+#include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
@@ -576,10 +577,16 @@ void PolicyNode::setupDeploy()
       train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint), config_.checkpoint);
   // The node builds the observation itself, so the sim's own ~task does not matter here.
   task_ = env::makeTask(static_cast<int>(joint_names_.size()), run.env_options.swimmer);
-  if (task_->observationSize() != deploy_spec_.observation_dim)
-    throw ConfigError("~mode deploy: the checkpoint's " + task_->name() + " task on this robot observes " +
-                      std::to_string(task_->observationSize()) + " values, its policy " +
-                      std::to_string(deploy_spec_.observation_dim) + ": another robot than it was trained on");
+  // A policy trained with an observation history sees the stack of the task's observations and its actions.
+  if (run.env_options.history > 0)
+    history_ = std::make_unique<env::ObservationHistory>(run.env_options.history, task_->observationSize(),
+                                                         static_cast<int>(joint_names_.size()));
+  const int observed = history_ ? history_->size() : task_->observationSize();
+  if (observed != deploy_spec_.observation_dim)
+    throw ConfigError(
+        "~mode deploy: the checkpoint's " + task_->name() + " task on this robot observes " + std::to_string(observed) +
+        " values" + (history_ ? " (with its history of " + std::to_string(history_->length()) + ")" : "") +
+        ", its policy " + std::to_string(deploy_spec_.observation_dim) + ": another robot than it was trained on");
   tracker_ = std::make_unique<StateTracker>(joint_names_);
   world_frame_ = info.response.world_frame;
   last_action_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_names_.size()));
@@ -663,9 +670,21 @@ void PolicyNode::actIfPaired()
       task_->advance(previous_qpos_.data(), q.qpos.data(), q.qvel.data(), last_action_);
     previous_qpos_ = q.qpos;
     has_previous_ = true;
+    Eigen::VectorXd observation = task_->observation(q.qpos, q.qvel);
+    if (history_)
+    {
+      // As HistoryObservation does in training: restarted with the episode, else the action sent last and the
+      // state it led to.
+      if (episode_start || !history_started_)
+        history_->reset(observation);
+      else
+        history_->push(last_action_, observation);
+      history_started_ = true;
+      observation = history_->stacked();
+    }
     const bool active = commandActive();
     if (active)
-      last_action_ = deploy_trainer_->agent().act(task_->observation(q.qpos, q.qvel), false);
+      last_action_ = deploy_trainer_->agent().act(observation, false);
     else
       last_action_.setZero();
     if (stopped_ == active)

@@ -288,8 +288,7 @@ SimState SwimmerSimCore::state() const
   s.joint_effort = swimmer_.appliedEffort();
   s.base_pose = swimmer_.basePose();
   s.base_velocity = Eigen::Vector3d(d->qvel[0], d->qvel[1], d->qvel[2]);
-  s.observation.resize(observationDim());
-  swimmer_.task().observe(d->qpos, d->qvel, s.observation.data());
+  s.observation = swimmer_.observation();  // as the last step returned it, observation noise included
   return s;
 }
 

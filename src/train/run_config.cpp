@@ -7,6 +7,7 @@
 
 #include "snake_rl/env/cart_pole.h"
 #include "snake_rl/env/discretize_action.h"
+#include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/pendulum.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/env/time_limit.h"
@@ -88,6 +89,10 @@ RunConfig parseRunConfig(const YAML::Node& root, const std::string& source)
   if (!cfg.algorithm.empty() && std::find(algos.begin(), algos.end(), cfg.algorithm) == algos.end())
     throw ConfigError(source + ": algorithm: unknown '" + cfg.algorithm + "' (known: " + joinNames(algos) + ")");
   env::validate(cfg.env_options.swimmer);
+  if (cfg.env_options.history < 0 || cfg.env_options.history > env::ObservationHistory::kMaxLength)
+    throw ConfigError(source + ": env_options.history: must lie in [0, " +
+                      std::to_string(env::ObservationHistory::kMaxLength) + "] (0: off), got " +
+                      std::to_string(cfg.env_options.history));
   if (cfg.env_options.discretize_bins < 2)
     throw ConfigError(source + ": env_options.discretize_bins: must be >= 2");
   return cfg;
@@ -160,9 +165,24 @@ env::EnvPtr makeEnv(const RunConfig& config, uint64_t seed)
   const int limit = config.env_options.max_episode_steps >= 0 ? config.env_options.max_episode_steps : default_limit;
   if (default_limit > 0 && limit > 0)
     e = std::make_unique<env::TimeLimit>(std::move(e), limit);
+  e = wrapForPolicy(config, std::move(e));
   if (config.algorithm == "dqn" && !e->actionSpace().isDiscrete())
     e = std::make_unique<env::DiscretizeAction>(std::move(e), config.env_options.discretize_bins);
   return e;
+}
+
+env::EnvPtr wrapForPolicy(const RunConfig& config, env::EnvPtr env)
+{
+  if (config.env_options.history == 0)
+    return env;
+  try
+  {
+    return std::make_unique<env::HistoryObservation>(std::move(env), config.env_options.history);
+  }
+  catch (const InvalidArgument& e)
+  {
+    throw ConfigError(std::string("env_options.history: ") + e.what());
+  }
 }
 
 }  // namespace snake_rl::train

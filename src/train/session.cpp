@@ -151,6 +151,8 @@ TrainerEnvs makeTrainerEnvs(const RunConfig& config, const RunConfig& eval_confi
     env::EnvPtr e = factory ? factory(config, i) : makeEnv(config, seed + static_cast<uint64_t>(i));
     if (!e)
       throw InvalidArgument("the env factory returned no env for env " + std::to_string(i));
+    if (factory)
+      e = wrapForPolicy(config, std::move(e));
     envs.train.push_back(std::move(e));
   }
   const int eval_count = interleaved_evaluation ? resolvedThreads(config.trainer) : 1;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "snake_rl/common/random.h"
+#include "snake_rl/env/domain_randomization.h"
 #include "snake_rl/env/env.h"
 #include "snake_rl/env/mujoco_ptr.h"
 #include "snake_rl/env/robot_model.h"
@@ -29,6 +30,10 @@ namespace snake_rl::env
 /// model's initial pose (finite, so nothing downstream is poisoned); divergences() counts such episodes. The
 /// caller resets as after any truncation. Steps after truncation keep simulating (gym leaves them undefined);
 /// before the first reset the env sits at the initial pose at rest, RNG seeded with params.seed.
+///
+/// Domain randomization (params.dr_*, DomainRandomizer): at each reset the episode's fluid, motor strengths
+/// and link masses are drawn and written into the model, and its action delay; every step's observation gets
+/// its noise. The control cost counts the action the policy gave, not the delayed one the motors get.
 class Swimmer : public Env
 {
 public:
@@ -83,8 +88,13 @@ public:
   int stepCount() const { return steps_; }                         // steps in the current episode (up to INT_MAX)
   int divergences() const { return divergences_; }                 // episodes cut by divergence, ever
 
-  /// Changes the fluid at run time (MuJoCo reads opt.viscosity and opt.density every step).
+  /// Changes the fluid at run time (MuJoCo reads opt.viscosity and opt.density every step). With the fluid
+  /// randomized, it is the nominal fluid from the next episode on: the factors apply to it.
   void setFluid(double viscosity, double density);
+  /// The observation of the current state as the last reset or step returned it (its noise included).
+  Eigen::VectorXd observation() const;
+  /// What domain randomization drew for this episode (all factors 1, no delay, when it is off).
+  const DomainSample& domainSample() const { return randomizer_.sample(); }
 
 private:
   /// MuJoCo's bad qpos/qvel/qacc warnings in the data (mj_resetData zeroes them).
@@ -103,6 +113,7 @@ private:
   Eigen::VectorXd joint_lower_;
   Eigen::VectorXd joint_upper_;
   int head_body_id_ = -1;
+  DomainRandomizer randomizer_;
   Rng rng_;
   int steps_ = 0;
   int divergences_ = 0;

@@ -57,6 +57,19 @@ struct SwimmerParams
   double goal_bonus = 10.0;           // reward for reaching a target
   int goal_count = 0;                 // the episode ends (terminated) after this many targets; 0 = never
 
+  // ---- domain randomization (DomainRandomizer): drawn per episode at reset; every one off by default ----
+  // Factors on the nominal value, log-uniform in [min, max]; min = max = 1 switches one off.
+  double dr_viscosity_min = 1.0;  // fluid viscosity
+  double dr_viscosity_max = 1.0;
+  double dr_density_min = 1.0;  // fluid density
+  double dr_density_max = 1.0;
+  double dr_gear_min = 1.0;  // motor strength, one factor per motor
+  double dr_gear_max = 1.0;
+  double dr_mass_min = 1.0;  // link mass (and inertia), one factor per link
+  double dr_mass_max = 1.0;
+  double dr_observation_noise = 0.0;  // std of Gaussian noise on every observation entry, every step; 0: off
+  int dr_action_delay_max = 0;        // the actions reach the motors d periods late, d uniform in {0..max}
+
   // ---- episodes ----
   double reset_noise_scale = 0.1;  // qpos and qvel each + uniform(-scale, scale) at reset
   uint64_t seed = 0;               // the env's RNG seed until reset(seed) reseeds it
@@ -88,6 +101,16 @@ void visitTaskFields(SwimmerParams& p, V& v)
   v("goal_progress_weight", p.goal_progress_weight, "goal: reward per m/s of approach");
   v("goal_bonus", p.goal_bonus, "goal: reward for reaching a target");
   v("goal_count", p.goal_count, "goal: episode ends after this many targets; 0: never");
+  v("dr_viscosity_min", p.dr_viscosity_min, "randomization: viscosity factor per episode, log-uniform in [min, max]");
+  v("dr_viscosity_max", p.dr_viscosity_max, "randomization: viscosity factor per episode, log-uniform in [min, max]");
+  v("dr_density_min", p.dr_density_min, "randomization: density factor per episode, log-uniform in [min, max]");
+  v("dr_density_max", p.dr_density_max, "randomization: density factor per episode, log-uniform in [min, max]");
+  v("dr_gear_min", p.dr_gear_min, "randomization: gear factor per motor and episode, log-uniform in [min, max]");
+  v("dr_gear_max", p.dr_gear_max, "randomization: gear factor per motor and episode, log-uniform in [min, max]");
+  v("dr_mass_min", p.dr_mass_min, "randomization: mass factor per link and episode, log-uniform in [min, max]");
+  v("dr_mass_max", p.dr_mass_max, "randomization: mass factor per link and episode, log-uniform in [min, max]");
+  v("dr_observation_noise", p.dr_observation_noise, "randomization: observation noise std per entry and step");
+  v("dr_action_delay_max", p.dr_action_delay_max, "randomization: action delay per episode, 0 to this many periods");
 }
 
 /// Throws InvalidArgument naming the first field outside its domain (timestep > 0, frame_skip >= 1,

@@ -38,6 +38,7 @@
 #include "snake_rl/StartTraining.h"
 #include "snake_rl/StepInfo.h"
 #include "snake_rl/TrainingStatus.h"
+#include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/train/policy_controller.h"
@@ -177,6 +178,8 @@ private:
   bool has_previous_ = false;  // the state before: the task's filters advance from it
   Eigen::VectorXd previous_qpos_;
   Eigen::VectorXd last_action_;
+  std::unique_ptr<env::ObservationHistory> history_;  // a policy trained with env_options.history > 0
+  bool history_started_ = false;
 
   // Last: started once everything it serves exists, stopped first.
   std::unique_ptr<ros::AsyncSpinner> control_spinner_;

@@ -157,3 +157,25 @@ TEST(RunConfig, AKeyThatIsAMapOrAListIsAConfigErrorNamingWhereItIs)
   const std::string e = errorOf("{gamma: 0.5, ? [1, 2]: 3}");
   EXPECT_NE(e.find("agent: a key must be a name, got a list"), std::string::npos) << e;
 }
+
+TEST(RunConfig, AnObservationHistoryOutOfRangeOrOnDiscreteActionsIsAConfigError)
+{
+  EXPECT_THROW(parseRunConfig(YAML::Load("{algorithm: ppo, env: pendulum, env_options: {history: 65}}"), "t"),
+               ConfigError);
+  EXPECT_THROW(parseRunConfig(YAML::Load("{algorithm: ppo, env: pendulum, env_options: {history: -1}}"), "t"),
+               ConfigError);
+  const RunConfig cartpole =
+      parseRunConfig(YAML::Load("{algorithm: dqn, env: cartpole, env_options: {history: 2}}"), "t");
+  try
+  {
+    makeEnv(cartpole, 0);
+    FAIL() << "no throw";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("env_options.history"), std::string::npos) << e.what();
+  }
+  const RunConfig pendulum =
+      parseRunConfig(YAML::Load("{algorithm: ppo, env: pendulum, env_options: {history: 2}}"), "t");
+  EXPECT_EQ(makeEnv(pendulum, 0)->observationSpace().dim(), 3 * 3 + 2);
+}
