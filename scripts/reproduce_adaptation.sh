@@ -20,7 +20,7 @@
 #
 #   SNAKE_RL_ROBOTS="swimmer urdf/snake5.urdf"  robots (an env name or a URDF path; default both)
 #   SNAKE_RL_SEEDS="1 2 3 4 5"                  seeds
-#   SNAKE_RL_STEPS=N                            override every run's budget (default: the configs': 2M, 1M)
+#   SNAKE_RL_STEPS=N                            every run's budget (default: the configs' own, 2M randomized, 1M)
 #   SNAKE_RL_EPISODES=100                       evaluation episodes per checkpoint and fluid
 #   SNAKE_RL_SPECIALISTS=1                      0: skip the per-setting specialists (randomized and nominal only)
 #   SNAKE_RL_OUT=runs/adaptation                where runs go; a run with checkpoints/final.ckpt is kept
@@ -71,12 +71,14 @@ train_run() {
     snake_rl_log "kept $dir"
     return
   fi
-  local steps=()
-  [ -n "${SNAKE_RL_STEPS:-}" ] && steps=(--steps "$SNAKE_RL_STEPS")
+  # train needs a budget: the config's trainer.total_steps unless SNAKE_RL_STEPS says otherwise.
+  local steps
+  steps="${SNAKE_RL_STEPS:-$(sed -n 's/^  total_steps: *\([0-9]*\).*/\1/p' "$config" | head -1)}"
+  [ -n "$steps" ] || { snake_rl_log "FAILED: no trainer.total_steps in $config (set SNAKE_RL_STEPS)"; exit 1; }
   snake_rl_log "training $dir"
   mkdir -p "$(dirname "$dir")"
   "$bin/train" --algorithm ppo --env "$robot" --config "$config" --seed "$seed" --out "$dir" --force --quiet \
-    "${steps[@]}" "$@" >"$dir.log" 2>&1 || { snake_rl_log "FAILED: $dir (log: $dir.log)"; exit 1; }
+    --steps "$steps" "$@" >"$dir.log" 2>&1 || { snake_rl_log "FAILED: $dir (log: $dir.log)"; exit 1; }
 }
 
 # evaluate DIR SETTING -> DIR/eval_<name>.txt

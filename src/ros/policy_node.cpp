@@ -275,9 +275,9 @@ train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
   {
     // The worker is inside a call that does not end at an env step (a checkpoint save or load, a start, an agent
     // update): it carries the request out as that call returns.
-    const train::ControlResult result{true, what + " requested: " + busy_.load() +
-                                                " in progress ends first (get_status says " +
-                                                (what == "stop" ? "stopping" : "pausing") + " until then)"};
+    train::ControlResult result{true, what + " requested: " + busy_.load() +
+                                          " in progress ends first (get_status says " +
+                                          (what == "stop" ? "stopping" : "pausing") + " until then)"};
     logResult(what, result);
     return result;
   }
@@ -288,7 +288,7 @@ train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
     return {true, what + ": done, the run is " + controller_.status().state + " now"};
   }
   allowSimWait(config_.sim_step_timeout);
-  const train::ControlResult result = controller_.applyPendingRequest();
+  train::ControlResult result = controller_.applyPendingRequest();
   logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);
   return result;
 }

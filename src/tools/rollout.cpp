@@ -2,10 +2,13 @@
 // (time, head pose, joint angles, actions, reward), for gait pictures (scripts/plot_gait.py).
 //
 //   rollout --checkpoint F --out trajectory.csv [--seed S] [--env E] [--set env_options.k=v]...
+//           [--fluid-change T:VISCOSITY:DENSITY]...
+#include <cmath>
 #include <exception>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,10 +24,31 @@ namespace
 {
 const char* const kUsage =
     "usage: rollout --checkpoint FILE --out CSV [--seed S] [--env ENV] [--set env_options.KEY=VALUE]...\n"
+    "               [--fluid-change T:VISCOSITY:DENSITY]...\n"
     "One deterministic episode (seed S, default 0) of the checkpoint's policy on its swimmer (or ENV, a swimmer\n"
     "or URDF of the same dimensions; --set: under changed env options, as evaluate); columns:\n"
     "step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward, then the task's: velocity cmd_speed,cmd_yaw_rate,speed,yaw_rate\n"
-    "(the measured low-passes), goal goal_x,goal_y.\n";
+    "(the measured low-passes), goal goal_x,goal_y. --fluid-change: at sim time T (s) the water changes to\n"
+    "VISCOSITY and DENSITY mid-episode, as the sim node's ~set_fluid does.\n";
+
+struct FluidChange
+{
+  double time = 0.0;
+  double viscosity = 0.0;
+  double density = 0.0;
+};
+
+FluidChange parseFluidChange(const std::string& text)
+{
+  FluidChange c;
+  char colon1 = 0;
+  char colon2 = 0;
+  std::istringstream in(text);
+  if (!(in >> c.time >> colon1 >> c.viscosity >> colon2 >> c.density) || colon1 != ':' || colon2 != ':' ||
+      !(in >> std::ws).eof() || !std::isfinite(c.time) || c.time < 0.0)
+    throw snake_rl::InvalidArgument("--fluid-change expects T:VISCOSITY:DENSITY with T >= 0 s, got '" + text + "'");
+  return c;
+}
 
 }  // namespace
 
@@ -35,6 +59,7 @@ int main(int argc, char** argv)
   std::string env_name;
   uint64_t seed = 0;
   std::vector<std::string> overrides;
+  std::vector<FluidChange> fluid_changes;
   try
   {
     const bool run =
@@ -44,6 +69,8 @@ int main(int argc, char** argv)
             .count("--seed", seed)
             .text("--env", env_name)
             .value("--set", [&overrides](const std::string&, const std::string& v) { overrides.push_back(v); })
+            .value("--fluid-change", [&fluid_changes](const std::string&, const std::string& v)
+                   { fluid_changes.push_back(parseFluidChange(v)); })
             .parse(argc, argv);
     if (!run)
     {
@@ -73,7 +100,7 @@ int main(int argc, char** argv)
     env::Env* inner = e.get();
     if (auto* w = dynamic_cast<env::Wrapper*>(inner))
       inner = &w->unwrapped();
-    const auto* swimmer = dynamic_cast<const env::Swimmer*>(inner);
+    auto* swimmer = dynamic_cast<env::Swimmer*>(inner);
     if (!swimmer)
       throw InvalidArgument("rollout draws swimmers; the checkpoint's env is '" + config.env + "'");
     rl::Agent& agent = trainer->agent();
@@ -118,8 +145,17 @@ int main(int argc, char** argv)
       csv << "\n";
     };
     row(0, Eigen::VectorXd(), 0.0);
+    size_t next_change = 0;
     for (int k = 1;; ++k)
     {
+      // Changes due by the start of this control period take effect before it (setFluid checks the values).
+      while (next_change < fluid_changes.size() && fluid_changes[next_change].time <= swimmer->simTime() + 1e-9)
+      {
+        const FluidChange& c = fluid_changes[next_change++];
+        swimmer->setFluid(c.viscosity, c.density);
+        std::cerr << "rollout: t " << swimmer->simTime() << " s: fluid viscosity " << c.viscosity << ", density "
+                  << c.density << "\n";
+      }
       const Eigen::VectorXd action = agent.act(obs, false);
       const env::StepResult r = e->step(action);
       total += r.reward;
