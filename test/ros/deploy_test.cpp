@@ -6,7 +6,10 @@
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
+#include <ros/topic.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +21,7 @@
 
 #include "child_process.h"
 #include "snake_rl/GetStatus.h"
+#include "snake_rl/SetFluid.h"
 #include "snake_rl/TrainingStatus.h"
 
 namespace
@@ -186,6 +190,115 @@ TEST_F(DeployTest, MovesSwimmerForward)
                                      << sim_seconds << " s of sim time";
   // The policy drove the sim: about one command per published state (some are skipped when the sim catches up).
   EXPECT_GT(static_cast<double>(commands), 0.25 * periods) << commands << " commands for " << periods << " periods";
+}
+
+TEST_F(DeployTest, KeepsSwimmingWhenTheWaterChangesMidEpisode)
+{
+  // The sim's ~set_fluid halves the water's density while the policy swims (density is what matters here:
+  // MuJoCo's quadratic drag term; 4x the viscosity changes this swimmer's speed by under 3%). The head's speed
+  // is measured as its displacement over one stroke (the period of its yaw's oscillation after the change, so
+  // the wiggle of each stroke cancels). It must settle at a new steady value, forward, and be back at >= 90% of
+  // it within 5 s of sim time for good. The policy never saw this water: this is how a plain policy copes.
+  struct Sample
+  {
+    double t, x, y, yaw;
+  };
+  std::vector<Sample> samples;
+  ros::Time changed;
+  bool have_change = false;
+  ros::Subscriber odom_sub = nh_.subscribe<nav_msgs::Odometry>(
+      "/swimmer/odom", 2000,
+      [&](const nav_msgs::Odometry::ConstPtr& m)
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!have_change)
+          return;
+        const auto& q = m->pose.pose.orientation;
+        samples.push_back({(m->header.stamp - changed).toSec(), m->pose.pose.position.x, m->pose.pose.position.y,
+                           std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))});
+      });
+  nav_msgs::Odometry::ConstPtr now =
+      ros::topic::waitForMessage<nav_msgs::Odometry>("/swimmer/odom", ros::Duration(30.0));
+  ASSERT_TRUE(now) << "no /swimmer/odom";
+  snake_rl::SetFluid fluid;
+  fluid.request.viscosity = 0.1;
+  fluid.request.density = 2000.0;
+  ASSERT_TRUE(ros::service::call("/swimmer/swimmer_sim/set_fluid", fluid));
+  ASSERT_TRUE(fluid.response.success) << fluid.response.message;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    changed = now->header.stamp;  // the state in force when the call went out (the sim is 4x real time)
+    have_change = true;
+  }
+  const double after = 40.0;
+  const auto span = [&]
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return samples.empty() ? 0.0 : samples.back().t;
+  };
+  ASSERT_TRUE(waitFor([&] { return span() >= after; }, 30.0 + 3.0 * after));
+  odom_sub.shutdown();
+  fluid.request.density = 4000.0;  // as the sim started, for any test after this one
+  ros::service::call("/swimmer/swimmer_sim/set_fluid", fluid);
+
+  std::lock_guard<std::mutex> lock(mutex_);
+  // The stroke after the change: upward crossings of the yaw's mean over [10 s, end].
+  double mean_yaw = 0.0;
+  int n = 0;
+  for (const Sample& s : samples)
+    if (s.t >= 10.0)
+    {
+      mean_yaw += s.yaw;
+      ++n;
+    }
+  mean_yaw /= std::max(n, 1);
+  std::vector<double> crossings;
+  for (size_t i = 1; i < samples.size(); ++i)
+    if (samples[i].t >= 10.0 && samples[i - 1].yaw < mean_yaw && samples[i].yaw >= mean_yaw)
+      crossings.push_back(samples[i].t);
+  ASSERT_GE(crossings.size(), 3u) << "no stroke to measure: the head's yaw does not oscillate";
+  const double period = (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+  // Speeds |p(t) - p(t - period)| / period, for t since the change.
+  std::vector<std::pair<double, double>> speeds;
+  size_t back = 0;
+  for (size_t i = 0; i < samples.size(); ++i)
+  {
+    while (samples[i].t - samples[back].t > period)
+      ++back;
+    const double window = samples[i].t - samples[back].t;
+    if (window < 0.95 * period)
+      continue;
+    speeds.emplace_back(samples[i].t,
+                        std::hypot(samples[i].x - samples[back].x, samples[i].y - samples[back].y) / window);
+  }
+  ASSERT_FALSE(speeds.empty());
+  double steady = 0.0;
+  n = 0;
+  for (const auto& [t, v] : speeds)
+    if (t >= after - 10.0)
+    {
+      steady += v;
+      ++n;
+    }
+  steady /= std::max(n, 1);
+  double recovered = -1.0;
+  for (size_t i = 0; i < speeds.size() && recovered < 0.0; ++i)
+  {
+    bool stays = true;
+    for (size_t j = i; j < speeds.size() && stays; ++j)
+      stays = speeds[j].second >= 0.9 * steady;
+    if (stays)
+      recovered = speeds[i].first;
+  }
+  // The first measurable speed needs one stroke of samples after the change: the time counts it.
+  ROS_INFO_STREAM("deploy_test: density 4000 -> 2000: stroke " << period << " s, new steady speed " << steady
+                                                               << " m/s, back to >= 90% of it " << recovered
+                                                               << " s after the change");
+  RecordProperty("steady_speed_after_change", std::to_string(steady));
+  RecordProperty("recovery_s", std::to_string(recovered));
+  EXPECT_GT(steady, 0.05) << "the policy stopped swimming in the thinner water";
+  EXPECT_GE(recovered, 0.0);
+  EXPECT_LE(recovered, 5.0) << "the speed took " << recovered << " s to settle within 10% of its new value";
 }
 
 }  // namespace
