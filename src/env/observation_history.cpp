@@ -82,9 +82,9 @@ void ObservationHistory::load(BinaryReader& in)
   std::deque<Eigen::VectorXd> actions;
   Eigen::Index at = 0;
   for (int i = 0; i <= k_; ++i, at += obs_dim_)
-    observations.push_back(s.segment(at, obs_dim_));
+    observations.emplace_back(s.segment(at, obs_dim_));
   for (int i = 0; i < k_; ++i, at += act_dim_)
-    actions.push_back(s.segment(at, act_dim_));
+    actions.emplace_back(s.segment(at, act_dim_));
   observations_ = std::move(observations);
   actions_ = std::move(actions);
 }

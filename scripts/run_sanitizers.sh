@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Builds unit-test binaries with clang 14 and a sanitizer (a CMake build dir of its own per sanitizer) and runs
+# them; any sanitizer report fails the run.
+#   thread (default): ThreadSanitizer, on the policy controller's tests (test/unit/controller/) by default: their
+#     threaded cases drive PolicyController from a worker and a control thread, as the policy node does.
+#   address: AddressSanitizer (with its leak checker) and UndefinedBehaviorSanitizer, on every unit-test layer
+#     by default.
+#
+#   SNAKE_RL_SANITIZER=thread|address
+#   SNAKE_RL_SANITIZER_BUILD=DIR     build dir (default: build_tsan/ or build_asan/ in the repository, ignored by git)
+#   SNAKE_RL_SANITIZER_TESTS="a b"   the unit-test layers to build and run, e.g. "controller rl"
+set -euo pipefail
+# shellcheck source=common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+export PATH="/usr/bin:/bin:$PATH"
+
+sanitizer="${SNAKE_RL_SANITIZER:-thread}"
+case "$sanitizer" in
+  thread)
+    flags="-fsanitize=thread -O1 -g"
+    build="${SNAKE_RL_SANITIZER_BUILD:-$SNAKE_RL_ROOT/build_tsan}"
+    tests="${SNAKE_RL_SANITIZER_TESTS:-controller}"
+    ;;
+  address)
+    flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g"
+    build="${SNAKE_RL_SANITIZER_BUILD:-$SNAKE_RL_ROOT/build_asan}"
+    tests="${SNAKE_RL_SANITIZER_TESTS:-$(cd "$SNAKE_RL_ROOT/test/unit" && ls -d -- */ | tr -d / | tr '\n' ' ')}"
+    ;;
+  *)
+    snake_rl_log "FAILED: SNAKE_RL_SANITIZER must be thread or address, got '$sanitizer'"
+    exit 1
+    ;;
+esac
+snake_rl_install_deps clang-14
+mkdir -p "$build"
+snake_rl_log "configuring $build (clang++-14, $flags)"
+cmake -S "$SNAKE_RL_ROOT" -B "$build" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_C_COMPILER=clang-14 \
+  -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS="$flags" \
+  -DCMAKE_EXE_LINKER_FLAGS="$flags" -DCMAKE_SHARED_LINKER_FLAGS="$flags" \
+  -DCATKIN_DEVEL_PREFIX="$build/devel" >"$build/configure.log" 2>&1 ||
+  { tail -30 "$build/configure.log" >&2; snake_rl_log "FAILED: cmake (log: $build/configure.log)"; exit 1; }
+status=0
+for t in $tests; do
+  target="snake_rl_test_$t"
+  snake_rl_log "building $target ($sanitizer sanitizer)"
+  cmake --build "$build" --target "$target" -j"$(nproc)" >"$build/$target.build.log" 2>&1 ||
+    { grep -E 'error' "$build/$target.build.log" | head -20 >&2; snake_rl_log "FAILED: building $target"; exit 1; }
+  log="$build/$target.$sanitizer.log"
+  snake_rl_log "running $target under the $sanitizer sanitizer"
+  set +e
+  (cd "$SNAKE_RL_ROOT" && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=0 second_deadlock_stack=1}" \
+    ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}" \
+    timeout --kill-after=10 3600 "$build/devel/lib/snake_rl/$target") >"$log" 2>&1
+  rc=$?
+  set -e
+  reports=$(grep -cE 'WARNING: ThreadSanitizer|ERROR: (Address|Leak)Sanitizer|runtime error:' "$log" || true)
+  if [ "$rc" -ne 0 ] || [ "$reports" -ne 0 ]; then
+    snake_rl_log "FAILED: $target: exit $rc, $reports sanitizer report(s) (log: $log)"
+    grep -A20 -E 'WARNING: ThreadSanitizer|ERROR: (Address|Leak)Sanitizer|runtime error:' "$log" | head -40 >&2 ||
+      tail -20 "$log" >&2
+    status=1
+  else
+    snake_rl_log "$target: $(grep -E '^\[  PASSED  \]' "$log" | tail -1), no sanitizer report"
+  fi
+done
+exit "$status"
