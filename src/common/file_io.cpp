@@ -45,8 +45,10 @@ long temporaryFilePid(const std::string& name)
   if (dot == std::string::npos || dot == 0 || dot + 1 == rest.size() ||
       rest.find_first_not_of("0123456789", dot + 1) != std::string::npos)
     return 0;
+  // Named: `end` points into it, so it must outlive the check (AddressSanitizer found a temporary here).
+  const std::string digits = rest.substr(0, dot);
   char* end = nullptr;
-  const long pid = std::strtol(rest.substr(0, dot).c_str(), &end, 10);
+  const long pid = std::strtol(digits.c_str(), &end, 10);
   return end != nullptr && *end == '\0' && pid > 0 ? pid : 0;
 }
 
