@@ -134,7 +134,17 @@ TEST(RunConfig, YamlSyntaxErrorNamesTheSourceAndLine)
   }
   catch (const ConfigError& e)
   {
-    EXPECT_NE(std::string(e.what()).find("my.yaml"), std::string::npos) << e.what();
+    // The flow list opened on line 2 is still open when the text ends, on line 3: yaml-cpp reports the end.
+    EXPECT_NE(std::string(e.what()).find("my.yaml: YAML syntax error at line 3"), std::string::npos) << e.what();
+  }
+  try
+  {
+    parseYaml("a: 1\nb: 2\n  c: 3\n", "other.yaml");  // a bad indentation on line 3
+    FAIL() << "no throw";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("other.yaml: YAML syntax error at line 3"), std::string::npos) << e.what();
   }
 }
 
