@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <atomic>
@@ -296,6 +297,40 @@ TEST(PolicyNodeSignals, SigintDuringAnEvaluationEndsItSavesTheRunAndExitsCleanly
   EXPECT_NE(result.find("state: interrupted"), std::string::npos) << result;
   EXPECT_NE(result.find("signal: SIGINT"), std::string::npos) << result;
   std::filesystem::remove_all(root);
+}
+
+TEST(PolicyNodeParams, BadParamsMakeTheNodeExitNonZeroNamingTheParam)
+{
+  // (args, what the fatal message must name); each run has its own node name, so its private params stay its own.
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"_mode:=fly", "~mode"},
+      {"_env:=gazebo", "~env"},
+      {"_slice:=-1", "~slice"},
+      {"_slice:=fast", "~slice"},
+      {"_seed:=-2", "~seed"},
+      {"_total_steps:=-5", "~total_steps"},
+      {"_num_envs:=1000", "~num_envs"},
+      {"_cmd_timeout:=0", "~cmd_timeout"},
+      {"_progress_every:=-1", "~progress_every"},
+      {"_mode:=deploy _checkpoint:=/nonexistent.ckpt", "~checkpoint"},
+      {"_autostart:=true _algorithm:=nonsense", "nonsense"},
+  };
+  for (size_t i = 0; i < cases.size(); ++i)
+  {
+    const std::string cmd = "timeout 20 " + std::string(SNAKE_POLICY_BIN) + " __name:=bad_policy_" + std::to_string(i) +
+                            " _run_dir:=/tmp/snake_rl_bad_policy_params " + cases[i].first + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string output;
+    char buffer[512];
+    while (fgets(buffer, sizeof(buffer), pipe))
+      output += buffer;
+    const int status = pclose(pipe);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1)
+        << cases[i].first << ": status " << status << ": " << output;
+    EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
+  }
+  std::filesystem::remove_all("/tmp/snake_rl_bad_policy_params");
 }
 
 }  // namespace
