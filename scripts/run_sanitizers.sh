@@ -17,12 +17,12 @@ export PATH="/usr/bin:/bin:$PATH"
 sanitizer="${SNAKE_RL_SANITIZER:-thread}"
 case "$sanitizer" in
   thread)
-    flags="-fsanitize=thread -O1 -g"
+    flags="-fsanitize=thread -O1 -g -DSNAKE_RL_SANITIZED"
     build="${SNAKE_RL_SANITIZER_BUILD:-$SNAKE_RL_ROOT/build_tsan}"
     tests="${SNAKE_RL_SANITIZER_TESTS:-controller}"
     ;;
   address)
-    flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g"
+    flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g -DSNAKE_RL_SANITIZED"
     build="${SNAKE_RL_SANITIZER_BUILD:-$SNAKE_RL_ROOT/build_asan}"
     tests="${SNAKE_RL_SANITIZER_TESTS:-$(cd "$SNAKE_RL_ROOT/test/unit" && ls -d -- */ | tr -d / | tr '\n' ' ')}"
     ;;

@@ -10,7 +10,8 @@
 #include "snake_rl/env/cart_pole.h"
 #include "snake_rl/rl/dqn_agent.h"
 
-#if defined(__GLIBC__)
+// Not under a sanitizer: it owns malloc, and the counter would replace it (SNAKE_RL_SANITIZED: run_sanitizers.sh).
+#if defined(__GLIBC__) && !defined(SNAKE_RL_SANITIZED)
 #include "../malloc_counter.h"
 
 using namespace snake_rl;

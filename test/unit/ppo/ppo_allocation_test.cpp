@@ -8,7 +8,8 @@
 
 #include "ppo_test_util.h"
 
-#if defined(__GLIBC__)
+// Not under a sanitizer: it owns malloc, and the counter would replace it (SNAKE_RL_SANITIZED: run_sanitizers.sh).
+#if defined(__GLIBC__) && !defined(SNAKE_RL_SANITIZED)
 #include "../malloc_counter.h"
 
 namespace snake_rl::rl::test
