@@ -332,19 +332,8 @@ bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::S
 bool PolicyNode::pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
   // The control thread: never waits longer than kControlWait for the worker.
-  control_waiting_ = true;
-  train::ControlResult result = controller_.requestPause();
-  if (result.success)
-  {
-    result = carryOutRequest("pause");
-  }
-  else
-  {
-    control_waiting_ = false;
-    logResult("pause", result);
-  }
-  res.success = result.success;
-  res.message = result.message;
+  answerControlRequest(
+      "pause", [this] { return controller_.requestPause(); }, res);
   return true;
 }
 
@@ -362,20 +351,28 @@ bool PolicyNode::stopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Res
 {
   // The control thread: the request aborts the worker's slice or evaluation, then the stop (its checkpoint save)
   // runs here if the worker let go within kControlWait.
+  answerControlRequest(
+      "stop", [this] { return controller_.requestStop(); }, res);
+  return true;
+}
+
+void PolicyNode::answerControlRequest(const std::string& what, const std::function<train::ControlResult()>& request,
+                                      std_srvs::Trigger::Response& res)
+{
+  // Before the request: a worker that sees it pending leaves it to this thread (trainTimerCallback, lockForWork).
   control_waiting_ = true;
-  train::ControlResult result = controller_.requestStop();
+  train::ControlResult result = request();
   if (result.success)
   {
-    result = carryOutRequest("stop");
+    result = carryOutRequest(what);
   }
   else
   {
     control_waiting_ = false;
-    logResult("stop", result);
+    logResult(what, result);
   }
   res.success = result.success;
   res.message = result.message;
-  return true;
 }
 
 bool PolicyNode::saveCheckpointService(snake_rl::SaveCheckpoint::Request& req, snake_rl::SaveCheckpoint::Response& res)

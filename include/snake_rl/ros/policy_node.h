@@ -115,6 +115,9 @@ private:
   /// The control thread: pause or stop, asked for already (controller_.requestPause/Stop), carried out now if the
   /// worker lets go within kControlWait.
   train::ControlResult carryOutRequest(const std::string& what);
+  /// The control thread's pause or stop: `request` asks the controller, carryOutRequest does the rest.
+  void answerControlRequest(const std::string& what, const std::function<train::ControlResult()>& request,
+                            std_srvs::Trigger::Response& res);
   /// The worker: locks worker_mutex_ for `what` ("an evaluation", ...) and first carries out a request that no
   /// control thread is waiting to carry out.
   std::unique_lock<std::timed_mutex> lockForWork(const char* what);
