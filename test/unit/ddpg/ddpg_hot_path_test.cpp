@@ -1,13 +1,10 @@
 // The DDPG hot path: after warm-up, observe() (store, adapt parameter noise, train) makes no heap allocation
-// and act() only the returned vector; and one update at the thesis's shape (200-200, batch 32) is timed.
+// and act() only the returned vector. (What an update costs is measured by bench/, not by a timed test.)
 // Allocations are counted by interposing malloc/calloc/realloc in this executable (glibc only), as in the nn
 // tests.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cstddef>
-#include <cstdio>
-#include <ctime>
 
 #include "ddpg_test_util.h"
 #include "snake_rl/common/worker_pool.h"
@@ -83,69 +80,3 @@ TEST(DdpgHotPath, TheCounterSeesAllocations)
   EXPECT_EQ(v.sum(), 0.0);
 }
 #endif
-
-namespace
-{
-double threadCpuSeconds()
-{
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-struct UpdateCost
-{
-  double wall_us = 1e300;  // best of three rounds
-  double cpu_us = 1e300;   // this thread's CPU time, best of three: what the update costs on a loaded machine
-};
-
-UpdateCost costPerUpdate(int obs_dim, int act_dim, int width, int batch)
-{
-  snake_rl::rl::DdpgConfig c;
-  c.actor_hidden = {width, width};
-  c.critic_hidden = {width, width};
-  c.batch_size = batch;
-  c.buffer_size = 10000;
-  c.learning_starts = 0;
-  c.random_steps = 0;
-  snake_rl::rl::DdpgAgent agent(c, snake_rl::rl::test::box(obs_dim, -1, 1), snake_rl::rl::test::box(act_dim, -1, 1), 1);
-  Eigen::VectorXd obs = Eigen::VectorXd::Random(obs_dim);
-  for (int t = 0; t < 2 * batch; ++t)  // fill the replay and warm up
-  {
-    const Eigen::VectorXd next = Eigen::VectorXd::Random(obs_dim);
-    agent.observe(obs, Eigen::VectorXd::Random(act_dim), 0.1, next, false, false);
-    obs = next;
-  }
-  // update() on a fixed batch: the update alone, without sampling
-  snake_rl::rl::Batch batch_data;
-  snake_rl::rl::ReplayBuffer copy = agent.replay();
-  copy.sample(static_cast<size_t>(batch), batch_data);
-  const int n = 500;
-  UpdateCost cost;
-  for (int round = 0; round < 3; ++round)
-  {
-    const double cpu0 = threadCpuSeconds();
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int k = 0; k < n; ++k)
-      agent.update(batch_data);
-    const double wall = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    cost.wall_us = std::min(cost.wall_us, wall / n);
-    cost.cpu_us = std::min(cost.cpu_us, 1e6 * (threadCpuSeconds() - cpu0) / n);
-  }
-  return cost;
-}
-}  // namespace
-
-TEST(DdpgHotPath, UpdateCostAtTheThesisShape)
-{
-  const UpdateCost pendulum = costPerUpdate(3, 1, 200, 32);
-  const UpdateCost swimmer = costPerUpdate(8, 2, 200, 32);
-  const UpdateCost tuned = costPerUpdate(3, 1, 128, 128);
-  std::printf(
-      "DDPG update (critic + actor + both targets), us per update, CPU time (wall):\n"
-      "  200-200 batch 32, pendulum %.0f (%.0f), swimmer %.0f (%.0f); 128-128 batch 128 (tuned pendulum) "
-      "%.0f (%.0f)\n",
-      pendulum.cpu_us, pendulum.wall_us, swimmer.cpu_us, swimmer.wall_us, tuned.cpu_us, tuned.wall_us);
-  // Loose bound: a regression (an allocation per layer, a naive product) costs far more.
-  EXPECT_LT(swimmer.cpu_us, 1000.0);
-}
