@@ -38,8 +38,10 @@ TEST(SteerWaveAgent, GaitScalesWithTheCommandedSpeedAndSteersWithTheYawRateOrBea
   obs[8] = -0.1;                                     // commanded yaw rate
   const Eigen::VectorXd a = agent.gait(p, obs, 10);  // t = 0.4 s
   const double amplitude = 0.2 + 2.0 * 0.1;
-  EXPECT_DOUBLE_EQ(a[0], -0.3 + amplitude * std::sin(2 * M_PI * 0.5 * 0.4));
-  EXPECT_DOUBLE_EQ(a[1], -0.3 + amplitude * std::sin(2 * M_PI * 0.5 * 0.4 - 1.0));
+  // Near, not equal: -0.3 + 0.4 sin(..) cancels to 0.08, so a compiler's other rounding of the same formula
+  // (clang's, measured: 5 ulps) shows up relative to the result.
+  EXPECT_NEAR(a[0], -0.3 + amplitude * std::sin(2 * M_PI * 0.5 * 0.4), 1e-12);
+  EXPECT_NEAR(a[1], -0.3 + amplitude * std::sin(2 * M_PI * 0.5 * 0.4 - 1.0), 1e-12);
 
   env::Swimmer goal(swimmerUrdf(), taskParams("goal"));
   rl::SteerWaveAgent g(rl::SteerWaveConfig{}, "goal", goal.observationSpace(), goal.actionSpace(), 1);
