@@ -27,7 +27,7 @@ double logUniform(Rng& rng, double lo, double hi)
 }  // namespace
 
 DomainRandomizer::DomainRandomizer(const SwimmerParams& params, const mjModel& m, int observation_size)
-  : params_(params), nu_(m.nu), observation_size_(observation_size), rng_(streamSeed(params.seed, kStream))
+  : params_(params), nu_(m.nu), rng_(streamSeed(params.seed, kStream))
 {
   randomizes_mass_ = isRange(params.dr_mass_min, params.dr_mass_max);
   enabled_ = isRange(params.dr_viscosity_min, params.dr_viscosity_max) ||
@@ -94,14 +94,14 @@ void DomainRandomizer::writeModel(mjModel* m, mjData* d) const
   }
 }
 
-Eigen::VectorXd DomainRandomizer::delayed(const Eigen::VectorXd& action)
+const Eigen::VectorXd& DomainRandomizer::delayed(const Eigen::VectorXd& action)
 {
   if (sample_.action_delay == 0)
-    return action;
+    return action;  // no copy on the env step's path when there is no delay
   pending_.push_back(action);
-  Eigen::VectorXd applied = std::move(pending_.front());
+  applied_ = std::move(pending_.front());
   pending_.pop_front();
-  return applied;
+  return applied_;
 }
 
 void DomainRandomizer::addNoise(double* obs, int n)

@@ -132,7 +132,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   checkAction(action_space_, action, name_);
   const mjModel* m = model_.get();
   mjData* d = data_.get();
-  const Eigen::VectorXd applied = randomizer_.delayed(action);
+  const Eigen::VectorXd& applied = randomizer_.delayed(action);
   for (int i = 0; i < m->nu; ++i)
     d->ctrl[i] = applied[i];
   std::copy(d->qpos, d->qpos + m->nq, qpos_before_.begin());

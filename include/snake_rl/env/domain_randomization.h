@@ -50,8 +50,8 @@ public:
   /// At reset, before mj_resetData: draws the episode and writes it into `m` (d: scratch for mj_setConst).
   void beginEpisode(mjModel* m, mjData* d);
   /// The ctrl the motors get this step: `action` itself, or with a delay of k the action of k steps ago (zeros
-  /// for the first k steps of an episode).
-  Eigen::VectorXd delayed(const Eigen::VectorXd& action);
+  /// for the first k steps of an episode). Valid until the next call.
+  const Eigen::VectorXd& delayed(const Eigen::VectorXd& action);
   /// Draws this step's observation noise (dr_observation_noise std, per entry) and adds it to `obs`.
   void addNoise(double* obs, int n);
   /// The noise last added (empty without observation noise): an observation rebuilt later (the sim node's
@@ -73,13 +73,13 @@ private:
   bool enabled_ = false;
   bool randomizes_mass_ = false;
   int nu_ = 0;
-  int observation_size_ = 0;
   std::vector<double> nominal_gear_;     // (nu)
   std::vector<double> nominal_mass_;     // (nbody)
   std::vector<double> nominal_inertia_;  // (3 nbody)
   Rng rng_;
   DomainSample sample_;
   std::deque<Eigen::VectorXd> pending_;  // the actions not yet applied, oldest first (action_delay of them)
+  Eigen::VectorXd applied_;              // delayed()'s result with a delay
   Eigen::VectorXd noise_;
 };
 
