@@ -34,6 +34,24 @@ snake_rl_devel() {
 
 snake_rl_log() { printf '\033[1m[snake_rl]\033[0m %s\n' "$*" >&2; }
 
+# The standalone builds' Makefiles (check_aarch64.sh, run_fuzzers.sh: no catkin, no CMake).
+# snake_rl_flags_stamp BUILD_DIR TEXT: prints BUILD_DIR/flags.stamp, rewritten only when TEXT (the compiler and
+# its flags) changed since the last run. Every object depends on it, so other flags rebuild everything.
+snake_rl_flags_stamp() {
+  local stamp="$1/flags.stamp"
+  [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$2" ] || echo "$2" >"$stamp"
+  echo "$stamp"
+}
+# snake_rl_obj_rule OBJ SRC STAMP FLAGS: the make rule compiling SRC to OBJ with $(CXX) FLAGS, and its
+# header dependencies (-MMD; the .d file is included when it exists).
+snake_rl_obj_rule() {
+  echo "$1: $2 $3"
+  echo "	@mkdir -p \$(@D)"
+  echo "	@echo '  CXX $2'"
+  echo "	@\$(CXX) $4 -MMD -MP -c \$< -o \$@"
+  echo "-include ${1%.o}.d"
+}
+
 snake_rl_install_deps() {
   local missing=()
   local p
