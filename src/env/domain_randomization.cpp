@@ -33,8 +33,17 @@ DomainRandomizer::DomainRandomizer(const SwimmerParams& params, const mjModel& m
   enabled_ = isRange(params.dr_viscosity_min, params.dr_viscosity_max) ||
              isRange(params.dr_density_min, params.dr_density_max) || isRange(params.dr_gear_min, params.dr_gear_max) ||
              randomizes_mass_ || params.dr_observation_noise > 0.0 || params.dr_action_delay_max > 0;
+  // The model's fluid is the nominal one (none on the ground); setNominalFluid changes it.
+  params_.viscosity = m.opt.viscosity;
+  params_.density = m.opt.density;
   for (int i = 0; i < m.nu; ++i)
+  {
     nominal_gear_.push_back(m.actuator_gear[6 * i]);
+    nominal_gain_.push_back(m.actuator_gainprm[mjNGAIN * i]);
+    nominal_bias_.push_back({m.actuator_biasprm[mjNBIAS * i + 1], m.actuator_biasprm[mjNBIAS * i + 2]});
+    nominal_force_.push_back({m.actuator_forcerange[2 * i], m.actuator_forcerange[2 * i + 1]});
+  }
+  servo_ = params.actuation == "position";
   nominal_mass_.assign(m.body_mass, m.body_mass + m.nbody);
   nominal_inertia_.assign(m.body_inertia, m.body_inertia + 3 * m.nbody);
   sample_.gear_factors.assign(static_cast<size_t>(m.nu), 1.0);
@@ -78,7 +87,20 @@ void DomainRandomizer::writeModel(mjModel* m, mjData* d) const
   m->opt.viscosity = params_.viscosity * sample_.viscosity_factor;
   m->opt.density = params_.density * sample_.density_factor;
   for (int i = 0; i < nu_; ++i)
-    m->actuator_gear[6 * i] = nominal_gear_[i] * sample_.gear_factors[i];
+  {
+    const double f = sample_.gear_factors[i];
+    if (servo_)
+    {
+      // A servo's strength: its gains and its torque limit, so the target angles keep their meaning.
+      m->actuator_gainprm[mjNGAIN * i] = nominal_gain_[i] * f;
+      m->actuator_biasprm[mjNBIAS * i + 1] = nominal_bias_[i][0] * f;
+      m->actuator_biasprm[mjNBIAS * i + 2] = nominal_bias_[i][1] * f;
+      m->actuator_forcerange[2 * i] = nominal_force_[i][0] * f;
+      m->actuator_forcerange[2 * i + 1] = nominal_force_[i][1] * f;
+    }
+    else
+      m->actuator_gear[6 * i] = nominal_gear_[i] * f;
+  }
   if (randomizes_mass_)
   {
     for (int b = 1; b < m->nbody; ++b)

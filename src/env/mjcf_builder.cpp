@@ -1,6 +1,7 @@
 // MJCF generation from the robot model and compilation through MuJoCo's VFS.
 #include "snake_rl/env/mjcf_builder.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -76,28 +77,65 @@ struct VfsDeleter
 };
 }  // namespace
 
+double groundClearance(const RobotModel& robot)
+{
+  // Every link frame lies in the head frame's plane up to the joints' z offsets (the joints turn about z only).
+  double z = 0.0;
+  double clearance = 0.0;
+  for (size_t i = 0; i < robot.links.size(); ++i)
+  {
+    if (i > 0)
+      z += robot.joints[i - 1].origin_xyz.z();
+    const LinkModel& link = robot.links[i];
+    const double lowest = z + std::min(link.capsule_from.z(), link.capsule_to.z()) - link.radius;
+    clearance = std::max(clearance, -lowest);
+  }
+  return clearance;
+}
+
 std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
 {
   validate(params);
   if (robot.links.size() < 2 || robot.joints.size() + 1 != robot.links.size())
     throw ModelError(robot.source + ": robot model has " + std::to_string(robot.links.size()) + " links and " +
                      std::to_string(robot.joints.size()) + " joints, expected a chain of at least 2 links");
+  const bool ground = params.medium == "ground";
   for (const JointModel& j : robot.joints)
-    for (const char* base : {kBaseSlideX, kBaseSlideY, kBaseYaw})
+    for (const char* base : {kBaseSlideX, kBaseSlideY, kBaseYaw, kBaseSlideZ})
       if (j.name == base)
         throw ModelError(robot.source + ": joint '" + j.name + "' collides with the name of a base joint");
+  if (ground)
+    for (const LinkModel& link : robot.links)
+      if (link.name == kGroundGeom)
+        throw ModelError(robot.source + ": link '" + link.name + "' collides with the name of the ground plane");
+  const bool servo = params.actuation == "position";
+  if (servo)
+    for (const JointModel& j : robot.joints)
+      if (!(j.effort > 0) || !(j.velocity > 0) || !(j.lower < j.upper))
+        throw ModelError(robot.source + ": joint '" + j.name +
+                         "' needs a positive effort and velocity limit and lower < upper for position servos "
+                         "(actuation: position), got effort " +
+                         num(j.effort) + ", velocity " + num(j.velocity) + ", range [" + num(j.lower) + ", " +
+                         num(j.upper) + "]");
 
   const std::string armature = num(params.armature);
-  // No contacts at all (gym: contype = conaffinity = 0), so condim is irrelevant; 1 keeps gym's value.
+  // Fluid: no contacts at all (gym: contype = conaffinity = 0), so condim is irrelevant; 1 keeps gym's value. Ground:
+  // the links still collide with nothing by type; the explicit contact pairs below are their only contacts.
   const std::string geom_common =
       "\" density=\"" + num(params.geom_density) + "\" contype=\"0\" conaffinity=\"0\" condim=\"1\"/>\n";
 
   std::ostringstream x;
   x << "<mujoco model=\"" << xmlAttr(robot.name.empty() ? "swimmer" : robot.name) << "\">\n"
     << "  <compiler autolimits=\"true\" angle=\"radian\" inertiafromgeom=\"true\"/>\n"
-    << "  <option timestep=\"" << num(params.timestep) << "\" integrator=\"" << params.integrator << "\" viscosity=\""
-    << num(params.viscosity) << "\" density=\"" << num(params.density) << "\"/>\n"
-    << "  <worldbody>\n";
+    << "  <option timestep=\"" << num(params.timestep) << "\" integrator=\"" << params.integrator << "\"";
+  if (ground)
+    x << " gravity=\"0 0 " << num(-kGravity) << "\" viscosity=\"0\" density=\"0\"/>\n";
+  else
+    x << " viscosity=\"" << num(params.viscosity) << "\" density=\"" << num(params.density) << "\"/>\n";
+  x << "  <worldbody>\n";
+  if (ground)
+    x << "    <geom name=\"" << kGroundGeom << "\" type=\"plane\" pos=\"0 0 0\" size=\"0 0 1\" contype=\"0\" "
+      << "conaffinity=\"0\"/>\n";
 
   std::string indent = "    ";
   for (size_t i = 0; i < robot.links.size(); ++i)
@@ -106,7 +144,8 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
     x << indent << "<body name=\"" << xmlAttr(link.name) << "\"";
     if (i == 0)
     {
-      x << " pos=\"0 0 0\">\n";
+      // On the ground the head starts with every capsule resting on the plane.
+      x << " pos=\"0 0 " << num(ground ? groundClearance(robot) : 0.0) << "\">\n";
       // The free planar base acts at the head frame origin, as gym's torso joints do.
       x << indent << "  <joint name=\"" << kBaseSlideX << "\" type=\"slide\" pos=\"0 0 0\" axis=\"1 0 0\" armature=\""
         << armature << "\"/>\n"
@@ -114,6 +153,10 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
         << armature << "\"/>\n"
         << indent << "  <joint name=\"" << kBaseYaw << "\" type=\"hinge\" pos=\"0 0 0\" axis=\"0 0 1\" armature=\""
         << armature << "\"/>\n";
+      // After the yaw, so qpos keeps x, y, yaw first; the body stays level (no roll, no pitch).
+      if (ground)
+        x << indent << "  <joint name=\"" << kBaseSlideZ << "\" type=\"slide\" pos=\"0 0 0\" axis=\"0 0 1\" armature=\""
+          << armature << "\"/>\n";
     }
     else
     {
@@ -136,11 +179,32 @@ std::string buildMjcf(const RobotModel& robot, const SwimmerParams& params)
     indent.resize(indent.size() - 2);
     x << indent << "</body>\n";
   }
-  x << "  </worldbody>\n  <actuator>\n";
+  x << "  </worldbody>\n";
+  if (ground)
+  {
+    // Plane-capsule contacts have their first tangent along the capsule's axis (MuJoCo's collider sets the frame
+    // so), so friction[0] acts along the link and friction[1] across it. condim 3: sliding friction only; the
+    // torsional and rolling entries are unused.
+    x << "  <contact>\n";
+    for (const LinkModel& link : robot.links)
+      x << "    <pair geom1=\"" << kGroundGeom << "\" geom2=\"" << xmlAttr(link.name) << "\" condim=\"3\" friction=\""
+        << num(params.ground_friction_axial) << " " << num(params.ground_friction_lateral)
+        << " 0.005 0.0001 0.0001\"/>\n";
+    x << "  </contact>\n";
+  }
+  x << "  <actuator>\n";
   const std::string ctrl_limit = num(params.ctrl_limit);
   for (const JointModel& joint : robot.joints)
-    x << "    <motor name=\"" << xmlAttr(joint.name) << "\" joint=\"" << xmlAttr(joint.name) << "\" gear=\""
-      << num(params.gear) << "\" ctrllimited=\"true\" ctrlrange=\"-" << ctrl_limit << " " << ctrl_limit << "\"/>\n";
+    if (servo)
+      // A PD servo: force = kp ctrl - kp q - kd qdot with ctrl the target angle (rad), clamped to the URDF's effort.
+      x << "    <general name=\"" << xmlAttr(joint.name) << "\" joint=\"" << xmlAttr(joint.name)
+        << "\" gaintype=\"fixed\" biastype=\"affine\" gainprm=\"" << num(params.servo_kp) << "\" biasprm=\"0 "
+        << num(-params.servo_kp) << " " << num(-params.servo_kd) << "\" ctrllimited=\"true\" ctrlrange=\""
+        << num(joint.lower) << " " << num(joint.upper) << "\" forcelimited=\"true\" forcerange=\"" << num(-joint.effort)
+        << " " << num(joint.effort) << "\"/>\n";
+    else
+      x << "    <motor name=\"" << xmlAttr(joint.name) << "\" joint=\"" << xmlAttr(joint.name) << "\" gear=\""
+        << num(params.gear) << "\" ctrllimited=\"true\" ctrlrange=\"-" << ctrl_limit << " " << ctrl_limit << "\"/>\n";
   x << "  </actuator>\n</mujoco>\n";
   return x.str();
 }

@@ -71,14 +71,36 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
   if (!data_)
     throw ModelError(robot_.source + ": mj_makeData failed");
   const mjModel* m = model_.get();
-  if (m->nq != task_->nq() || m->nv != task_->nv() || m->nu != task_->numJoints())
+  if (params_.medium == "ground")
+  {
+    z_slide_ = mj_name2id(m, mjOBJ_JOINT, kBaseSlideZ);
+    joint_offset_ = 4;
+  }
+  const int extra = z_slide_ >= 0 ? 1 : 0;
+  if (m->nq != task_->nq() + extra || m->nv != task_->nv() + extra || m->nu != task_->numJoints())
     throw ModelError(robot_.source + ": compiled model has nq " + std::to_string(m->nq) + ", nv " +
                      std::to_string(m->nv) + ", nu " + std::to_string(m->nu) + ", expected " +
-                     std::to_string(task_->nq()) + ", " + std::to_string(task_->nv()) + ", " +
+                     std::to_string(task_->nq() + extra) + ", " + std::to_string(task_->nv() + extra) + ", " +
                      std::to_string(task_->numJoints()));
   observation_space_ = task_->observationSpace();
   action_space_ = task_->actionSpace();
-  qpos_before_.assign(static_cast<size_t>(m->nq), 0.0);
+  qpos_before_.assign(static_cast<size_t>(task_->nq()), 0.0);
+  task_qpos_.assign(static_cast<size_t>(task_->nq()), 0.0);
+  task_qvel_.assign(static_cast<size_t>(task_->nv()), 0.0);
+  servo_ = params_.actuation == "position";
+  if (servo_)
+  {
+    servo_mid_.resize(m->nu);
+    servo_half_.resize(m->nu);
+    servo_slew_.resize(m->nu);
+    for (int i = 0; i < m->nu; ++i)
+    {
+      const JointModel& j = robot_.joints[i];
+      servo_mid_[i] = 0.5 * (j.lower + j.upper);
+      servo_half_[i] = 0.5 * (j.upper - j.lower);
+      servo_slew_[i] = j.velocity * m->opt.timestep;
+    }
+  }
   joint_lower_.resize(robot_.numJoints());
   joint_upper_.resize(robot_.numJoints());
   for (int i = 0; i < robot_.numJoints(); ++i)
@@ -112,17 +134,22 @@ Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
   mjData* d = data_.get();
   randomizer_.beginEpisode(m, d);
   mj_resetData(m, d);
-  // gym's order: all qpos draws, then all qvel draws.
+  // gym's order: all qpos draws, then all qvel draws. The ground's vertical slide starts at rest on the plane.
   const double s = params_.reset_noise_scale;
   for (int i = 0; i < m->nq; ++i)
-    d->qpos[i] = m->qpos0[i] + uniform(rng_, -s, s);
+    d->qpos[i] = m->qpos0[i] + (i == z_slide_ ? 0.0 : uniform(rng_, -s, s));
   for (int i = 0; i < m->nv; ++i)
-    d->qvel[i] = uniform(rng_, -s, s);
+    d->qvel[i] = i == z_slide_ ? 0.0 : uniform(rng_, -s, s);
+  // A servo holds the pose it wakes up in.
+  if (servo_)
+    for (int i = 0; i < m->nu; ++i)
+      d->ctrl[i] =
+          std::clamp(d->qpos[joint_offset_ + i], m->actuator_ctrlrange[2 * i], m->actuator_ctrlrange[2 * i + 1]);
   mj_forward(m, d);
   steps_ = 0;
-  task_->reset(d->qpos, d->qvel);
+  task_->reset(taskQpos(), taskQvel());
   Eigen::VectorXd obs(task_->observationSize());
-  task_->observe(d->qpos, d->qvel, obs.data());
+  task_->observe(taskQpos(), taskQvel(), obs.data());
   randomizer_.addNoise(obs.data(), static_cast<int>(obs.size()));
   return obs;
 }
@@ -133,12 +160,18 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   const Eigen::VectorXd& applied = randomizer_.delayed(action);
-  for (int i = 0; i < m->nu; ++i)
-    d->ctrl[i] = applied[i];
-  std::copy(d->qpos, d->qpos + m->nq, qpos_before_.begin());
+  if (!servo_)
+    for (int i = 0; i < m->nu; ++i)
+      d->ctrl[i] = applied[i];
+  const mjtNum* before = taskQpos();
+  std::copy(before, before + task_->nq(), qpos_before_.begin());
   const int warnings_before = badStateWarnings();
   for (int k = 0; k < params_.frame_skip; ++k)
+  {
+    if (servo_)
+      slewServos(applied);
     mj_step(m, d);
+  }
   countUp(steps_);
 
   StepResult result;
@@ -150,15 +183,17 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
     countUp(divergences_);
     mj_resetData(m, d);
     mj_forward(m, d);
-    task_->observe(d->qpos, d->qvel, result.observation.data());
+    task_->observe(taskQpos(), taskQvel(), result.observation.data());
     randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
     result.reward = 0.0;
     result.truncated = true;
     return result;
   }
   // The task advances first: the observation shows its new state (filters, a new command or target).
-  result.reward = task_->advance(qpos_before_.data(), d->qpos, d->qvel, action);
-  task_->observe(d->qpos, d->qvel, result.observation.data());
+  const mjtNum* qpos = taskQpos();
+  const mjtNum* qvel = taskQvel();
+  result.reward = task_->advance(qpos_before_.data(), qpos, qvel, action);
+  task_->observe(qpos, qvel, result.observation.data());
   randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
   result.terminated = task_->terminated();
   result.truncated = task_->truncated(steps_);
@@ -265,14 +300,70 @@ void Swimmer::loadState(BinaryReader& in)
   task_ = std::move(task);
 }
 
+const mjtNum* Swimmer::taskQpos() const
+{
+  const mjData* d = data_.get();
+  if (z_slide_ < 0)
+    return d->qpos;
+  std::copy(d->qpos, d->qpos + z_slide_, task_qpos_.begin());
+  std::copy(d->qpos + z_slide_ + 1, d->qpos + model_->nq, task_qpos_.begin() + z_slide_);
+  return task_qpos_.data();
+}
+
+const mjtNum* Swimmer::taskQvel() const
+{
+  const mjData* d = data_.get();
+  if (z_slide_ < 0)
+    return d->qvel;
+  std::copy(d->qvel, d->qvel + z_slide_, task_qvel_.begin());
+  std::copy(d->qvel + z_slide_ + 1, d->qvel + model_->nv, task_qvel_.begin() + z_slide_);
+  return task_qvel_.data();
+}
+
+void Swimmer::slewServos(const Eigen::VectorXd& action)
+{
+  mjData* d = data_.get();
+  for (int i = 0; i < model_->nu; ++i)
+  {
+    const double step = std::clamp(actionToTarget(i, action[i]) - d->ctrl[i], -servo_slew_[i], servo_slew_[i]);
+    d->ctrl[i] += step;
+  }
+}
+
+double Swimmer::actionToTarget(int joint, double a) const
+{
+  if (!servo_)
+    return a;
+  return servo_mid_[joint] + std::clamp(a, -1.0, 1.0) * servo_half_[joint];
+}
+
+double Swimmer::targetToAction(int joint, double target) const
+{
+  if (!servo_)
+    return target;
+  return std::clamp((target - servo_mid_[joint]) / servo_half_[joint], -1.0, 1.0);
+}
+
+Eigen::VectorXd Swimmer::servoTargets() const
+{
+  if (!servo_)
+    return Eigen::VectorXd();
+  return Eigen::Map<const Eigen::VectorXd>(data_->ctrl, model_->nu);
+}
+
 Eigen::VectorXd Swimmer::jointPositions() const
 {
-  return Eigen::Map<const Eigen::VectorXd>(data_->qpos + 3, model_->nu);
+  return Eigen::Map<const Eigen::VectorXd>(data_->qpos + joint_offset_, model_->nu);
 }
 
 Eigen::VectorXd Swimmer::jointVelocities() const
 {
-  return Eigen::Map<const Eigen::VectorXd>(data_->qvel + 3, model_->nu);
+  return Eigen::Map<const Eigen::VectorXd>(data_->qvel + joint_offset_, model_->nu);
+}
+
+double Swimmer::baseHeight() const
+{
+  return data_->xpos[3 * head_body_id_ + 2];
 }
 
 Eigen::VectorXd Swimmer::appliedEffort() const
@@ -289,6 +380,11 @@ Eigen::Vector3d Swimmer::basePose() const
   return Eigen::Vector3d(data_->qpos[0], data_->qpos[1], data_->qpos[2]);
 }
 
+double Swimmer::baseVerticalVelocity() const
+{
+  return z_slide_ >= 0 ? data_->qvel[z_slide_] : 0.0;
+}
+
 double Swimmer::simTime() const
 {
   return data_->time;
@@ -297,7 +393,7 @@ double Swimmer::simTime() const
 Eigen::VectorXd Swimmer::observation() const
 {
   Eigen::VectorXd obs(task_->observationSize());
-  task_->observe(data_->qpos, data_->qvel, obs.data());
+  task_->observe(taskQpos(), taskQvel(), obs.data());
   if (randomizer_.lastNoise().size() == obs.size())
     obs += randomizer_.lastNoise();
   return obs;
@@ -305,6 +401,8 @@ Eigen::VectorXd Swimmer::observation() const
 
 void Swimmer::setFluid(double viscosity, double density)
 {
+  if (z_slide_ >= 0)
+    throw InvalidArgument(name_ + ": setFluid on the ground (medium: ground), which has no fluid");
   if (!std::isfinite(viscosity) || viscosity < 0 || !std::isfinite(density) || density < 0)
     throw InvalidArgument(name_ + ": setFluid needs finite, non-negative viscosity and density, got " +
                           std::to_string(viscosity) + " and " + std::to_string(density));

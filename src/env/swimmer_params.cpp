@@ -35,6 +35,19 @@ void validate(const SwimmerParams& p)
   require(p.max_episode_steps >= 0, "max_episode_steps", "must be >= 0 (0: no limit)");
   require(std::isfinite(p.reset_noise_scale) && p.reset_noise_scale >= 0, "reset_noise_scale", "must be >= 0");
 
+  require(p.medium == "fluid" || p.medium == "ground", "medium", "must be fluid or ground, got '" + p.medium + "'");
+  // The contacts' default time constant is 0.02 s: at gym's 0.01 s step, sliding links chatter by millimetres.
+  require(p.medium == "fluid" || p.timestep <= 0.002, "timestep",
+          "must be <= 0.002 s on the ground (contacts), got " + std::to_string(p.timestep) +
+              "; config/*_ground.yaml use 0.001 with frame_skip 40 (the fluid's 0.04 s control period)");
+  require(std::isfinite(p.ground_friction_axial) && p.ground_friction_axial > 0, "ground_friction_axial",
+          "must be finite and > 0");
+  require(std::isfinite(p.ground_friction_lateral) && p.ground_friction_lateral > 0, "ground_friction_lateral",
+          "must be finite and > 0");
+  require(p.actuation == "torque" || p.actuation == "position", "actuation",
+          "must be torque or position, got '" + p.actuation + "'");
+  require(std::isfinite(p.servo_kp) && p.servo_kp > 0, "servo_kp", "must be finite and > 0");
+  require(std::isfinite(p.servo_kd) && p.servo_kd >= 0, "servo_kd", "must be finite and >= 0");
   require(p.task == "forward" || p.task == "velocity" || p.task == "goal", "task",
           "must be forward, velocity or goal, got '" + p.task + "'");
   require(p.heading_observation == "raw" || p.heading_observation == "sincos", "heading_observation",
@@ -66,6 +79,9 @@ void validate(const SwimmerParams& p)
   };
   factor_range(p.dr_viscosity_min, p.dr_viscosity_max, "dr_viscosity_min");
   factor_range(p.dr_density_min, p.dr_density_max, "dr_density_min");
+  require(p.medium == "fluid" || (p.dr_viscosity_min == 1.0 && p.dr_viscosity_max == 1.0 && p.dr_density_min == 1.0 &&
+                                  p.dr_density_max == 1.0),
+          "dr_viscosity_min", "and dr_density_*: the ground has no fluid to randomize (medium: ground)");
   factor_range(p.dr_gear_min, p.dr_gear_max, "dr_gear_min");
   factor_range(p.dr_mass_min, p.dr_mass_max, "dr_mass_min");
   require(std::isfinite(p.dr_observation_noise) && p.dr_observation_noise >= 0, "dr_observation_noise",

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstdint>
 #include <deque>
 #include <vector>
@@ -22,7 +23,7 @@ struct DomainSample
 {
   double viscosity_factor = 1.0;
   double density_factor = 1.0;
-  std::vector<double> gear_factors;  // (nu), one per motor
+  std::vector<double> gear_factors;  // (nu), one per motor: its gear, or a servo's gains and torque limit
   std::vector<double> mass_factors;  // (nbody - 1), one per link; its inertia is scaled with it
   int action_delay = 0;              // control periods
 };
@@ -37,7 +38,7 @@ struct DomainSample
 class DomainRandomizer
 {
 public:
-  /// Takes the nominal gear, masses and inertias from `m`, the nominal fluid from `params` (see setFluid).
+  /// Takes the nominal gear (servos: gains and torque range), masses, inertias and fluid from `m` (see setFluid).
   DomainRandomizer(const SwimmerParams& params, const mjModel& m, int observation_size);
 
   /// Any dr_* field switched on.
@@ -73,9 +74,13 @@ private:
   bool enabled_ = false;
   bool randomizes_mass_ = false;
   int nu_ = 0;
-  std::vector<double> nominal_gear_;     // (nu)
-  std::vector<double> nominal_mass_;     // (nbody)
-  std::vector<double> nominal_inertia_;  // (3 nbody)
+  bool servo_ = false;                // actuation position: the strength factor scales gains and torque limits
+  std::vector<double> nominal_gear_;  // (nu)
+  std::vector<double> nominal_gain_;  // (nu) servos' kp
+  std::vector<std::array<double, 2>> nominal_bias_;   // (nu) servos' -kp, -kd
+  std::vector<std::array<double, 2>> nominal_force_;  // (nu) servos' torque range
+  std::vector<double> nominal_mass_;                  // (nbody)
+  std::vector<double> nominal_inertia_;               // (3 nbody)
   Rng rng_;
   DomainSample sample_;
   std::deque<Eigen::VectorXd> pending_;  // the actions not yet applied, oldest first (action_delay of them)

@@ -74,12 +74,25 @@ public:
   const std::vector<std::string>& jointNames() const { return joint_names_; }  // (nu) URDF order
   const Eigen::VectorXd& jointLower() const { return joint_lower_; }           // (nu) rad
   const Eigen::VectorXd& jointUpper() const { return joint_upper_; }           // (nu) rad
-  Eigen::VectorXd jointPositions() const;                                      // (nu) rad, qpos[3:]
-  Eigen::VectorXd jointVelocities() const;                                     // (nu) rad/s, qvel[3:]
-  /// (nu) N m, the torque the motors applied in the last physics step: gear * clamp(ctrl, ctrlrange).
+  Eigen::VectorXd jointPositions() const;                                      // (nu) rad
+  Eigen::VectorXd jointVelocities() const;                                     // (nu) rad/s
+  /// (nu) N m, the torque the actuators applied in the last physics step: gear * clamp(ctrl, ctrlrange) for
+  /// motors, the PD law's clamped torque for servos.
   Eigen::VectorXd appliedEffort() const;
   /// Head frame pose in the world: x, y (m), yaw (rad) = qpos[0..2].
   Eigen::Vector3d basePose() const;
+  /// m: the head frame's height above the plane z = 0 (0 in the fluid, where nothing moves vertically).
+  double baseHeight() const;
+  /// m/s: its vertical velocity (the ground's slide; 0 in the fluid).
+  double baseVerticalVelocity() const;
+  /// (nu) rad: the servos' current set points (actuation position), the action mapped onto each joint's range
+  /// and slewed at the joint's velocity limit; empty for torque motors.
+  Eigen::VectorXd servoTargets() const;
+  /// The joint angle (rad) that action `a` asks a servo for: the joint range's middle + a * its half width,
+  /// a clamped to [-1, 1]. For a torque motor, the action itself.
+  double actionToTarget(int joint, double a) const;
+  /// The inverse: the action in [-1, 1] that asks for angle `target` (clamped to the joint's range).
+  double targetToAction(int joint, double target) const;
   /// Body id of the head link (its xpos/xquat are the head frame, for odom and tf).
   int headBodyId() const { return head_body_id_; }
 
@@ -99,6 +112,12 @@ public:
 private:
   /// MuJoCo's bad qpos/qvel/qacc warnings in the data (mj_resetData zeroes them).
   int badStateWarnings() const;
+  /// The state as tasks see it (x, y, yaw, joints; vx, vy, yaw rate, joint rates): MuJoCo's, or on the ground a
+  /// copy without the vertical slide (in a scratch buffer: valid until the next call, not thread-safe).
+  const mjtNum* taskQpos() const;
+  const mjtNum* taskQvel() const;
+  /// One physics step's servo set points: each moves toward its target by at most the joint's velocity limit.
+  void slewServos(const Eigen::VectorXd& action);
 
   std::string name_;
   RobotModel robot_;
@@ -106,7 +125,15 @@ private:
   MjModelPtr model_;  // before task_: a bad robot fails with the builder's ModelError first
   MjDataPtr data_;
   TaskPtr task_;
-  std::vector<double> qpos_before_;  // (nq) scratch of step(): the state the step started from
+  std::vector<double> qpos_before_;  // (task nq) scratch of step(): the state the step started from, tasks' layout
+  int z_slide_ = -1;                 // qpos/qvel index of the ground's vertical slide; -1 in the fluid
+  int joint_offset_ = 3;             // qpos/qvel index of the first actuated joint
+  mutable std::vector<double> task_qpos_;  // (task nq) scratch: the ground's state without the vertical slide
+  mutable std::vector<double> task_qvel_;  // (task nv)
+  bool servo_ = false;                     // actuation position
+  Eigen::VectorXd servo_mid_;              // (nu) rad, middle of each joint's range
+  Eigen::VectorXd servo_half_;             // (nu) rad, half its width
+  Eigen::VectorXd servo_slew_;             // (nu) rad per physics step: velocity limit * timestep
   Space observation_space_;
   Space action_space_;
   std::vector<std::string> joint_names_;

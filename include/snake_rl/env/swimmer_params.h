@@ -17,7 +17,27 @@ struct SwimmerParams
   double geom_density = 1000.0;    // kg/m^3, capsule density: 35.60 kg per link of radius 0.1, length 1
   double armature = 0.1;           // kg m^2, on every joint, the base's included (gym's default class)
   double gear = 150.0;             // N m per unit of ctrl: the motor torque is gear * clamp(ctrl, -1, 1)
-  double ctrl_limit = 1.0;         // ctrlrange is [-ctrl_limit, ctrl_limit]; MuJoCo clamps ctrl to it
+  double ctrl_limit = 1.0;         // torque: ctrlrange is [-ctrl_limit, ctrl_limit]; MuJoCo clamps ctrl to it
+
+  // ---- medium: what the robot moves in ----
+  // "fluid": gym's swimmer, no gravity, MuJoCo's inertia-box drag (viscosity, density) and no contacts.
+  // "ground": a plane at z = 0 under gravity, no fluid; each link touches it through a contact pair with
+  // anisotropic Coulomb friction, ground_friction_axial along the link's axis and ground_friction_lateral
+  // across it (a snake's scales: lateral undulation needs lateral > axial). The base gets a vertical slide,
+  // so gravity loads the contacts; tasks and observations still see the planar coordinates only. The ground needs
+  // timestep <= 0.002 (config/*_ground.yaml: Euler, 0.001, frame_skip 40).
+  std::string medium = "fluid";
+  double ground_friction_axial = 0.03;
+  double ground_friction_lateral = 0.3;
+
+  // ---- actuation ----
+  // "torque": gym's motors, torque = gear * clamp(action, -1, 1).
+  // "position": position servos. The action in [-1, 1] maps linearly onto the joint's range (URDF limits) as the
+  // target; a PD law servo_kp (N m / rad), servo_kd (N m s / rad) drives the joint, its torque clamped to the
+  // URDF's effort, and the target slews at most at the URDF's velocity limit (a servo's profile velocity).
+  std::string actuation = "torque";
+  double servo_kp = 1000.0;
+  double servo_kd = 100.0;
 
   // ---- task (SwimmerTask) ----
   int frame_skip = 4;                  // physics steps per env step: control period timestep * frame_skip
@@ -75,7 +95,8 @@ struct SwimmerParams
   uint64_t seed = 0;               // the env's RNG seed until reset(seed) reseeds it
 };
 
-/// The task fields with their keys (env_options.<key> in a run config, ~<key> on the sim node): one list for both.
+/// The fields the learner and a ROS sim must agree on, with their keys (env_options.<key> in a run config, ~<key> on
+/// the sim node): the task's, the medium and actuation, and domain randomization. One list for both sides.
 template <class V>
 void visitTaskFields(SwimmerParams& p, V& v)
 {
@@ -101,6 +122,12 @@ void visitTaskFields(SwimmerParams& p, V& v)
   v("goal_progress_weight", p.goal_progress_weight, "goal: reward per m/s of approach");
   v("goal_bonus", p.goal_bonus, "goal: reward for reaching a target");
   v("goal_count", p.goal_count, "goal: episode ends after this many targets; 0: never");
+  v("medium", p.medium, "fluid | ground: swim in the fluid, or crawl on a plane with anisotropic friction");
+  v("ground_friction_axial", p.ground_friction_axial, "ground: friction coefficient along each link's axis");
+  v("ground_friction_lateral", p.ground_friction_lateral, "ground: friction coefficient across each link");
+  v("actuation", p.actuation, "torque | position: motors (effort in [-1, 1]) or position servos (PD, URDF limits)");
+  v("servo_kp", p.servo_kp, "position: servo stiffness, N m / rad");
+  v("servo_kd", p.servo_kd, "position: servo damping, N m s / rad");
   v("dr_viscosity_min", p.dr_viscosity_min, "randomization: viscosity factor per episode, log-uniform in [min, max]");
   v("dr_viscosity_max", p.dr_viscosity_max, "randomization: viscosity factor per episode, log-uniform in [min, max]");
   v("dr_density_min", p.dr_density_min, "randomization: density factor per episode, log-uniform in [min, max]");
