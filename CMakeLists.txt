@@ -28,7 +28,7 @@ if(NOT DEFINED CATKIN_DEVEL_PREFIX AND CMAKE_BINARY_DIR STREQUAL "${PROJECT_SOUR
   set(CATKIN_DEVEL_PREFIX "${PROJECT_SOURCE_DIR}/devel")
 endif()
 find_package(catkin REQUIRED COMPONENTS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros
-  message_generation)
+  visualization_msgs message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Debian's mujocoConfig.cmake names /usr/include/libqhull_r/ as an include path, which exists only with
 # libqhull-dev; we need just the header and the library, so we find those directly.
@@ -45,7 +45,7 @@ include(cmake/ros_interface.cmake)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES snake_rl_common snake_rl_nn snake_rl_env snake_rl_rl snake_rl_train
-  CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros message_runtime
+  CATKIN_DEPENDS roscpp std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs tf2_ros visualization_msgs message_runtime
 )
 
 # GCC 12 reports false maybe-uninitialized warnings inside its own AVX-512 intrinsics headers under Eigen.

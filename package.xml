@@ -19,6 +19,7 @@
   <depend>nav_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>tf2_ros</depend>
+  <depend>visualization_msgs</depend>
   <depend>roslib</depend>
   <depend>rosgraph_msgs</depend>
   <depend>eigen</depend>

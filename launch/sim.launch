@@ -11,6 +11,8 @@
   <arg name="task" default="forward" doc="forward | velocity | goal: the observation and reward the sim computes (~task)"/>
   <arg name="heading_observation" default="raw" doc="forward task: the yaw as gym's unwrapped angle (raw) or as cos, sin
        (sincos) (~heading_observation)"/>
+  <arg name="medium" default="fluid" doc="fluid | ground: swim, or crawl on a plane with anisotropic friction (the
+       physics of config/sim_ground.yaml, which matches config/*_swimmer_ground.yaml)"/>
   <arg name="use_sim_time" default="false"
        doc="true: set /use_sim_time so every node (RViz, robot_state_publisher) follows the sim's /clock"/>
 
@@ -27,6 +29,7 @@
       <param name="task" value="$(arg task)"/>
       <param name="heading_observation" value="$(arg heading_observation)"/>
       <param name="max_episode_steps" value="$(arg max_episode_steps)"/>
+      <rosparam if="$(eval medium == 'ground')" command="load" file="$(find snake_rl)/config/sim_ground.yaml"/>
     </node>
 
     <!-- The link frames below the head, from joint_states; the head itself comes from swimmer_sim's tf. -->

@@ -11,14 +11,14 @@ SNAKE_RL_PACKAGES=(
   build-essential cmake pkg-config
   ros-core-dev catkin python3-rostest librostest-dev rosbash python3-roslaunch
   libroscpp-dev libstd-msgs-dev libstd-srvs-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
-  libtf2-ros-dev libroslib-dev libros-rosgraph-msgs-dev ros-robot-state-publisher ros-message-generation ros-message-runtime
+  libvisualization-msgs-dev libtf2-ros-dev libroslib-dev libros-rosgraph-msgs-dev ros-robot-state-publisher ros-message-generation ros-message-runtime
   libmujoco-dev liburdfdom-dev liburdfdom-tools libeigen3-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev googletest
   python3-matplotlib python3-numpy
   # rostopic, rosservice and rosbag are Python programs: they load the Python module of every message and
   # service type they touch, so each type the nodes publish, subscribe or serve needs its python3-* package.
   python3-rostopic python3-rosservice python3-rosnode python3-rosbag
-  python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs python3-geometry-msgs
+  python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs python3-geometry-msgs python3-visualization-msgs
   python3-tf2-msgs python3-rosgraph-msgs python3-genpy
 )
 

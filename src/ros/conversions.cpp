@@ -43,11 +43,11 @@ nav_msgs::Odometry toOdometry(const sim::SimState& state, const std::string& wor
   msg.child_frame_id = head_frame;
   msg.pose.pose.position.x = state.base_pose[0];
   msg.pose.pose.position.y = state.base_pose[1];
-  msg.pose.pose.position.z = 0.0;
+  msg.pose.pose.position.z = state.base_height;
   msg.pose.pose.orientation = yawToQuaternion(state.base_pose[2]);
   msg.twist.twist.linear.x = state.base_velocity[0];
   msg.twist.twist.linear.y = state.base_velocity[1];
-  msg.twist.twist.linear.z = 0.0;
+  msg.twist.twist.linear.z = state.base_vertical_velocity;
   msg.twist.twist.angular.z = state.base_velocity[2];
   return msg;
 }
@@ -61,8 +61,30 @@ geometry_msgs::TransformStamped toTransform(const sim::SimState& state, const st
   msg.child_frame_id = head_frame;
   msg.transform.translation.x = state.base_pose[0];
   msg.transform.translation.y = state.base_pose[1];
-  msg.transform.translation.z = 0.0;
+  msg.transform.translation.z = state.base_height;
   msg.transform.rotation = yawToQuaternion(state.base_pose[2]);
+  return msg;
+}
+
+visualization_msgs::Marker groundMarker(const std::string& world_frame)
+{
+  visualization_msgs::Marker msg;
+  msg.header.frame_id = world_frame;  // stamp 0: the latest transform, as for anything fixed in the world
+  msg.ns = "ground";
+  msg.id = 0;
+  msg.type = visualization_msgs::Marker::CUBE;
+  msg.action = visualization_msgs::Marker::ADD;
+  constexpr double kThickness = 0.01;  // m, below z = 0 so the capsules rest on its top
+  msg.pose.position.z = -0.5 * kThickness;
+  msg.pose.orientation.w = 1.0;
+  msg.scale.x = 40.0;
+  msg.scale.y = 40.0;
+  msg.scale.z = kThickness;
+  msg.color.r = 0.55F;
+  msg.color.g = 0.5F;
+  msg.color.b = 0.4F;
+  msg.color.a = 1.0F;
+  msg.frame_locked = false;
   return msg;
 }
 

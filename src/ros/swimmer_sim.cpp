@@ -75,6 +75,7 @@ sim::SimConfig SwimmerSim::readConfig(const ros::NodeHandle& nh, const ros::Node
     c.model = share + "/urdf/swimmer3.urdf";
   }
   readParam(pnh, "timestep", c.swimmer.timestep);
+  readParam(pnh, "integrator", c.swimmer.integrator);
   readParam(pnh, "frame_skip", c.swimmer.frame_skip);
   readParam(pnh, "viscosity", c.swimmer.viscosity);
   readParam(pnh, "density", c.swimmer.density);
@@ -126,6 +127,12 @@ SwimmerSim::SwimmerSim(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
   }
   if (c.publish_tf)
     tf_broadcaster_ = std::make_unique<tf2_ros::TransformBroadcaster>();
+  if (c.swimmer.medium == "ground")
+  {
+    // The plane the snake lies on, for RViz (a Marker display on this topic); latched, it never changes.
+    ground_pub_ = nh_.advertise<visualization_msgs::Marker>("ground", 1, true);
+    ground_pub_.publish(groundMarker(world_frame_));
+  }
 
   // Lockstep must answer every command, so none may be dropped; realtime only cares about the latest.
   command_sub_ = nh_.subscribe("joint_commands", lockstep ? 100 : 1, &SwimmerSim::commandCallback, this,

@@ -288,6 +288,8 @@ SimState SwimmerSimCore::state() const
   s.joint_effort = swimmer_.appliedEffort();
   s.base_pose = swimmer_.basePose();
   s.base_velocity = Eigen::Vector3d(d->qvel[0], d->qvel[1], d->qvel[2]);
+  s.base_height = swimmer_.baseHeight();
+  s.base_vertical_velocity = swimmer_.baseVerticalVelocity();
   s.observation = swimmer_.observation();  // as the last step returned it, observation noise included
   return s;
 }

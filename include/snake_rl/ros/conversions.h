@@ -10,6 +10,7 @@
 #include <nav_msgs/Odometry.h>
 #include <ros/time.h>
 #include <sensor_msgs/JointState.h>
+#include <visualization_msgs/Marker.h>
 
 #include <cstdint>
 #include <string>
@@ -69,6 +70,9 @@ struct GeneralizedCoordinates
 /// Rebuilds qpos and qvel from one joint_states + odom pair. Joints are matched by name when the message
 /// names them (any order), else taken in URDF order. Throws InvalidArgument for a missing joint or a
 /// position/velocity array of the wrong size. Only the yaw is not bit-exact (a few ulp through the quaternion).
+/// The ground plane (medium ground) as RViz draws it: a thin 40 m x 40 m slab whose top is z = 0 in `world_frame`.
+visualization_msgs::Marker groundMarker(const std::string& world_frame);
+
 GeneralizedCoordinates fromMessages(const sensor_msgs::JointState& joint_state, const nav_msgs::Odometry& odom,
                                     const std::vector<std::string>& joint_names, double yaw_hint = 0.0);
 

@@ -83,6 +83,7 @@ private:
   ros::Publisher odom_pub_;
   ros::Publisher step_info_pub_;
   ros::Publisher clock_pub_;
+  ros::Publisher ground_pub_;  // medium ground: the plane as a latched Marker
   // lockstep: /clock goes out at most every clock_period_ s of wall time (and at every reset), always with the
   // latest time: a /clock per step would cost every node that follows it a message per step.
   double clock_period_ = 0.01;

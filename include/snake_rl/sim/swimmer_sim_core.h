@@ -47,16 +47,18 @@ void validate(const SimConfig& config);
 /// One published state: what joint_states, odom, tf and StepInfo.observation are made of.
 struct SimState
 {
-  uint64_t stamp_ns = 0;           // the node's monotonic sim clock, ns
-  double sim_time = 0.0;           // the same in s
-  uint64_t episode = 0;            // resets since start
-  int episode_step = 0;            // steps taken in this episode
-  Eigen::VectorXd joint_position;  // (nu) rad, qpos[3:]
-  Eigen::VectorXd joint_velocity;  // (nu) rad/s, qvel[3:]
-  Eigen::VectorXd joint_effort;    // (nu) N m, applied in the last physics step (clamped ctrl * gear)
-  Eigen::Vector3d base_pose;       // head frame in the world: x, y (m), yaw (rad, unwrapped) = qpos[0..2]
-  Eigen::Vector3d base_velocity;   // vx, vy (m/s, world frame), yaw rate (rad/s) = qvel[0..2]
-  Eigen::VectorXd observation;     // (2 nu + 4) SwimmerTask's: qpos[2:] then qvel
+  uint64_t stamp_ns = 0;                // the node's monotonic sim clock, ns
+  double sim_time = 0.0;                // the same in s
+  uint64_t episode = 0;                 // resets since start
+  int episode_step = 0;                 // steps taken in this episode
+  Eigen::VectorXd joint_position;       // (nu) rad
+  Eigen::VectorXd joint_velocity;       // (nu) rad/s
+  Eigen::VectorXd joint_effort;         // (nu) N m, applied in the last physics step (clamped ctrl * gear)
+  Eigen::Vector3d base_pose;            // head frame in the world: x, y (m), yaw (rad, unwrapped) = qpos[0..2]
+  Eigen::Vector3d base_velocity;        // vx, vy (m/s, world frame), yaw rate (rad/s) = qvel[0..2]
+  double base_height = 0.0;             // m, the head frame above the plane z = 0 (medium ground; 0 in the fluid)
+  double base_vertical_velocity = 0.0;  // m/s (medium ground; 0 in the fluid)
+  Eigen::VectorXd observation;          // (2 nu + 4) SwimmerTask's: qpos[2:] then qvel
 };
 
 struct SimCounters
