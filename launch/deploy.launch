@@ -11,6 +11,10 @@
   <arg name="ns" default="swimmer" doc="robot namespace of the sim"/>
   <arg name="cmd_timeout" default="0.5" doc="velocity policy: s without cmd_vel before the snake stops"/>
   <arg name="max_episode_steps" default="0" doc="the sim's episode limit; 0: one endless episode"/>
+  <arg name="model" default="$(find snake_rl)/urdf/swimmer3.urdf" doc="URDF of the snake the checkpoint was trained on"/>
+  <arg name="medium" default="fluid" doc="fluid | ground: as the checkpoint was trained (env_options.medium)"/>
+  <arg name="actuation" default="torque" doc="torque | position: as the checkpoint was trained (env_options.actuation);
+       servos get joint position targets in rad on joint_commands, motors normalized efforts"/>
 
   <include file="$(find snake_rl)/launch/sim.launch">
     <arg name="mode" value="realtime"/>
@@ -18,6 +22,9 @@
     <arg name="ns" value="$(arg ns)"/>
     <arg name="use_sim_time" value="true"/>
     <arg name="max_episode_steps" value="$(arg max_episode_steps)"/>
+    <arg name="model" value="$(arg model)"/>
+    <arg name="medium" value="$(arg medium)"/>
+    <arg name="actuation" value="$(arg actuation)"/>
   </include>
 
   <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="true">

@@ -13,6 +13,8 @@
        (sincos) (~heading_observation)"/>
   <arg name="medium" default="fluid" doc="fluid | ground: swim, or crawl on a plane with anisotropic friction (the
        physics of config/sim_ground.yaml, which matches config/*_swimmer_ground.yaml)"/>
+  <arg name="actuation" default="torque" doc="torque | position: motors taking normalized efforts, or position servos
+       taking joint position targets in rad on joint_commands (~actuation)"/>
   <arg name="use_sim_time" default="false"
        doc="true: set /use_sim_time so every node (RViz, robot_state_publisher) follows the sim's /clock"/>
 
@@ -29,6 +31,7 @@
       <param name="task" value="$(arg task)"/>
       <param name="heading_observation" value="$(arg heading_observation)"/>
       <param name="max_episode_steps" value="$(arg max_episode_steps)"/>
+      <param name="actuation" value="$(arg actuation)"/>
       <rosparam if="$(eval medium == 'ground')" command="load" file="$(find snake_rl)/config/sim_ground.yaml"/>
     </node>
 

@@ -16,9 +16,11 @@
        evaluation env, e.g. the package's urdf/snake5.urdf; the swimmer configs drive any snake"/>
   <arg name="medium" default="fluid" doc="fluid | ground: the sim's medium; ground picks config/ALGORITHM_swimmer_ground.yaml
        (ppo, wave) and the sim's config/sim_ground.yaml"/>
-  <arg name="config" default="$(eval find('snake_rl') + '/config/' + algorithm + '_swimmer_ground.yaml' if medium == 'ground' else ('' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml'))"
-       doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml
-       (or _ground.yaml on the ground)"/>
+  <arg name="actuation" default="torque" doc="torque | position: motors or position servos; position picks
+       config/ALGORITHM_swimmer[_ground]_servo.yaml (ppo) and the sim's ~actuation"/>
+  <arg name="config" default="$(eval find('snake_rl') + '/config/' + algorithm + '_swimmer' + ('_ground' if medium == 'ground' else '') + ('_servo' if actuation == 'position' else '') + '.yaml' if medium == 'ground' or actuation == 'position' else ('' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml'))"
+       doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml;
+       on the ground or with servos config/ALGORITHM_swimmer[_ground][_servo].yaml"/>
   <arg name="heading_observation" default="$(eval 'sincos' if algorithm == 'ddpg' and task == 'forward' else 'raw')"
        doc="the sim's ~heading_observation: it must be the run config's env_options.heading_observation (sincos in
        config/ddpg_swimmer.yaml, raw in every other shipped config)"/>
@@ -42,6 +44,7 @@
     <arg name="task" value="$(arg task)"/>
     <arg name="heading_observation" value="$(arg heading_observation)"/>
     <arg name="medium" value="$(arg medium)"/>
+    <arg name="actuation" value="$(arg actuation)"/>
     <!-- the shipped configs' episode lengths: the goal task's episodes are 2000 steps (80 s), the others 1000 -->
     <arg name="max_episode_steps" value="$(eval 2000 if task == 'goal' else 1000)"/>
   </include>

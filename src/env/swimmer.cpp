@@ -341,7 +341,7 @@ double Swimmer::targetToAction(int joint, double target) const
 {
   if (!servo_)
     return target;
-  return std::clamp((target - servo_mid_[joint]) / servo_half_[joint], -1.0, 1.0);
+  return (target - servo_mid_[joint]) / servo_half_[joint];
 }
 
 Eigen::VectorXd Swimmer::servoTargets() const

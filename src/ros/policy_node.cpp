@@ -494,13 +494,17 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   const env::SwimmerParams& p = config.env_options.swimmer;
   const int max_steps =
       config.env_options.max_episode_steps < 0 ? p.max_episode_steps : config.env_options.max_episode_steps;
-  if (d.timestep != p.timestep || d.frame_skip != p.frame_skip || d.viscosity != p.viscosity ||
-      d.density != p.density || d.max_episode_steps != max_steps)
+  // The ground has no fluid: its sim reports viscosity and density 0 whatever the config's nominal values.
+  const bool ground = p.medium == "ground";
+  const double viscosity = ground ? 0.0 : p.viscosity;
+  const double density = ground ? 0.0 : p.density;
+  if (d.timestep != p.timestep || d.frame_skip != p.frame_skip || d.viscosity != viscosity || d.density != density ||
+      d.max_episode_steps != max_steps)
   {
     std::ostringstream m;
     m << "the sim " << ns << " runs timestep " << d.timestep << ", frame_skip " << d.frame_skip << ", viscosity "
       << d.viscosity << ", density " << d.density << ", max_episode_steps " << d.max_episode_steps
-      << "; the run's config says " << p.timestep << ", " << p.frame_skip << ", " << p.viscosity << ", " << p.density
+      << "; the run's config says " << p.timestep << ", " << p.frame_skip << ", " << viscosity << ", " << density
       << ", " << max_steps << " (env_options): launch the sim with the run's physics";
     throw ConfigError(m.str());
   }
@@ -584,6 +588,29 @@ void PolicyNode::setupDeploy()
         "~mode deploy: the checkpoint's " + task_->name() + " task on this robot observes " + std::to_string(observed) +
         " values" + (history_ ? " (with its history of " + std::to_string(history_->length()) + ")" : "") +
         ", its policy " + std::to_string(deploy_spec_.observation_dim) + ": another robot than it was trained on");
+  // Servos take position targets (rad) on joint_commands, motors normalized efforts: the sim must drive its
+  // joints as the policy was trained to, or every command would mean something else.
+  servo_ = run.env_options.swimmer.actuation == "position";
+  std::string sim_actuation = "torque";
+  ros::NodeHandle(config_.sim_ns + "/swimmer_sim").getParam("actuation", sim_actuation);
+  if (sim_actuation != run.env_options.swimmer.actuation)
+    throw ConfigError("~mode deploy: the sim's actuation is " + sim_actuation +
+                      ", the checkpoint's policy was trained with " + run.env_options.swimmer.actuation +
+                      " (env_options.actuation): launch the sim with ~actuation " + run.env_options.swimmer.actuation);
+  if (servo_)
+  {
+    if (info.response.lower_limits.size() != joint_names_.size() ||
+        info.response.upper_limits.size() != joint_names_.size())
+      throw ConfigError("~mode deploy: " + get_info + " gave no joint limits for the servos' targets");
+    servo_mid_.resize(static_cast<Eigen::Index>(joint_names_.size()));
+    servo_half_.resize(servo_mid_.size());
+    for (Eigen::Index i = 0; i < servo_mid_.size(); ++i)
+    {
+      const auto k = static_cast<size_t>(i);
+      servo_mid_[i] = 0.5 * (info.response.lower_limits[k] + info.response.upper_limits[k]);
+      servo_half_[i] = 0.5 * (info.response.upper_limits[k] - info.response.lower_limits[k]);
+    }
+  }
   tracker_ = std::make_unique<StateTracker>(joint_names_);
   world_frame_ = info.response.world_frame;
   last_action_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_names_.size()));
@@ -690,7 +717,13 @@ void PolicyNode::actIfPaired()
       ROS_INFO_STREAM("snake_policy: " << (active ? "following the command" : "stopped: zero effort"));
     }
     std_msgs::Float64MultiArray cmd;
-    cmd.data = toStdVector(last_action_);
+    if (!servo_)
+      cmd.data = toStdVector(last_action_);  // JointGroupEffortController: normalized efforts
+    else if (active)
+      // JointGroupPositionController: the targets the actions ask for, in rad, as the trained servos took them.
+      cmd.data = toStdVector(servo_mid_ + last_action_.cwiseMax(-1.0).cwiseMin(1.0).cwiseProduct(servo_half_));
+    else
+      cmd.data = toStdVector(q.qpos.tail(static_cast<Eigen::Index>(joint_names_.size())));  // servos hold the pose
     command_pub_.publish(cmd);
     ++commands_sent_;
   }

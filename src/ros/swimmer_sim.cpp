@@ -163,15 +163,17 @@ SwimmerSim::SwimmerSim(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
 void SwimmerSim::commandCallback(const std_msgs::Float64MultiArray::ConstPtr& msg)
 {
   const sim::SimCounters before = core_.counters();
+  // Efforts for motors, position targets (rad) for servos: ros_control's group controllers' conventions.
+  const std::vector<double> action = core_.jointCommandToAction(msg->data);
   if (core_.config().mode == sim::SimMode::Realtime)
   {
-    const sim::CommandCheck check = core_.holdCommand(msg->data, ros::SteadyTime::now().toSec());
+    const sim::CommandCheck check = core_.holdCommand(action, ros::SteadyTime::now().toSec());
     report(before, check.valid ? "" : "rejected: " + check.error);
     if (!check.valid)
       publishRefusal(sim::StepStatus::Rejected, "rejected: " + check.error);
     return;
   }
-  stepAndAnswer(msg->data, 0);
+  stepAndAnswer(action, 0);
 }
 
 void SwimmerSim::stepCommandCallback(const snake_rl::StepCommand::ConstPtr& msg)
@@ -273,8 +275,9 @@ bool SwimmerSim::getInfoService(snake_rl::GetInfo::Request& /*req*/, snake_rl::G
   res.timestep = c.swimmer.timestep;
   res.frame_skip = static_cast<uint32_t>(c.swimmer.frame_skip);
   res.max_episode_steps = static_cast<uint32_t>(c.swimmer.max_episode_steps);
-  res.viscosity = c.swimmer.viscosity;
-  res.density = c.swimmer.density;
+  const bool ground = c.swimmer.medium == "ground";  // no fluid at all
+  res.viscosity = ground ? 0.0 : c.swimmer.viscosity;
+  res.density = ground ? 0.0 : c.swimmer.density;
   res.task = core_.swimmer().task().name();
   res.world_frame = world_frame_;
   res.head_frame = head_frame_;

@@ -294,4 +294,14 @@ SimState SwimmerSimCore::state() const
   return s;
 }
 
+std::vector<double> SwimmerSimCore::jointCommandToAction(const std::vector<double>& command) const
+{
+  if (swimmer_.params().actuation != "position" || static_cast<int>(command.size()) != swimmer_.numJoints())
+    return command;
+  std::vector<double> action(command.size());
+  for (size_t i = 0; i < command.size(); ++i)
+    action[i] = std::isfinite(command[i]) ? swimmer_.targetToAction(static_cast<int>(i), command[i]) : command[i];
+  return action;
+}
+
 }  // namespace snake_rl::sim

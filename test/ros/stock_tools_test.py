@@ -37,6 +37,8 @@ RUN_ROOT = '/tmp/snake_rl_stock_tools_test'  # snake_policy's ~run_dir in stock_
 SIM = '/swimmer/swimmer_sim'  # lockstep, 100-step episodes, the policy's ~sim_ns
 RT_NS = '/swimmer_rt'
 RT_SIM = RT_NS + '/swimmer_sim'  # realtime
+GROUND_NS = '/swimmer_ground'
+GROUND_SIM = GROUND_NS + '/swimmer_sim'  # realtime, medium ground, position servos
 POLICY = '/snake_policy'
 
 # The runs' env_options must match the lockstep sim (max_episode_steps 100), else ~start names the difference.
@@ -570,6 +572,42 @@ class StockToolsTest(unittest.TestCase):
             time.sleep(0.1)
             now = float(call(RT_SIM + '/get_info')['sim_time'])
         self.assertGreater(now, t0, 'the clock did not resume')
+
+    def test_12_ground_sim_with_servos(self):
+        """The ground sim's plane (rostopic echo ground), the head's height in odom, joint_commands as servo
+        targets in rad (rostopic pub), and ~set_fluid refused: the ground has no fluid."""
+        marker, odom, fluid = run_all([
+            ['rostopic', 'echo', '-n1', GROUND_NS + '/ground'],
+            ['rostopic', 'echo', '-n1', GROUND_NS + '/odom'],
+            ['rosservice', 'call', GROUND_SIM + '/set_fluid', '{viscosity: 0.1, density: 4000}'],
+        ], workers=3)
+        marker, odom, fluid = parse_yaml(marker), parse_yaml(odom), parse_yaml(fluid)
+        self.assertEqual(int(marker['type']), 1)  # CUBE
+        self.assertEqual(marker['header']['frame_id'], 'world')
+        self.assertLessEqual(float(marker['pose']['position']['z']) + 0.5 * float(marker['scale']['z']), 1e-9)
+        self.assertAlmostEqual(float(odom['pose']['pose']['position']['z']), 0.1, delta=0.003)  # capsule radius
+        self.assertRefused(fluid, 'no fluid', 'ground ~set_fluid')
+
+        targets = [0.5, -0.3]
+        # Held for ~command_timeout (5 s) after each message; a few messages carry it over the settling time.
+        pub = Tool(['rostopic', 'pub', '-r', '5', GROUND_NS + '/joint_commands', 'std_msgs/Float64MultiArray',
+                    '{data: [%g, %g]}' % tuple(targets)])
+        try:
+            deadline = time.time() + 20.0
+            positions = None
+            while time.time() < deadline:
+                js = parse_yaml(run(['rostopic', 'echo', '-n1', GROUND_NS + '/joint_states']))
+                positions = floats(js['position'])
+                if all(abs(p - t) < 0.1 for p, t in zip(positions, targets)):
+                    break
+                time.sleep(0.5)
+        finally:
+            check_result(pub.interrupt(), pub.env, ok_codes=None)
+        self.assertTrue(all(abs(p - t) < 0.1 for p, t in zip(positions, targets)),
+                        'the servos did not reach %s rad: %s' % (targets, positions))
+        info = call(GROUND_SIM + '/get_info')
+        self.assertEqual(int(info['rejected_commands']), 0)
+        self.assertEqual(float(info['viscosity']), 0.0)
 
     # ---- the lockstep sim ----
 

@@ -91,7 +91,8 @@ public:
   /// The joint angle (rad) that action `a` asks a servo for: the joint range's middle + a * its half width,
   /// a clamped to [-1, 1]. For a torque motor, the action itself.
   double actionToTarget(int joint, double a) const;
-  /// The inverse: the action in [-1, 1] that asks for angle `target` (clamped to the joint's range).
+  /// The inverse: the action that asks for angle `target`; outside [-1, 1] for a target beyond the joint's
+  /// range (the servo then goes to the range's end). For a torque motor, `target` itself.
   double targetToAction(int joint, double target) const;
   /// Body id of the head link (its xpos/xquat are the head frame, for odom and tf).
   int headBodyId() const { return head_body_id_; }

@@ -129,6 +129,11 @@ public:
 
   /// Realtime: checks and holds `command` from `wall_time` (s, any monotonic clock) on. Returns the check.
   CommandCheck holdCommand(const std::vector<double>& command, double wall_time);
+  /// A joint_commands message in the convention of the actuation (ros_control's): normalized efforts for torque
+  /// motors (returned as they are), joint position targets in rad for servos (returned as the env's actions:
+  /// a target beyond the joint's range becomes an action beyond [-1, 1], clamped and counted as any). Values
+  /// that are not finite, and a message of the wrong length, pass through for the command check to refuse.
+  std::vector<double> jointCommandToAction(const std::vector<double>& command) const;
   /// Realtime: one control period with the held command, or zero effort if it is older than command_timeout;
   /// resets automatically after the episode ends. `timed_out` tells whether zero effort was applied.
   StepOutcome stepHeld(double wall_time, bool* timed_out = nullptr);

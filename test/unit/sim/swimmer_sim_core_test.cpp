@@ -378,3 +378,21 @@ TEST(SwimmerSimCore, DivergenceTruncatesResetsAndIsCounted)
   EXPECT_TRUE(sim.state().observation.allFinite());
   EXPECT_EQ(sim.stampNs(), (k + 1) * kPeriodNs);
 }
+
+TEST(SwimmerSimCore, JointCommandsAreEffortsForMotorsAndTargetsInRadForServos)
+{
+  SwimmerSimCore motors(config());
+  const std::vector<double> command{0.5, -2.0};
+  EXPECT_EQ(motors.jointCommandToAction(command), command);
+
+  SimConfig c = config();
+  c.swimmer.actuation = "position";
+  SwimmerSimCore servos(c);
+  const double upper = servos.swimmer().jointUpper()[0];  // +-100 deg: the action is the target over 1.745 rad
+  const std::vector<double> action = servos.jointCommandToAction({0.5 * upper, -2.0 * upper});
+  EXPECT_DOUBLE_EQ(action[0], 0.5);
+  EXPECT_DOUBLE_EQ(action[1], -2.0);  // beyond the range: the command check clamps and counts it
+  const std::vector<double> bad = servos.jointCommandToAction({std::nan(""), 0.0});
+  EXPECT_TRUE(std::isnan(bad[0]));                           // left for the check to reject
+  EXPECT_EQ(servos.jointCommandToAction({0.1}).size(), 1U);  // the wrong length, too
+}

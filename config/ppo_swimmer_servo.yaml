@@ -1,0 +1,50 @@
+# PPO on the swimmer with position servos (env_options.actuation): each action in [-1, 1] is a joint's target
+# angle over its URDF range, held by a PD servo (servo_kp, servo_kd) whose torque is clamped to the URDF's effort
+# (150 N m) and whose target slews at the URDF's velocity (10 rad/s). Otherwise config/ppo_swimmer.yaml.
+algorithm: ppo
+env: swimmer
+trainer:
+  total_steps: 1000000
+  eval_every: 50000
+  eval_episodes: 10
+  num_envs: 2            # two swimmers stepped together on two threads: both cores, the same numbers on one
+  threads: 0             # one per env, up to the cores (results do not depend on it)
+  checkpoint_every: 100000   # checkpoints/step_N.ckpt, the newest 3 kept (trainer.keep_checkpoints)
+env_options:
+  actuation: position
+  servo_kp: 1000.0
+  servo_kd: 100.0
+agent:
+  actor_hidden_sizes: [64, 64]
+  critic_hidden_sizes: [64, 64]
+  activation: tanh
+  init: orthogonal
+  log_std_init: 0.0
+  n_steps: 2048          # the rollout over both envs: 1024 steps each
+  rollout_episodes: 0
+  lr_actor: 0.0003
+  lr_critic: 0.0003
+  anneal_lr: false
+  anneal_steps: 1000000
+  adam_epsilon: 0.00001
+  n_epochs: 10
+  minibatch_size: 64
+  gamma: 0.9999          # the swimmer's reward is a velocity: only a long horizon sees the gait pay off
+  gae_lambda: 0.99       # long credit assignment: with 0.95 every seed stalls at the 150 gait
+  clip_range: 0.2
+  clip_range_vf: 0.0
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  target_kl: 0.0
+  normalize_advantage: true
+  normalize_observations: true
+  obs_clip: 10.0
+  normalize_reward: true # lets the critic track the large discounted returns; the std then narrows late
+  reward_clip: 10.0
+  std_mode: learned
+  fixed_std: 1.0
+  uniform_std_low: 0.5
+  uniform_std_high: 1.5
+  normal_std_mean: 1.0
+  normal_std_stddev: 0.5
+  normal_std_min: 0.05
