@@ -28,8 +28,9 @@ const char* const kUsage =
     "One deterministic episode (seed S, default 0) of the checkpoint's policy on its swimmer (or ENV, a swimmer\n"
     "or URDF of the same dimensions; --set: under changed env options, as evaluate); columns:\n"
     "step,t,x,y,yaw,q_1..q_n,a_1..a_n,reward, then the task's: velocity cmd_speed,cmd_yaw_rate,speed,yaw_rate\n"
-    "(the measured low-passes), goal goal_x,goal_y. --fluid-change: at sim time T (s) the water changes to\n"
-    "VISCOSITY and DENSITY mid-episode, as the sim node's ~set_fluid does.\n";
+    "(the measured low-passes), goal goal_x,goal_y; then the body: each link's capsule axis in the world,\n"
+    "linkL_ax,linkL_ay,linkL_bx,linkL_by. --fluid-change: at sim time T (s) the water changes to VISCOSITY and\n"
+    "DENSITY mid-episode, as the sim node's ~set_fluid does.\n";
 
 struct FluidChange
 {
@@ -120,6 +121,9 @@ int main(int argc, char** argv)
       csv << ",cmd_speed,cmd_yaw_rate,speed,yaw_rate";
     if (task == "goal")
       csv << ",goal_x,goal_y";
+    const int links = swimmer->robot().numLinks();
+    for (int l = 0; l < links; ++l)
+      csv << ",link" << l + 1 << "_ax,link" << l + 1 << "_ay,link" << l + 1 << "_bx,link" << l + 1 << "_by";
     csv << "\n" << std::setprecision(10);
     Eigen::VectorXd obs = e->reset(seed);
     agent.evaluationEpisodeStart();
@@ -142,6 +146,18 @@ int main(int argc, char** argv)
       }
       if (task == "goal")
         csv << "," << c[0] << "," << c[1];
+      // The body: each link's capsule axis segment in the world (a capsule's axis is its geom frame's z, half
+      // its cylinder's length size[1]); geoms are one per link, in chain order after any ground plane.
+      const mjModel* m = swimmer->model();
+      const mjData* d = swimmer->data();
+      const int first = m->ngeom - links;
+      for (int g = first; g < m->ngeom; ++g)
+      {
+        const double h = m->geom_size[3 * g + 1];
+        const mjtNum* p = d->geom_xpos + 3 * g;
+        const mjtNum* r = d->geom_xmat + 9 * g;  // row-major: the z axis is column 2
+        csv << "," << p[0] - h * r[2] << "," << p[1] - h * r[5] << "," << p[0] + h * r[2] << "," << p[1] + h * r[5];
+      }
       csv << "\n";
     };
     row(0, Eigen::VectorXd(), 0.0);

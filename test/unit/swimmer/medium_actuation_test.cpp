@@ -179,7 +179,7 @@ TEST(Ground, LateralUndulationNeedsMoreGripAcrossThanAlong)
   Swimmer reversed(urdfPath("swimmer3"), groundParams(0.3, 0.03));
   const double forward = waveDistance(scales, 500);
   const double backward = waveDistance(reversed, 500);
-  EXPECT_GT(forward, 5.0);  // 20 s of the wave: about 12 m
+  EXPECT_GT(forward, 5.0);  // 20 s of the wave: 11.7 m (swapped: 1.9 m backward)
   EXPECT_LT(std::fabs(backward), 0.2 * forward);
 }
 
