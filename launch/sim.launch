@@ -13,6 +13,9 @@
        (sincos) (~heading_observation)"/>
   <arg name="medium" default="fluid" doc="fluid | ground: swim, or crawl on a plane with anisotropic friction (the
        physics of config/sim_ground.yaml, which matches config/*_swimmer_ground.yaml)"/>
+  <arg name="sim_params" default="$(eval find('snake_rl') + '/config/sim_ground.yaml' if medium == 'ground' else '')"
+       doc="YAML file of the sim's private params, loaded last (e.g. config/sim_changing_water.yaml: domain
+       randomization as in config/ppo_swimmer_changing_water.yaml); default: config/sim_ground.yaml on the ground"/>
   <arg name="actuation" default="torque" doc="torque | position: motors taking normalized efforts, or position servos
        taking joint position targets in rad on joint_commands (~actuation)"/>
   <arg name="use_sim_time" default="false"
@@ -32,7 +35,7 @@
       <param name="heading_observation" value="$(arg heading_observation)"/>
       <param name="max_episode_steps" value="$(arg max_episode_steps)"/>
       <param name="actuation" value="$(arg actuation)"/>
-      <rosparam if="$(eval medium == 'ground')" command="load" file="$(find snake_rl)/config/sim_ground.yaml"/>
+      <rosparam if="$(eval sim_params != '')" command="load" file="$(arg sim_params)"/>
     </node>
 
     <!-- The link frames below the head, from joint_states; the head itself comes from swimmer_sim's tf. -->

@@ -18,6 +18,9 @@
        (ppo, wave) and the sim's config/sim_ground.yaml"/>
   <arg name="actuation" default="torque" doc="torque | position: motors or position servos; position picks
        config/ALGORITHM_swimmer[_ground]_servo.yaml (ppo) and the sim's ~actuation"/>
+  <arg name="sim_params" default="" doc="YAML file of the sim's params (sim.launch's sim_params), for a config whose
+       env_options the sim must share, e.g. config/sim_changing_water.yaml with config/ppo_swimmer_changing_water.yaml;
+       empty: sim.launch's default (config/sim_ground.yaml on the ground)"/>
   <arg name="config" default="$(eval find('snake_rl') + '/config/' + algorithm + '_swimmer' + ('_ground' if medium == 'ground' else '') + ('_servo' if actuation == 'position' else '') + '.yaml' if medium == 'ground' or actuation == 'position' else ('' if task == 'forward' else find('snake_rl') + '/config/' + algorithm + '_swimmer_' + task + '.yaml'))"
        doc="YAML config file; empty: config/ALGORITHM_swimmer.yaml (task forward), else config/ALGORITHM_swimmer_TASK.yaml;
        on the ground or with servos config/ALGORITHM_swimmer[_ground][_servo].yaml"/>
@@ -45,6 +48,7 @@
     <arg name="heading_observation" value="$(arg heading_observation)"/>
     <arg name="medium" value="$(arg medium)"/>
     <arg name="actuation" value="$(arg actuation)"/>
+    <arg if="$(eval sim_params != '')" name="sim_params" value="$(arg sim_params)"/>
     <!-- the shipped configs' episode lengths: the goal task's episodes are 2000 steps (80 s), the others 1000 -->
     <arg name="max_episode_steps" value="$(eval 2000 if task == 'goal' else 1000)"/>
   </include>
