@@ -7,10 +7,12 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
+#include <algorithm>
 #include <csignal>
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -94,13 +96,18 @@ std::string start(uint64_t steps, int64_t seed)
   return srv.response.run_dir;
 }
 
-/// Polls get_status until `done`; records every state seen.
-bool waitUntilDone(double timeout, std::vector<std::string>* seen = nullptr)
+/// Polls get_status until `done`; records every state seen, and how long each reply took while the learner
+/// waited for a lost sim (s).
+bool waitUntilDone(double timeout, std::vector<std::string>* seen = nullptr,
+                   std::vector<double>* waiting_replies = nullptr)
 {
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
   while (ros::WallTime::now() < end)
   {
+    const ros::WallTime asked = ros::WallTime::now();
     const std::string s = status().state;
+    if (waiting_replies && s == "waiting_for_sim")
+      waiting_replies->push_back((ros::WallTime::now() - asked).toSec());
     if (seen && (seen->empty() || seen->back() != s))
       seen->push_back(s);
     if (s == "done")
@@ -178,9 +185,17 @@ TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
   ASSERT_EQ(kill(pid, SIGKILL), 0);
 
   std::vector<std::string> seen;
-  ASSERT_TRUE(waitUntilDone(200.0, &seen)) << "state " << status().state;
+  std::vector<double> replies;
+  ASSERT_TRUE(waitUntilDone(200.0, &seen, &replies)) << "state " << status().state;
   EXPECT_NE(std::find(seen.begin(), seen.end(), "waiting_for_sim"), seen.end())
       << "the learner never reported waiting_for_sim";
+  // get_status is served by the control threads while the worker waits for the sim: it answers at once.
+  ASSERT_FALSE(replies.empty());
+  std::sort(replies.begin(), replies.end());
+  std::cout << "get_status while waiting for the sim: " << replies.size() << " replies, median "
+            << replies[replies.size() / 2] * 1e3 << " ms, max " << replies.back() * 1e3 << " ms\n";
+  EXPECT_LT(replies[replies.size() / 2], 0.1);
+  EXPECT_LT(replies.back(), 1.0);
   const int respawned = snake_rl_test::nodePid("/swimmer_1/swimmer_sim");
   EXPECT_GT(respawned, 0);
   EXPECT_NE(respawned, pid);
