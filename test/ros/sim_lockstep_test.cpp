@@ -313,9 +313,11 @@ TEST(SimLockstep, SetFluidChecksItsArguments)
   EXPECT_FALSE(client->setFluid(0.1, std::nan("")).success);
   EXPECT_FALSE(client->setFluid(std::numeric_limits<double>::infinity(), 1.0).success);
   EXPECT_DOUBLE_EQ(client->info().viscosity, 0.1);
+  EXPECT_DOUBLE_EQ(client->info().density, 4000.0);  // a refusal changes neither
   const snake_rl::SetFluid::Response ok = client->setFluid(0.2, 3000.0);
   EXPECT_TRUE(ok.success) << ok.message;
   EXPECT_DOUBLE_EQ(client->info().density, 3000.0);
+  EXPECT_DOUBLE_EQ(client->info().viscosity, 0.2);
   EXPECT_TRUE(client->setFluid(0.1, 4000.0).success);  // the defaults again, for the other tests
 }
 

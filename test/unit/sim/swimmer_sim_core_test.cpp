@@ -299,10 +299,30 @@ TEST(SwimmerSimCore, SetFluidRejectsBadValuesAndKeepsTheOldOnes)
   SwimmerSimCore sim(config());
   EXPECT_THROW(sim.setFluid(-1, 1000), InvalidArgument);
   EXPECT_THROW(sim.setFluid(0.1, std::nan("")), InvalidArgument);
+  EXPECT_THROW(sim.setFluid(0.2, -1), InvalidArgument);
+  // Refused: neither value changed, in the model the physics reads or in the config get_info reports.
   EXPECT_EQ(sim.swimmer().model()->opt.viscosity, 0.1);
+  EXPECT_EQ(sim.swimmer().model()->opt.density, 4000.0);
+  EXPECT_EQ(sim.config().swimmer.viscosity, 0.1);
+  EXPECT_EQ(sim.config().swimmer.density, 4000.0);
   sim.setFluid(0.2, 1000);
   EXPECT_EQ(sim.swimmer().model()->opt.viscosity, 0.2);
+  EXPECT_EQ(sim.swimmer().model()->opt.density, 1000.0);
+  EXPECT_EQ(sim.config().swimmer.viscosity, 0.2);
   EXPECT_EQ(sim.config().swimmer.density, 1000);
+
+  // And the physics feels it: the same stroke from the same state ends elsewhere in thinner water.
+  const auto stroke_end = [](SwimmerSimCore& core)
+  {
+    core.reset(5);
+    for (int k = 0; k < 50; ++k)
+      core.step({1.0, -1.0}, 1, false);
+    return core.state().base_pose;
+  };
+  SwimmerSimCore nominal(config());
+  const Eigen::Vector3d thin = stroke_end(sim);
+  const Eigen::Vector3d dense = stroke_end(nominal);
+  EXPECT_GT((thin - dense).norm(), 1e-3);
 }
 
 TEST(SwimmerSimCore, LoadStateRefusesANonFiniteOrNegativeStateAndKeepsTheOld)

@@ -243,14 +243,38 @@ TEST(Session, RefusesAnExistingOutputAndBadOptions)
   const std::string out = tempDir("session_refuse");
   fs::create_directories(out);
   std::ofstream(out + "/keep.txt") << "precious";
-  EXPECT_THROW(Session(randomCartPole(out, 10)), IoError);
+  // Each refusal is of its own type and says what to change.
+  const auto refusal = [](const SessionOptions& options, auto error_type) -> std::string
+  {
+    using Error = decltype(error_type);
+    try
+    {
+      Session s(options);
+    }
+    catch (const Error& e)
+    {
+      return e.what();
+    }
+    catch (const std::exception& e)
+    {
+      return std::string("wrong exception type: ") + e.what();
+    }
+    return "no exception";
+  };
+  const std::string existing = refusal(randomCartPole(out, 10), IoError(""));
+  EXPECT_NE(existing.find(out), std::string::npos) << existing;
+  EXPECT_NE(existing.find("--force"), std::string::npos) << existing;
   EXPECT_EQ(readFile(out + "/keep.txt"), "precious");
   SessionOptions o = randomCartPole(out + "_x", 10);
   o.env = "marsrover";
-  EXPECT_THROW(Session s(o), InvalidArgument);
+  const std::string env = refusal(o, InvalidArgument(""));
+  EXPECT_NE(env.find("marsrover"), std::string::npos) << env;
+  EXPECT_NE(env.find("cartpole"), std::string::npos) << env;  // the known names are listed
   o = randomCartPole(out + "_y", 10);
   o.overrides.emplace_back("trainer.nope=1");
-  EXPECT_THROW(Session s(o), ConfigError);
+  const std::string key = refusal(o, ConfigError(""));
+  EXPECT_NE(key.find("nope"), std::string::npos) << key;
+  EXPECT_FALSE(fs::exists(out + "_x")) << "a refused session left a run directory";
   fs::remove_all(out);
   fs::remove_all(out + "_x");
   fs::remove_all(out + "_y");
