@@ -42,3 +42,7 @@ agent:
   normal_std_mean: 1.0
   normal_std_stddev: 0.5
   normal_std_min: 0.05
+  adaptive_move_target: 0.05
+  adaptive_std_rate: 1.05
+  adaptive_std_min: 0.05
+  adaptive_std_max: 2.0

@@ -80,7 +80,9 @@ PpoAgent::StdMode stdModeOf(const std::string& name)
     return PpoAgent::StdMode::Uniform;
   if (name == "normal")
     return PpoAgent::StdMode::Normal;
-  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal)");
+  if (name == "adaptive")
+    return PpoAgent::StdMode::Adaptive;
+  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal, adaptive)");
 }
 
 bool sampledMode(PpoAgent::StdMode mode)
@@ -215,6 +217,19 @@ void PpoConfig::validate() const
   const PpoAgent::StdMode mode = stdModeOf(std_mode);
   if (mode == PpoAgent::StdMode::Fixed)
     requirePositive("fixed_std", fixed_std);
+  if (mode == PpoAgent::StdMode::Adaptive)
+  {
+    requirePositive("adaptive_move_target", adaptive_move_target);
+    if (!(std::isfinite(adaptive_std_rate) && adaptive_std_rate > 1.0 && adaptive_std_rate <= 2.0))
+      bad("adaptive_std_rate", "must lie in (1, 2], got " + num(adaptive_std_rate));
+    requirePositive("adaptive_std_min", adaptive_std_min);
+    if (!(std::isfinite(adaptive_std_max) && adaptive_std_max >= adaptive_std_min))
+      bad("adaptive_std_max",
+          "must be finite and >= adaptive_std_min (" + num(adaptive_std_min) + "), got " + num(adaptive_std_max));
+    if (!(fixed_std >= adaptive_std_min && fixed_std <= adaptive_std_max))
+      bad("fixed_std", "is the adaptive mode's initial std and must lie in [adaptive_std_min, adaptive_std_max] = [" +
+                           num(adaptive_std_min) + ", " + num(adaptive_std_max) + "], got " + num(fixed_std));
+  }
   if (mode == PpoAgent::StdMode::Uniform)
   {
     requirePositive("uniform_std_low", uniform_std_low);
@@ -300,10 +315,12 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
     act_dim_(checkedActDim(action_space)),
     act_low_(action_space.low),
     act_high_(action_space.high),
-    actor_(makeNetwork(
-        networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
-        initOf(config_, 0.01, std_mode_ == StdMode::Fixed ? std::log(config_.fixed_std) : config_.log_std_init),
-        streamSeed(seed, 0))),
+    actor_(
+        makeNetwork(networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
+                    initOf(config_, 0.01,
+                           std_mode_ == StdMode::Fixed || std_mode_ == StdMode::Adaptive ? std::log(config_.fixed_std)
+                                                                                         : config_.log_std_init),
+                    streamSeed(seed, 0))),
     critic_(makeNetwork(networkOf(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
                         initOf(config_, 1.0, 0.0), streamSeed(seed, 1))),
     actor_adam_(actor_.numParams(), nn::AdamConfig{config_.lr_actor, 0.9, 0.999, config_.adam_epsilon}),
@@ -745,6 +762,15 @@ void PpoAgent::update()
 
   const size_t n = buffer_.size();
   const size_t mb = std::min(static_cast<size_t>(config_.minibatch_size), n);
+  if (std_mode_ == StdMode::Adaptive)
+  {
+    // The policy mean on the whole rollout before the update, to measure how far the update moves it.
+    all_indices_.resize(n);
+    for (size_t k = 0; k < n; ++k)
+      all_indices_[k] = k;
+    buffer_.getBatch(all_indices_, move_batch_);
+    mean_before_ = actor_.forward(move_batch_.obs);
+  }
   double policy_sum = 0.0;
   double value_sum = 0.0;
   double entropy_sum = 0.0;
@@ -787,6 +813,9 @@ void PpoAgent::update()
     }
   }
 
+  if (std_mode_ == StdMode::Adaptive)
+    adaptStd();
+
   const double var_returns = variance(buffer_.returns());
   const double explained = var_returns == 0.0 ? std::numeric_limits<double>::quiet_NaN()
                                               : 1.0 - variance(buffer_.returns() - buffer_.values()) / var_returns;
@@ -807,6 +836,20 @@ void PpoAgent::update()
   buffer_.reset();
   rollout_episodes_done_ = 0;
   ++updates_;
+}
+
+void PpoAgent::adaptStd()
+{
+  const auto after = actor_.forward(move_batch_.obs);
+  const double move = std::sqrt((after.cast<double>() - mean_before_.cast<double>()).array().square().mean());
+  const double factor =
+      move < config_.adaptive_move_target ? config_.adaptive_std_rate : 1.0 / config_.adaptive_std_rate;
+  auto log_std = actor_.gaussianHead().logStd();
+  const double lo = std::log(config_.adaptive_std_min);
+  const double hi = std::log(config_.adaptive_std_max);
+  for (Eigen::Index i = 0; i < log_std.size(); ++i)
+    log_std(i) = static_cast<float>(std::clamp(static_cast<double>(log_std(i)) + std::log(factor), lo, hi));
+  metrics_["charts/policy_move"] = move;
 }
 
 double PpoAgent::stdSummary() const

@@ -64,14 +64,23 @@ struct PpoConfig
   double reward_clip = 10.0;           // scaled rewards are clipped to +-reward_clip
 
   // policy std
-  std::string std_mode = "learned";  // learned | fixed | uniform | normal (the last two: one std for every action
-                                     // dimension, drawn per trajectory at episodeStart(); only the mean trains)
+  std::string std_mode = "learned";  // learned | fixed | uniform | normal | adaptive (uniform, normal: one std for
+                                     // every action dimension, drawn per trajectory at episodeStart(); adaptive: the
+                                     // rule below; only the mean trains in every mode but learned)
   double fixed_std = 1.0;            // fixed: the std of every action dimension
   double uniform_std_low = 0.5;      // uniform: std ~ U[low, high) at every episode start
   double uniform_std_high = 1.5;
   double normal_std_mean = 1.0;  // normal: std ~ N(mean, stddev) at every episode start,
   double normal_std_stddev = 0.5;
   double normal_std_min = 0.05;  // clipped below at this positive minimum
+  // adaptive (the thesis's proposed trust-region rule): the std starts at fixed_std; after each update the policy's
+  // move is measured as the RMS change of the policy mean over the rollout's observations (action units, so it
+  // does not depend on the std itself). Below the target the std grows by the rate, above it shrinks by it
+  // (Plappert et al.'s rule for parameter noise), within [min, max].
+  double adaptive_move_target = 0.05;
+  double adaptive_std_rate = 1.05;
+  double adaptive_std_min = 0.05;
+  double adaptive_std_max = 2.0;
 
   template <class V>
   void visit(V& v)
@@ -102,13 +111,17 @@ struct PpoConfig
     v("obs_clip", obs_clip, "clip of normalized observations");
     v("normalize_reward", normalize_reward, "scale rewards by the running std of the discounted return");
     v("reward_clip", reward_clip, "clip of scaled rewards");
-    v("std_mode", std_mode, "policy std: learned | fixed | uniform | normal");
-    v("fixed_std", fixed_std, "fixed mode: the std");
+    v("std_mode", std_mode, "policy std: learned | fixed | uniform | normal | adaptive");
+    v("fixed_std", fixed_std, "fixed mode: the std; adaptive mode: the initial std");
     v("uniform_std_low", uniform_std_low, "uniform mode: lowest std");
     v("uniform_std_high", uniform_std_high, "uniform mode: highest std");
     v("normal_std_mean", normal_std_mean, "normal mode: mean of the sampled std");
     v("normal_std_stddev", normal_std_stddev, "normal mode: stddev of the sampled std");
     v("normal_std_min", normal_std_min, "normal mode: lower clip of the sampled std");
+    v("adaptive_move_target", adaptive_move_target, "adaptive mode: target RMS move of the policy mean per update");
+    v("adaptive_std_rate", adaptive_std_rate, "adaptive mode: std factor per update (> 1)");
+    v("adaptive_std_min", adaptive_std_min, "adaptive mode: lowest std");
+    v("adaptive_std_max", adaptive_std_max, "adaptive mode: highest std");
   }
 
   /// Throws ConfigError naming the first bad key ("agent.clip_range: must be positive, got 0").
@@ -147,6 +160,7 @@ public:
     Fixed,
     Uniform,
     Normal,
+    Adaptive,
   };
 
   /// What policyLoss() computed on a batch.
@@ -243,6 +257,8 @@ private:
   float scaleReward(int env, double reward, bool done);
   void sampleTrajectoryStd(int env);
   double stdSummary() const;
+  /// Adaptive mode, after an update: the std one rate step up or down from how far the update moved the mean.
+  void adaptStd();
   double criticValue(const Eigen::MatrixXf& obs_col);
   void applyLearningRate();
   /// Samples actions for pending_obs_ (all envs) and fills the pending transition.
@@ -309,6 +325,10 @@ private:
   std::vector<size_t> mb_indices_;
   Eigen::VectorXf adv_;         // (M) advantages as the loss uses them
   Eigen::MatrixXf mb_log_std_;  // (act_dim x M)
+  // adaptive mode: the rollout gathered whole, and the policy mean on it before the update
+  std::vector<size_t> all_indices_;
+  RolloutBatch move_batch_;
+  Eigen::MatrixXf mean_before_;  // (act_dim x n)
   Eigen::RowVectorXf new_log_probs_;
   Eigen::RowVectorXf grad_log_probs_;
   Eigen::MatrixXf grad_mean_;   // (act_dim x M)

@@ -72,7 +72,31 @@ TEST(PpoConfig, BadValuesNameTheKey)
       {"agent.critic_hidden_sizes[0]", [](PpoConfig& c) { c.critic_hidden_sizes = {-3}; }},
       {"agent.activation", [](PpoConfig& c) { c.activation = "sigmoid"; }},
       {"agent.init", [](PpoConfig& c) { c.init = "zeros"; }},
-      {"agent.std_mode", [](PpoConfig& c) { c.std_mode = "adaptive"; }},
+      {"agent.std_mode", [](PpoConfig& c) { c.std_mode = "wide"; }},
+      {"agent.adaptive_std_rate",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "adaptive";
+         c.adaptive_std_rate = 1.0;
+       }},
+      {"agent.adaptive_move_target",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "adaptive";
+         c.adaptive_move_target = 0.0;
+       }},
+      {"agent.fixed_std",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "adaptive";
+         c.fixed_std = 3.0;  // above adaptive_std_max
+       }},
+      {"agent.adaptive_std_max",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "adaptive";
+         c.adaptive_std_max = 0.01;
+       }},
       {"agent.fixed_std",
        [](PpoConfig& c)
        {
@@ -314,6 +338,43 @@ TEST(PpoStdModes, FixedStdIsNotTrainedLearnedStdIs)
   EXPECT_GT((learned_after - learned_before).norm(), 1e-4f);
   const auto [normal_before, normal_after] = logStdAcrossUpdates("normal");
   EXPECT_TRUE(bitIdentical(normal_before, normal_after));
+}
+
+// The thesis's proposal: the std follows how far each update moves the policy mean (RMS over the rollout).
+TEST(PpoStdModes, AdaptiveStdGrowsWhenThePolicyBarelyMovesAndShrinksWhenItMovesFast)
+{
+  const auto run = [](double lr, double target, double max_std)
+  {
+    PpoConfig c = smallConfig();
+    c.std_mode = "adaptive";
+    c.fixed_std = 0.5;
+    c.lr_actor = lr;
+    c.adaptive_move_target = target;
+    c.adaptive_std_rate = 1.1;
+    c.adaptive_std_max = max_std;
+    ToyEnv env;
+    PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
+    EXPECT_NEAR(agent.currentStd()[0], 0.5, 1e-6);
+    Eigen::VectorXd obs = env.reset(0);
+    agent.episodeStart();
+    drive(agent, env, obs, 4 * c.n_steps);
+    EXPECT_EQ(agent.updates(), 4u);
+    EXPECT_EQ(agent.metrics().count("charts/policy_move"), 1u);
+    return std::make_pair(agent.currentStd(), agent.metrics().at("charts/policy_move"));
+  };
+  // A tiny learning rate barely moves the mean: below the target, the std grows by the rate at each update.
+  const auto [slow, slow_move] = run(1e-9, 0.05, 2.0);
+  EXPECT_LT(slow_move, 0.05);
+  EXPECT_NEAR(slow[0], 0.5 * std::pow(1.1, 4), 1e-5);
+  EXPECT_NEAR(slow[1], slow[0], 1e-7);
+  // A target no update can stay under: the std shrinks at each update.
+  const auto [fast, fast_move] = run(3e-3, 1e-12, 2.0);
+  EXPECT_GT(fast_move, 1e-12);
+  EXPECT_NEAR(fast[0], 0.5 / std::pow(1.1, 4), 1e-5);
+  // Bounded: it stops at adaptive_std_max.
+  const auto [capped, capped_move] = run(1e-9, 0.05, 0.5 * 1.1 * 1.1);
+  EXPECT_NEAR(capped[0], 0.5 * 1.1 * 1.1, 1e-5);
+  (void)capped_move;
 }
 
 TEST(PpoStdModes, FixedStdIsTheConfiguredOne)
@@ -564,7 +625,7 @@ TEST(PpoDeterminism, SameSeedGivesABitIdenticalRun)
 
 TEST(PpoCheckpoint, RoundTripMidRolloutContinuesBitExactly)
 {
-  for (const char* mode : {"learned", "uniform"})
+  for (const char* mode : {"learned", "uniform", "adaptive"})
   {
     PpoConfig c = smallConfig();
     c.std_mode = mode;
