@@ -7,8 +7,8 @@ The cycle is the first joint's period (the median spacing of its upward mean cro
 the body is drawn at --shapes instants over one cycle, light to dark, from the capsule axes rollout writes
 (linkL_ax..linkL_by). Needs Debian's python3-matplotlib (run with /usr/bin/python3)."""
 import argparse
-import csv
 import statistics
+import os
 import sys
 
 import matplotlib
@@ -16,15 +16,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rollout_csv import read_columns, read_runs  # noqa: E402
+
 
 def read(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        sys.exit(f"plot_body: {path} has no rows")
-    if "link1_ax" not in rows[0]:
+    cols = read_columns(path, "plot_body")
+    if "link1_ax" not in cols:
         sys.exit(f"plot_body: {path} has no body columns (linkL_ax..): write it with this package's rollout")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    return cols
 
 
 def cycle(cols, start):
@@ -48,12 +48,7 @@ def main():
     p.add_argument("runs", nargs="+", help="LABEL=CSV")
     args = p.parse_args()
 
-    runs = []
-    for spec in args.runs:
-        label, sep, path = spec.partition("=")
-        if not sep:
-            sys.exit(f"plot_body: '{spec}' is not LABEL=CSV")
-        runs.append((label, read(path)))
+    runs = read_runs(args.runs, "plot_body", read)
 
     fig, axes = plt.subplots(len(runs), 2, figsize=(12, 3.2 * len(runs)), squeeze=False)
     for row, (label, cols) in enumerate(runs):

@@ -5,7 +5,7 @@
 
 Needs Debian's python3-matplotlib (run with /usr/bin/python3)."""
 import argparse
-import csv
+import os
 import sys
 
 import matplotlib
@@ -13,14 +13,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rollout_csv import read_columns, read_runs  # noqa: E402
+
 
 def read(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        sys.exit(f"plot_gait: {path} has no rows")
-    cols = {k: [float(r[k]) for r in rows] for k in rows[0]}
-    return cols
+    return read_columns(path, "plot_gait")
 
 
 def main():
@@ -29,12 +27,7 @@ def main():
     p.add_argument("--seconds", type=float, default=8.0, help="time window of the joint-angle panel")
     p.add_argument("runs", nargs="+", help="LABEL=CSV")
     a = p.parse_args()
-    runs = []
-    for spec in a.runs:
-        label, sep, path = spec.partition("=")
-        if not sep:
-            sys.exit(f"plot_gait: expected LABEL=CSV, got '{spec}'")
-        runs.append((label, read(path)))
+    runs = read_runs(a.runs, "plot_gait", read)
 
     fig, axes = plt.subplots(len(runs) + 1, 1, figsize=(9, 2.6 * (len(runs) + 1)))
     for ax, (label, c) in zip(axes, runs):

@@ -9,7 +9,7 @@ over time, for the goal task the head's path and the targets in turn.
 
 Needs Debian's python3-matplotlib (run with /usr/bin/python3)."""
 import argparse
-import csv
+import os
 import sys
 
 import matplotlib
@@ -17,13 +17,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rollout_csv import read_columns  # noqa: E402
+
 
 def read(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        sys.exit(f"plot_task: {path} has no rows")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    return read_columns(path, "plot_task")
 
 
 def velocity(c, out, title):

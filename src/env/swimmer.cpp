@@ -300,24 +300,25 @@ void Swimmer::loadState(BinaryReader& in)
   task_ = std::move(task);
 }
 
+namespace
+{
+/// `n` values of `src` without the one at `skip`, into `out` (n - 1 entries).
+const mjtNum* without(const mjtNum* src, int n, int skip, std::vector<double>& out)
+{
+  std::copy(src, src + skip, out.begin());
+  std::copy(src + skip + 1, src + n, out.begin() + skip);
+  return out.data();
+}
+}  // namespace
+
 const mjtNum* Swimmer::taskQpos() const
 {
-  const mjData* d = data_.get();
-  if (z_slide_ < 0)
-    return d->qpos;
-  std::copy(d->qpos, d->qpos + z_slide_, task_qpos_.begin());
-  std::copy(d->qpos + z_slide_ + 1, d->qpos + model_->nq, task_qpos_.begin() + z_slide_);
-  return task_qpos_.data();
+  return z_slide_ < 0 ? data_->qpos : without(data_->qpos, model_->nq, z_slide_, task_qpos_);
 }
 
 const mjtNum* Swimmer::taskQvel() const
 {
-  const mjData* d = data_.get();
-  if (z_slide_ < 0)
-    return d->qvel;
-  std::copy(d->qvel, d->qvel + z_slide_, task_qvel_.begin());
-  std::copy(d->qvel + z_slide_ + 1, d->qvel + model_->nv, task_qvel_.begin() + z_slide_);
-  return task_qvel_.data();
+  return z_slide_ < 0 ? data_->qvel : without(data_->qvel, model_->nv, z_slide_, task_qvel_);
 }
 
 void Swimmer::slewServos(const Eigen::VectorXd& action)

@@ -54,6 +54,27 @@ double waveDistance(Swimmer& env, int steps)
   return env.basePose()[0];
 }
 
+/// Saves mid-episode after `steps` of the wave, then checks that a fresh env loaded from the state takes the
+/// same next `steps` observations, bit for bit.
+void expectResumesBitForBit(const std::string& urdf, const SwimmerParams& p, uint64_t seed, int steps)
+{
+  Swimmer env(urdf, p);
+  env.reset(seed);
+  for (int t = 0; t < steps; ++t)
+    env.step(travellingWave(env.numJoints(), t, env.controlPeriod()));
+  BinaryWriter out;
+  env.saveState(out);
+  std::vector<Eigen::VectorXd> first;
+  for (int t = steps; t < 2 * steps; ++t)
+    first.push_back(env.step(travellingWave(env.numJoints(), t, env.controlPeriod())).observation);
+  Swimmer other(urdf, p);
+  BinaryReader in(out.buffer(), "test");
+  other.loadState(in);
+  for (int t = steps; t < 2 * steps; ++t)
+    ASSERT_EQ(other.step(travellingWave(other.numJoints(), t, other.controlPeriod())).observation, first[t - steps])
+        << "step " << t;
+}
+
 std::string throwMessage(const SwimmerParams& p, const std::string& urdf = urdfPath("swimmer3"))
 {
   try
@@ -187,21 +208,7 @@ TEST(Ground, ResumesBitForBit)
 {
   SwimmerParams p = groundParams();
   p.reset_noise_scale = 0.1;
-  Swimmer env(urdfPath("swimmer3"), p);
-  env.reset(7);
-  for (int t = 0; t < 30; ++t)
-    env.step(travellingWave(env.numJoints(), t, env.controlPeriod()));
-  BinaryWriter out;
-  env.saveState(out);
-  std::vector<Eigen::VectorXd> first;
-  for (int t = 30; t < 60; ++t)
-    first.push_back(env.step(travellingWave(env.numJoints(), t, env.controlPeriod())).observation);
-  Swimmer other(urdfPath("swimmer3"), p);
-  BinaryReader in(out.buffer(), "test");
-  other.loadState(in);
-  for (int t = 30; t < 60; ++t)
-    ASSERT_EQ(other.step(travellingWave(other.numJoints(), t, other.controlPeriod())).observation, first[t - 30])
-        << "step " << t;
+  expectResumesBitForBit(urdfPath("swimmer3"), p, 7, 30);
 }
 
 TEST(Ground, RefusesWhatItCannotSimulate)
@@ -333,21 +340,7 @@ TEST(Servo, ResumesBitForBit)
 {
   SwimmerParams p = servoParams();
   p.reset_noise_scale = 0.1;
-  Swimmer env(urdfPath("snake5"), p);
-  env.reset(11);
-  for (int t = 0; t < 25; ++t)
-    env.step(travellingWave(env.numJoints(), t, env.controlPeriod()));
-  BinaryWriter out;
-  env.saveState(out);
-  std::vector<Eigen::VectorXd> first;
-  for (int t = 25; t < 50; ++t)
-    first.push_back(env.step(travellingWave(env.numJoints(), t, env.controlPeriod())).observation);
-  Swimmer other(urdfPath("snake5"), p);
-  BinaryReader in(out.buffer(), "test");
-  other.loadState(in);
-  for (int t = 25; t < 50; ++t)
-    ASSERT_EQ(other.step(travellingWave(other.numJoints(), t, other.controlPeriod())).observation, first[t - 25])
-        << "step " << t;
+  expectResumesBitForBit(urdfPath("snake5"), p, 11, 25);
 }
 
 TEST(Servo, AJointWithoutLimitsForAServoIsRefusedByName)
