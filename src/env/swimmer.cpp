@@ -44,6 +44,14 @@ void countUp(int& n)
     ++n;
 }
 
+/// `n` values of `src` without the one at `skip`, into `out` (n - 1 entries).
+const mjtNum* without(const mjtNum* src, int n, int skip, std::vector<double>& out)
+{
+  std::copy(src, src + skip, out.begin());
+  std::copy(src + skip + 1, src + n, out.begin() + skip);
+  return out.data();
+}
+
 bool allFinite(const mjtNum* x, int n)
 {
   for (int i = 0; i < n; ++i)
@@ -299,17 +307,6 @@ void Swimmer::loadState(BinaryReader& in)
   rng_ = rng;
   task_ = std::move(task);
 }
-
-namespace
-{
-/// `n` values of `src` without the one at `skip`, into `out` (n - 1 entries).
-const mjtNum* without(const mjtNum* src, int n, int skip, std::vector<double>& out)
-{
-  std::copy(src, src + skip, out.begin());
-  std::copy(src + skip + 1, src + n, out.begin() + skip);
-  return out.data();
-}
-}  // namespace
 
 const mjtNum* Swimmer::taskQpos() const
 {
