@@ -591,8 +591,11 @@ void PolicyNode::setupDeploy()
   // Servos take position targets (rad) on joint_commands, motors normalized efforts: the sim must drive its
   // joints as the policy was trained to, or every command would mean something else.
   servo_ = run.env_options.swimmer.actuation == "position";
-  std::string sim_actuation = "torque";
-  ros::NodeHandle(config_.sim_ns + "/swimmer_sim").getParam("actuation", sim_actuation);
+  if (info.response.medium != run.env_options.swimmer.medium)
+    throw ConfigError("~mode deploy: the sim's medium is " + info.response.medium +
+                      ", the checkpoint's policy learned in " + run.env_options.swimmer.medium +
+                      " (env_options.medium): launch the sim with ~medium " + run.env_options.swimmer.medium);
+  const std::string& sim_actuation = info.response.actuation;
   if (sim_actuation != run.env_options.swimmer.actuation)
     throw ConfigError("~mode deploy: the sim's actuation is " + sim_actuation +
                       ", the checkpoint's policy was trained with " + run.env_options.swimmer.actuation +

@@ -276,6 +276,8 @@ bool SwimmerSim::getInfoService(snake_rl::GetInfo::Request& /*req*/, snake_rl::G
   res.frame_skip = static_cast<uint32_t>(c.swimmer.frame_skip);
   res.max_episode_steps = static_cast<uint32_t>(c.swimmer.max_episode_steps);
   const bool ground = c.swimmer.medium == "ground";  // no fluid at all
+  res.medium = c.swimmer.medium;
+  res.actuation = c.swimmer.actuation;
   res.viscosity = ground ? 0.0 : c.swimmer.viscosity;
   res.density = ground ? 0.0 : c.swimmer.density;
   res.task = core_.swimmer().task().name();

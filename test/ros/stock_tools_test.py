@@ -608,6 +608,7 @@ class StockToolsTest(unittest.TestCase):
         info = call(GROUND_SIM + '/get_info')
         self.assertEqual(int(info['rejected_commands']), 0)
         self.assertEqual(float(info['viscosity']), 0.0)
+        self.assertEqual((info['medium'], info['actuation']), ('ground', 'position'))
 
     # ---- the lockstep sim ----
 
