@@ -10,6 +10,7 @@
 
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/env/mjcf_builder.h"
+#include "snake_rl/env/servo.h"
 
 namespace snake_rl::env
 {
@@ -98,16 +99,9 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
   servo_ = params_.actuation == "position";
   if (servo_)
   {
-    servo_mid_.resize(m->nu);
-    servo_half_.resize(m->nu);
     servo_slew_.resize(m->nu);
     for (int i = 0; i < m->nu; ++i)
-    {
-      const JointModel& j = robot_.joints[i];
-      servo_mid_[i] = 0.5 * (j.lower + j.upper);
-      servo_half_[i] = 0.5 * (j.upper - j.lower);
-      servo_slew_[i] = j.velocity * m->opt.timestep;
-    }
+      servo_slew_[i] = robot_.joints[i].velocity * m->opt.timestep;
   }
   joint_lower_.resize(robot_.numJoints());
   joint_upper_.resize(robot_.numJoints());
@@ -330,16 +324,12 @@ void Swimmer::slewServos(const Eigen::VectorXd& action)
 
 double Swimmer::actionToTarget(int joint, double a) const
 {
-  if (!servo_)
-    return a;
-  return servo_mid_[joint] + std::clamp(a, -1.0, 1.0) * servo_half_[joint];
+  return servo_ ? servoTarget(joint_lower_[joint], joint_upper_[joint], a) : a;
 }
 
 double Swimmer::targetToAction(int joint, double target) const
 {
-  if (!servo_)
-    return target;
-  return (target - servo_mid_[joint]) / servo_half_[joint];
+  return servo_ ? servoAction(joint_lower_[joint], joint_upper_[joint], target) : target;
 }
 
 Eigen::VectorXd Swimmer::servoTargets() const

@@ -16,6 +16,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/goal_task.h"
 #include "snake_rl/env/observation_history.h"
+#include "snake_rl/env/servo.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
@@ -605,14 +606,8 @@ void PolicyNode::setupDeploy()
     if (info.response.lower_limits.size() != joint_names_.size() ||
         info.response.upper_limits.size() != joint_names_.size())
       throw ConfigError("~mode deploy: " + get_info + " gave no joint limits for the servos' targets");
-    servo_mid_.resize(static_cast<Eigen::Index>(joint_names_.size()));
-    servo_half_.resize(servo_mid_.size());
-    for (Eigen::Index i = 0; i < servo_mid_.size(); ++i)
-    {
-      const auto k = static_cast<size_t>(i);
-      servo_mid_[i] = 0.5 * (info.response.lower_limits[k] + info.response.upper_limits[k]);
-      servo_half_[i] = 0.5 * (info.response.upper_limits[k] - info.response.lower_limits[k]);
-    }
+    servo_lower_ = info.response.lower_limits;
+    servo_upper_ = info.response.upper_limits;
   }
   tracker_ = std::make_unique<StateTracker>(joint_names_);
   world_frame_ = info.response.world_frame;
@@ -723,8 +718,12 @@ void PolicyNode::actIfPaired()
     if (!servo_)
       cmd.data = toStdVector(last_action_);  // JointGroupEffortController: normalized efforts
     else if (active)
+    {
       // JointGroupPositionController: the targets the actions ask for, in rad, as the trained servos took them.
-      cmd.data = toStdVector(servo_mid_ + last_action_.cwiseMax(-1.0).cwiseMin(1.0).cwiseProduct(servo_half_));
+      cmd.data.resize(servo_lower_.size());
+      for (size_t i = 0; i < cmd.data.size(); ++i)
+        cmd.data[i] = env::servoTarget(servo_lower_[i], servo_upper_[i], last_action_[static_cast<Eigen::Index>(i)]);
+    }
     else
       cmd.data = toStdVector(q.qpos.tail(static_cast<Eigen::Index>(joint_names_.size())));  // servos hold the pose
     command_pub_.publish(cmd);

@@ -132,8 +132,6 @@ private:
   mutable std::vector<double> task_qpos_;  // (task nq) scratch: the ground's state without the vertical slide
   mutable std::vector<double> task_qvel_;  // (task nv)
   bool servo_ = false;                     // actuation position
-  Eigen::VectorXd servo_mid_;              // (nu) rad, middle of each joint's range
-  Eigen::VectorXd servo_half_;             // (nu) rad, half its width
   Eigen::VectorXd servo_slew_;             // (nu) rad per physics step: velocity limit * timestep
   Space observation_space_;
   Space action_space_;

@@ -152,9 +152,9 @@ private:
 
   // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
   std::unique_ptr<train::Trainer> deploy_trainer_;
-  bool servo_ = false;          // deploy: the policy drives position servos (env_options.actuation position)
-  Eigen::VectorXd servo_mid_;   // (nu) rad, middle of each joint's range (the sim's GetInfo limits)
-  Eigen::VectorXd servo_half_;  // (nu) rad, half its width
+  bool servo_ = false;               // deploy: the policy drives position servos (env_options.actuation position)
+  std::vector<double> servo_lower_;  // (nu) rad, the sim's joint limits (GetInfo): the servos' ranges
+  std::vector<double> servo_upper_;
   train::RunSpec deploy_spec_;
   env::TaskPtr task_;
   std::vector<std::string> joint_names_;
