@@ -46,3 +46,11 @@ agent:
   adaptive_std_rate: 1.05
   adaptive_std_min: 0.05
   adaptive_std_max: 2.0
+  morph_drive: adaptive
+  morph_std: 0.2
+  morph_move_target: 0.02
+  morph_weight_init: 0.2
+  morph_weight_final: 0.0
+  morph_weight_min: 0.01
+  morph_weight_max: 0.9
+  morph_rate: 1.1

@@ -15,6 +15,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/nn/gaussian_head.h"
+#include "snake_rl/nn/normal_uniform_mixture.h"
 #include "snake_rl/nn/parameters.h"
 
 namespace snake_rl::rl
@@ -22,7 +23,7 @@ namespace snake_rl::rl
 namespace
 {
 constexpr char kTag[] = "ppo";
-constexpr uint32_t kVersion = 2;                        // 2: parallel envs
+constexpr uint32_t kVersion = 3;                        // 2: parallel envs; 3: the morph weight
 constexpr double kNormEpsilon = 1e-8;                   // VecNormalize's epsilon under the square root
 constexpr double kAdvantageEpsilon = 1e-8;              // SB3's advantage normalization epsilon
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 log(2 pi)
@@ -82,12 +83,33 @@ PpoAgent::StdMode stdModeOf(const std::string& name)
     return PpoAgent::StdMode::Normal;
   if (name == "adaptive")
     return PpoAgent::StdMode::Adaptive;
-  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal, adaptive)");
+  if (name == "morph")
+    return PpoAgent::StdMode::Morph;
+  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal, adaptive, morph)");
 }
 
 bool sampledMode(PpoAgent::StdMode mode)
 {
   return mode == PpoAgent::StdMode::Uniform || mode == PpoAgent::StdMode::Normal;
+}
+
+using Mixture = nn::NormalUniformMixture<float>;
+
+bool morphAdaptive(const PpoConfig& c)
+{
+  return c.morph_drive == "adaptive";
+}
+
+// The modes that measure how far each update moved the policy mean.
+bool measuresMove(PpoAgent::StdMode mode, const PpoConfig& c)
+{
+  return mode == PpoAgent::StdMode::Adaptive || (mode == PpoAgent::StdMode::Morph && morphAdaptive(c));
+}
+
+void requireWeight(const std::string& key, double w)
+{
+  if (!(w >= 0.0 && w < 1.0))
+    bad(key, "must lie in [0, 1), got " + num(w));
 }
 
 void checkHidden(const std::string& key, const std::vector<int>& sizes)
@@ -178,6 +200,16 @@ double variance(const Eigen::Ref<const Eigen::VectorXf>& x)
   return (d - d.mean()).square().mean();
 }
 
+// The actor's log-std parameters at construction: the learned mode's init, else the std the mode starts from.
+double initialLogStd(const PpoConfig& c, PpoAgent::StdMode mode)
+{
+  if (mode == PpoAgent::StdMode::Fixed || mode == PpoAgent::StdMode::Adaptive)
+    return std::log(c.fixed_std);
+  if (mode == PpoAgent::StdMode::Morph)
+    return std::log(c.morph_std);
+  return c.log_std_init;
+}
+
 }  // namespace
 
 // ---- config ----
@@ -229,6 +261,35 @@ void PpoConfig::validate() const
     if (!(fixed_std >= adaptive_std_min && fixed_std <= adaptive_std_max))
       bad("fixed_std", "is the adaptive mode's initial std and must lie in [adaptive_std_min, adaptive_std_max] = [" +
                            num(adaptive_std_min) + ", " + num(adaptive_std_max) + "], got " + num(fixed_std));
+  }
+  if (mode == PpoAgent::StdMode::Morph)
+  {
+    requirePositive("morph_std", morph_std);
+    requireWeight("morph_weight_init", morph_weight_init);
+    if (morph_drive == "schedule")
+    {
+      requireWeight("morph_weight_final", morph_weight_final);
+      if (anneal_steps == 0)
+        bad("anneal_steps", "must be positive for the morph schedule");
+    }
+    else if (morph_drive == "adaptive")
+    {
+      requirePositive("morph_move_target", morph_move_target);
+      if (!(std::isfinite(morph_rate) && morph_rate > 1.0 && morph_rate <= 2.0))
+        bad("morph_rate", "must lie in (1, 2], got " + num(morph_rate));
+      if (!(morph_weight_min > 0.0 && morph_weight_min < 1.0))
+        bad("morph_weight_min", "must lie in (0, 1), got " + num(morph_weight_min));
+      if (!(morph_weight_max >= morph_weight_min && morph_weight_max < 1.0))
+        bad("morph_weight_max",
+            "must lie in [morph_weight_min (" + num(morph_weight_min) + "), 1), got " + num(morph_weight_max));
+      if (!(morph_weight_init >= morph_weight_min && morph_weight_init <= morph_weight_max))
+        bad("morph_weight_init", "must lie in [morph_weight_min, morph_weight_max] = [" + num(morph_weight_min) + ", " +
+                                     num(morph_weight_max) + "], got " + num(morph_weight_init));
+    }
+    else
+    {
+      bad("morph_drive", "unknown '" + morph_drive + "' (known: adaptive, schedule)");
+    }
   }
   if (mode == PpoAgent::StdMode::Uniform)
   {
@@ -315,12 +376,8 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
     act_dim_(checkedActDim(action_space)),
     act_low_(action_space.low),
     act_high_(action_space.high),
-    actor_(
-        makeNetwork(networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
-                    initOf(config_, 0.01,
-                           std_mode_ == StdMode::Fixed || std_mode_ == StdMode::Adaptive ? std::log(config_.fixed_std)
-                                                                                         : config_.log_std_init),
-                    streamSeed(seed, 0))),
+    actor_(makeNetwork(networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
+                       initOf(config_, 0.01, initialLogStd(config_, std_mode_)), streamSeed(seed, 0))),
     critic_(makeNetwork(networkOf(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
                         initOf(config_, 1.0, 0.0), streamSeed(seed, 1))),
     actor_adam_(actor_.numParams(), nn::AdamConfig{config_.lr_actor, 0.9, 0.999, config_.adam_epsilon}),
@@ -334,6 +391,16 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
 {
   if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
     throw InvalidArgument("PpoAgent: the action space's bounds do not match its dimension");
+  if (std_mode_ == StdMode::Morph)
+  {
+    for (int i = 0; i < act_dim_; ++i)
+      if (!(std::isfinite(act_low_[i]) && std::isfinite(act_high_[i]) && act_low_[i] < act_high_[i]))
+        bad("std_mode", "morph needs a bounded action space (its uniform part spans the box); action " +
+                            std::to_string(i) + " spans [" + num(act_low_[i]) + ", " + num(act_high_[i]) + "]");
+    box_low_ = act_low_.cast<float>();
+    box_high_ = act_high_.cast<float>();
+    morph_weight_ = config_.morph_weight_init;
+  }
   resizeEnvState();
   obs_col_.setZero(obs_dim_, 1);
   eval_col_.setZero(obs_dim_, 1);
@@ -451,6 +518,15 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
     // state is left alone.
     normalizeInto(obs, eval_col_);
     const auto mean = actor_.forward(eval_col_);
+    if (std_mode_ == StdMode::Morph)
+    {
+      Eigen::MatrixXf sample;
+      Mixture::sample(mean, actor_.gaussianHead().logStd(), static_cast<float>(morph_weight_), box_low_, box_high_,
+                      rng_, sample);
+      for (int i = 0; i < act_dim_; ++i)
+        action[i] = std::clamp(static_cast<double>(sample(i, 0)), act_low_[i], act_high_[i]);
+      return action;
+    }
     for (int i = 0; i < act_dim_; ++i)
     {
       const float log_std = sampledMode(std_mode_) ? traj_log_std_[0] : actor_.gaussianHead().logStd()(i);
@@ -490,11 +566,20 @@ void PpoAgent::actPending()
       pending_log_std_.col(e) = actor_.gaussianHead().logStd();
   }
   const auto mean = actor_.forward(pending_norm_);
-  // The same draws as GaussianHead::sample, with the std of the current mode; env by env.
-  for (int e = 0; e < n; ++e)
-    for (int i = 0; i < act_dim_; ++i)
-      pending_sample_(i, e) = mean(i, e) + std::exp(pending_log_std_(i, e)) * static_cast<float>(normal(rng_));
-  nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
+  if (std_mode_ == StdMode::Morph)
+  {
+    const auto w = static_cast<float>(morph_weight_);
+    Mixture::sample(mean, pending_log_std_, w, box_low_, box_high_, rng_, pending_sample_);
+    Mixture::logProb(mean, pending_log_std_, w, box_low_, box_high_, pending_sample_, log_prob1_);
+  }
+  else
+  {
+    // The same draws as GaussianHead::sample, with the std of the current mode; env by env.
+    for (int e = 0; e < n; ++e)
+      for (int i = 0; i < act_dim_; ++i)
+        pending_sample_(i, e) = mean(i, e) + std::exp(pending_log_std_(i, e)) * static_cast<float>(normal(rng_));
+    nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
+  }
   pending_log_prob_ = log_prob1_.transpose();
   pending_value_ = critic_.forward(pending_norm_).row(0).transpose();
   pending_ = true;
@@ -675,7 +760,11 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
   {
     mb_log_std_ = actor_.gaussianHead().logStd();
   }
-  nn::GaussianHead<float>::logProb(mean, mb_log_std_, batch.actions, new_log_probs_);
+  const auto w = static_cast<float>(morph_weight_);
+  if (std_mode_ == StdMode::Morph)
+    Mixture::logProb(mean, mb_log_std_, w, box_low_, box_high_, batch.actions, new_log_probs_);
+  else
+    nn::GaussianHead<float>::logProb(mean, mb_log_std_, batch.actions, new_log_probs_);
 
   PolicyLossStats stats;
   stats.surrogate = clippedSurrogate(new_log_probs_, batch.old_log_probs, adv_, static_cast<float>(config_.clip_range),
@@ -683,6 +772,10 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
   const double per_sample_const = static_cast<double>(act_dim_) * (0.5 + kHalfLog2Pi);
   if (sampledMode(std_mode_))
     stats.entropy = static_cast<double>(mb_log_std_.cast<double>().sum()) / static_cast<double>(m) + per_sample_const;
+  else if (std_mode_ == StdMode::Morph)
+    // The mixture's entropy has no closed form: the Monte Carlo estimate -E[log p] over the batch's actions
+    // (drawn from the policy before this update).
+    stats.entropy = -static_cast<double>(new_log_probs_.cast<double>().mean());
   else
     stats.entropy = static_cast<double>(actor_.gaussianHead().entropy());
   // Only the learned std depends on the parameters; the other modes' entropy is a constant.
@@ -695,6 +788,11 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
     {
       actor_.gaussianHead().logProbBackward(mean, batch.actions, grad_log_probs_, grad_mean_);
       actor_.gaussianHead().entropyBackward(static_cast<float>(-config_.ent_coef));
+    }
+    else if (std_mode_ == StdMode::Morph)
+    {
+      Mixture::logProbBackward(mean, mb_log_std_, w, box_low_, box_high_, batch.actions, grad_log_probs_,
+                               {&grad_mean_, nullptr, nullptr});
     }
     else
     {
@@ -762,7 +860,7 @@ void PpoAgent::update()
 
   const size_t n = buffer_.size();
   const size_t mb = std::min(static_cast<size_t>(config_.minibatch_size), n);
-  if (std_mode_ == StdMode::Adaptive)
+  if (measuresMove(std_mode_, config_))
   {
     // The policy mean on the whole rollout before the update, to measure how far the update moves it.
     all_indices_.resize(n);
@@ -814,7 +912,9 @@ void PpoAgent::update()
   }
 
   if (std_mode_ == StdMode::Adaptive)
-    adaptStd();
+    adaptStd(policyMove());
+  if (std_mode_ == StdMode::Morph)
+    driveMorph(measuresMove(std_mode_, config_) ? policyMove() : 0.0);
 
   const double var_returns = variance(buffer_.returns());
   const double explained = var_returns == 0.0 ? std::numeric_limits<double>::quiet_NaN()
@@ -830,6 +930,8 @@ void PpoAgent::update()
   metrics_["charts/learning_rate"] = actor_adam_.learningRate();
   metrics_["charts/learning_rate_critic"] = critic_adam_.learningRate();
   metrics_["charts/std"] = stdSummary();
+  if (std_mode_ == StdMode::Morph)
+    metrics_["charts/morph_weight"] = morph_weight_;
   metrics_["charts/updates"] = static_cast<double>(updates_ + 1);
   metrics_["charts/rollout_steps"] = static_cast<double>(n);
 
@@ -838,10 +940,33 @@ void PpoAgent::update()
   ++updates_;
 }
 
-void PpoAgent::adaptStd()
+double PpoAgent::policyMove()
 {
   const auto after = actor_.forward(move_batch_.obs);
   const double move = std::sqrt((after.cast<double>() - mean_before_.cast<double>()).array().square().mean());
+  metrics_["charts/policy_move"] = move;
+  return move;
+}
+
+void PpoAgent::driveMorph(double move)
+{
+  if (morphAdaptive(config_))
+  {
+    // The rule of adaptStd on the odds w / (1 - w), so that w approaches neither 0 nor 1 in a fixed step.
+    const double log_odds = std::log(morph_weight_) - std::log1p(-morph_weight_);
+    const double step = std::log(config_.morph_rate) * (move < config_.morph_move_target ? 1.0 : -1.0);
+    const double w = 1.0 / (1.0 + std::exp(-(log_odds + step)));
+    morph_weight_ = std::clamp(w, config_.morph_weight_min, config_.morph_weight_max);
+  }
+  else
+  {
+    const double frac = std::min(1.0, static_cast<double>(steps_) / static_cast<double>(config_.anneal_steps));
+    morph_weight_ = config_.morph_weight_init + (config_.morph_weight_final - config_.morph_weight_init) * frac;
+  }
+}
+
+void PpoAgent::adaptStd(double move)
+{
   const double factor =
       move < config_.adaptive_move_target ? config_.adaptive_std_rate : 1.0 / config_.adaptive_std_rate;
   auto log_std = actor_.gaussianHead().logStd();
@@ -849,7 +974,6 @@ void PpoAgent::adaptStd()
   const double hi = std::log(config_.adaptive_std_max);
   for (Eigen::Index i = 0; i < log_std.size(); ++i)
     log_std(i) = static_cast<float>(std::clamp(static_cast<double>(log_std(i)) + std::log(factor), lo, hi));
-  metrics_["charts/policy_move"] = move;
 }
 
 double PpoAgent::stdSummary() const
@@ -861,7 +985,7 @@ double PpoAgent::stdSummary() const
       return traj_log_std_.cast<double>().array().exp().mean();
     return sample_log_std_.leftCols(n).cast<double>().array().exp().mean();
   }
-  return actor_.gaussianHead().logStd().cast<double>().array().exp().mean();
+  return currentStd().mean();
 }
 
 Metrics PpoAgent::metrics() const
@@ -893,6 +1017,14 @@ Eigen::VectorXd PpoAgent::currentStd() const
 {
   if (sampledMode(std_mode_))
     return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(traj_log_std_[0])));
+  if (std_mode_ == StdMode::Morph)
+  {
+    Eigen::VectorXd out(act_dim_);
+    for (int i = 0; i < act_dim_; ++i)
+      out[i] = nn::NormalUniformMixture<double>::stddev(static_cast<double>(actor_.gaussianHead().logStd()(i)),
+                                                        morph_weight_, act_low_[i], act_high_[i]);
+    return out;
+  }
   return actor_.gaussianHead().logStd().cast<double>().array().exp().matrix();
 }
 
@@ -944,6 +1076,7 @@ void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
   out.write<int32_t>(rollout_episodes_done_);
   out.write<float>(last_truncation_value_);
   out.write<float>(last_bootstrap_value_);
+  out.write<double>(morph_weight_);
   out.write<uint64_t>(metrics_.size());
   for (const auto& [name, value] : metrics_)
   {
@@ -956,8 +1089,8 @@ void PpoAgent::load(BinaryReader& in)
 {
   in.expectTag(kTag);
   const auto version = in.read<uint32_t>();
-  if (version != kVersion)
-    in.fail("ppo agent format version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
+  if (version != kVersion && version != 2)
+    in.fail("ppo agent format version " + std::to_string(version) + ", expected 2 or " + std::to_string(kVersion));
   const auto expect = [&in](const char* what, int64_t got, int64_t mine)
   {
     if (got != mine)
@@ -1022,6 +1155,10 @@ void PpoAgent::load(BinaryReader& in)
   const auto rollout_episodes_done = in.read<int32_t>();
   const auto last_truncation_value = in.read<float>();
   const auto last_bootstrap_value = in.read<float>();
+  // Format 2 predates the morph mode, which it cannot hold.
+  const double morph_weight = version >= 3 ? in.read<double>() : morph_weight_;
+  if (std_mode_ == StdMode::Morph && !(morph_weight >= 0.0 && morph_weight < 1.0))
+    in.fail("ppo agent morph weight " + num(morph_weight) + " lies outside [0, 1)");
   const auto n_metrics = in.read<uint64_t>();
   if (n_metrics > in.remaining())
     in.fail("ppo agent metrics count " + std::to_string(n_metrics) + " exceeds the data");
@@ -1068,6 +1205,7 @@ void PpoAgent::load(BinaryReader& in)
   rollout_episodes_done_ = rollout_episodes_done;
   last_truncation_value_ = last_truncation_value;
   last_bootstrap_value_ = last_bootstrap_value;
+  morph_weight_ = morph_weight;
   metrics_ = std::move(metrics);
 }
 

@@ -64,9 +64,9 @@ struct PpoConfig
   double reward_clip = 10.0;           // scaled rewards are clipped to +-reward_clip
 
   // policy std
-  std::string std_mode = "learned";  // learned | fixed | uniform | normal | adaptive (uniform, normal: one std for
-                                     // every action dimension, drawn per trajectory at episodeStart(); adaptive: the
-                                     // rule below; only the mean trains in every mode but learned)
+  std::string std_mode = "learned";  // learned | fixed | uniform | normal | adaptive | morph (uniform, normal: one
+                                     // std for every action dimension, drawn per trajectory at episodeStart();
+                                     // adaptive and morph: below; only the mean trains in every mode but learned)
   double fixed_std = 1.0;            // fixed: the std of every action dimension
   double uniform_std_low = 0.5;      // uniform: std ~ U[low, high) at every episode start
   double uniform_std_high = 1.5;
@@ -81,6 +81,22 @@ struct PpoConfig
   double adaptive_std_rate = 1.05;
   double adaptive_std_min = 0.05;
   double adaptive_std_max = 2.0;
+  // morph (the thesis's second proposal): the action distribution is, per dimension, a mixture of a normal of std
+  // morph_std around the mean and the uniform over the action box (nn::NormalUniformMixture); the uniform weight w
+  // is the exploration rate. morph_drive adaptive: after each update the odds w / (1 - w) grow by morph_rate when
+  // the policy's move (as in adaptive) was below morph_move_target and shrink by it otherwise, within
+  // [morph_weight_min, morph_weight_max]; schedule: w goes linearly from morph_weight_init to morph_weight_final
+  // over anneal_steps transitions, set after each update, and stays there. w starts at morph_weight_init.
+  // The move target is smaller than the adaptive std's: the mean moves on the normal part's samples, whose std
+  // (0.2) is below the adaptive std's (0.4-0.6 on the swimmer), and the move scales with it.
+  std::string morph_drive = "adaptive";
+  double morph_move_target = 0.02;
+  double morph_std = 0.2;
+  double morph_weight_init = 0.2;
+  double morph_weight_final = 0.0;
+  double morph_weight_min = 0.01;
+  double morph_weight_max = 0.9;
+  double morph_rate = 1.1;
 
   template <class V>
   void visit(V& v)
@@ -111,7 +127,7 @@ struct PpoConfig
     v("obs_clip", obs_clip, "clip of normalized observations");
     v("normalize_reward", normalize_reward, "scale rewards by the running std of the discounted return");
     v("reward_clip", reward_clip, "clip of scaled rewards");
-    v("std_mode", std_mode, "policy std: learned | fixed | uniform | normal | adaptive");
+    v("std_mode", std_mode, "policy std: learned | fixed | uniform | normal | adaptive | morph");
     v("fixed_std", fixed_std, "fixed mode: the std; adaptive mode: the initial std");
     v("uniform_std_low", uniform_std_low, "uniform mode: lowest std");
     v("uniform_std_high", uniform_std_high, "uniform mode: highest std");
@@ -122,6 +138,14 @@ struct PpoConfig
     v("adaptive_std_rate", adaptive_std_rate, "adaptive mode: std factor per update (> 1)");
     v("adaptive_std_min", adaptive_std_min, "adaptive mode: lowest std");
     v("adaptive_std_max", adaptive_std_max, "adaptive mode: highest std");
+    v("morph_drive", morph_drive, "morph mode: what sets the uniform weight: adaptive | schedule");
+    v("morph_std", morph_std, "morph mode: std of the normal part");
+    v("morph_move_target", morph_move_target, "morph adaptive drive: target RMS move of the policy mean per update");
+    v("morph_weight_init", morph_weight_init, "morph mode: initial uniform weight, in [0, 1)");
+    v("morph_weight_final", morph_weight_final, "morph schedule: uniform weight at anneal_steps, in [0, 1)");
+    v("morph_weight_min", morph_weight_min, "morph adaptive drive: lowest uniform weight (> 0)");
+    v("morph_weight_max", morph_weight_max, "morph adaptive drive: highest uniform weight (< 1)");
+    v("morph_rate", morph_rate, "morph adaptive drive: factor on the weight's odds per update (> 1)");
   }
 
   /// Throws ConfigError naming the first bad key ("agent.clip_range: must be positive, got 0").
@@ -161,6 +185,7 @@ public:
     Uniform,
     Normal,
     Adaptive,
+    Morph,  // appended: the values are written into checkpoints
   };
 
   /// What policyLoss() computed on a batch.
@@ -223,8 +248,11 @@ public:
   double value(const Eigen::VectorXd& obs);
   /// The policy mean for obs (unclipped), normalized as value().
   Eigen::VectorXd policyMean(const Eigen::VectorXd& obs);
-  /// The std used for exploration now (act_dim): exp(log std) or the current trajectory's.
+  /// The std used for exploration now (act_dim): exp(log std) or the current trajectory's; in morph mode the
+  /// mixture's (NormalUniformMixture::stddev).
   Eigen::VectorXd currentStd() const;
+  /// Morph mode: the uniform weight w of the action distribution now.
+  double morphWeight() const { return morph_weight_; }
 
   const PpoConfig& config() const { return config_; }
   StdMode stdMode() const { return std_mode_; }
@@ -257,8 +285,12 @@ private:
   float scaleReward(int env, double reward, bool done);
   void sampleTrajectoryStd(int env);
   double stdSummary() const;
-  /// Adaptive mode, after an update: the std one rate step up or down from how far the update moved the mean.
-  void adaptStd();
+  /// After an update, how far it moved the policy mean: the RMS change over the rollout (adaptive modes).
+  double policyMove();
+  /// Adaptive mode, after an update: the std one rate step up or down from the move.
+  void adaptStd(double move);
+  /// Morph mode, after an update: the uniform weight from its drive.
+  void driveMorph(double move);
   double criticValue(const Eigen::MatrixXf& obs_col);
   void applyLearningRate();
   /// Samples actions for pending_obs_ (all envs) and fills the pending transition.
@@ -276,6 +308,8 @@ private:
   int act_dim_;
   Eigen::VectorXd act_low_;   // (act_dim)
   Eigen::VectorXd act_high_;  // (act_dim)
+  Eigen::VectorXf box_low_;   // (act_dim) morph mode: the uniform part's box, the action bounds in float
+  Eigen::VectorXf box_high_;  // (act_dim)
 
   nn::Mlp<float> actor_;  // Gaussian head: mean, then act_dim log-std parameters
   nn::Mlp<float> critic_;
@@ -290,6 +324,7 @@ private:
   RunningMeanStd ret_stats_;  // (1)
 
   Eigen::VectorXf traj_log_std_;  // (n_envs) sampled modes: log std of each env's current trajectory
+  double morph_weight_ = 0.0;     // morph mode: the uniform weight, constant between updates
   Eigen::VectorXd ret_;           // (n_envs) running discounted return of the reward scaler, per env
   uint64_t buffer_seed_ = 0;      // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
 
@@ -325,7 +360,7 @@ private:
   std::vector<size_t> mb_indices_;
   Eigen::VectorXf adv_;         // (M) advantages as the loss uses them
   Eigen::MatrixXf mb_log_std_;  // (act_dim x M)
-  // adaptive mode: the rollout gathered whole, and the policy mean on it before the update
+  // adaptive modes: the rollout gathered whole, and the policy mean on it before the update
   std::vector<size_t> all_indices_;
   RolloutBatch move_batch_;
   Eigen::MatrixXf mean_before_;  // (act_dim x n)

@@ -1,5 +1,6 @@
 // Finite-difference checks (double precision, central differences) of every analytic gradient of the nn
-// layer: Dense, activations, MLPs (plain, with a side input, with both heads), the heads alone and the losses.
+// layer: Dense, activations, MLPs (plain, with a side input, with both heads), the heads alone, PPO's
+// normal/uniform mixture and the losses.
 // Each check evaluates a scalar loss L = sum(R .* output) with a random R, so dL/doutput = R.
 #include <gtest/gtest.h>
 
@@ -13,6 +14,7 @@
 #include "snake_rl/nn/gaussian_head.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/mlp.h"
+#include "snake_rl/nn/normal_uniform_mixture.h"
 
 using namespace snake_rl;
 using namespace snake_rl::nn;
@@ -307,6 +309,61 @@ TEST(GradientCheck, MlpWithGaussianHeadEndToEnd)
   EXPECT_LT(maxGradientError(loss, net.params().data(), net.grads().data(), net.numParams(), 1000, rng, &worst),
             kGradTolerance)
       << worst;
+}
+
+TEST(GradientCheck, NormalUniformMixtureLogProbWithRespectToMeanLogStdAndWeight)
+{
+  // PPO's morph distribution. Actions inside and outside the box (outside only the normal part has mass), a
+  // log-std shared by the batch and one per sample; none within 1e-3 of a bound, where the density jumps.
+  using Mix = NormalUniformMixture<double>;
+  Rng rng(12);
+  const Vec low = (Vec(3) << -1.0, -0.5, -2.0).finished();
+  const Vec high = (Vec(3) << 1.0, 1.5, 0.0).finished();
+  Mat mean = randomMatrix(3, 9, rng, 0.7);
+  Mat actions = randomMatrix(3, 9, rng, 1.3);
+  int outside = 0;
+  for (Eigen::Index j = 0; j < actions.cols(); ++j)
+    for (Eigen::Index i = 0; i < 3; ++i)
+    {
+      if (std::abs(actions(i, j) - low[i]) < 1e-3 || std::abs(actions(i, j) - high[i]) < 1e-3)
+        actions(i, j) += 0.01;
+      outside += (actions(i, j) < low[i] || actions(i, j) > high[i]) ? 1 : 0;
+    }
+  ASSERT_GT(outside, 0);
+  ASSERT_LT(outside, actions.size());
+  const Eigen::RowVectorXd c = randomMatrix(1, 9, rng);
+  for (const Mat& start : {Mat(-0.4 + 0.3 * randomMatrix(3, 1, rng).array()), Mat(0.3 * randomMatrix(3, 9, rng))})
+  {
+    Mat log_std = start;
+    for (double w : {0.0, 0.2, 0.9})
+    {
+      SCOPED_TRACE("weight " + std::to_string(w) + ", log-std columns " + std::to_string(log_std.cols()));
+      double weight = w;
+      Eigen::RowVectorXd logp;
+      auto loss = [&]
+      {
+        Mix::logProb(mean, log_std, weight, low, high, actions, logp);
+        return logp.dot(c);
+      };
+      Mat dmean;
+      Mat dlog_std;
+      double dweight = 0.0;
+      Mix::logProbBackward(mean, log_std, weight, low, high, actions, c, {&dmean, &dlog_std, &dweight});
+      // The loss sums 27 log-densities of up to ~10 each: its rounding (~1e-14) gives the central difference an
+      // absolute error near 1e-8, so gradients below 1e-2 (a normal part with a small share) compare absolutely.
+      const double floor = 1e-2;
+      std::string worst;
+      EXPECT_LT(maxGradientError(loss, mean.data(), dmean.data(), mean.size(), 100, rng, &worst, floor), kGradTolerance)
+          << worst;
+      EXPECT_LT(maxGradientError(loss, log_std.data(), dlog_std.data(), log_std.size(), 100, rng, &worst, floor),
+                kGradTolerance)
+          << worst;
+      if (w > 0.0)  // at w = 0 the central difference would step outside [0, 1)
+      {
+        EXPECT_LT(maxGradientError(loss, &weight, &dweight, 1, 1, rng, &worst, floor), kGradTolerance) << worst;
+      }
+    }
+  }
 }
 
 TEST(GradientCheck, MseAndHuberLossesPlainAndWeighted)

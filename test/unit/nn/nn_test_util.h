@@ -49,9 +49,10 @@ inline double centralDifference(const std::function<double()>& f, double* x, dou
 }
 
 /// Compares analytic[i] with the central difference of `loss` in data[i] at `samples` random indices (all
-/// of them when there are fewer); returns the largest relative error.
+/// of them when there are fewer); returns the largest relative error (relativeError with `floor`).
 inline double maxGradientError(const std::function<double()>& loss, double* data, const double* analytic,
-                               Eigen::Index size, int samples, Rng& rng, std::string* worst = nullptr)
+                               Eigen::Index size, int samples, Rng& rng, std::string* worst = nullptr,
+                               double floor = 1e-3)
 {
   double max_error = 0.0;
   const bool all = size <= samples;
@@ -60,7 +61,7 @@ inline double maxGradientError(const std::function<double()>& loss, double* data
   {
     const auto i = all ? s : static_cast<Eigen::Index>(uniformIndex(rng, static_cast<uint64_t>(size)));
     const double numeric = centralDifference(loss, data + i);
-    const double error = relativeError(analytic[i], numeric);
+    const double error = relativeError(analytic[i], numeric, floor);
     if (error > max_error)
     {
       max_error = error;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "ppo_test_util.h"
 #include "snake_rl/common/running_mean_std.h"
 #include "snake_rl/nn/gaussian_head.h"
+#include "snake_rl/nn/normal_uniform_mixture.h"
 #include "snake_rl/train/config.h"
 
 namespace snake_rl::rl::test
@@ -102,6 +104,55 @@ TEST(PpoConfig, BadValuesNameTheKey)
        {
          c.std_mode = "fixed";
          c.fixed_std = 0.0;
+       }},
+      {"agent.morph_drive",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_drive = "cosine";
+       }},
+      {"agent.morph_std",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_std = -0.1;
+       }},
+      {"agent.morph_weight_init",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_weight_init = 0.95;  // above morph_weight_max
+       }},
+      {"agent.morph_weight_min",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_weight_min = 0.0;  // the odds rule cannot leave 0
+       }},
+      {"agent.morph_weight_max",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_weight_max = 1.0;  // a uniform policy has no gradient
+       }},
+      {"agent.morph_move_target",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_move_target = 0.0;
+       }},
+      {"agent.morph_rate",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_rate = 1.0;
+       }},
+      {"agent.morph_weight_final",
+       [](PpoConfig& c)
+       {
+         c.std_mode = "morph";
+         c.morph_drive = "schedule";
+         c.morph_weight_final = 1.0;
        }},
       {"agent.uniform_std_high",
        [](PpoConfig& c)
@@ -377,6 +428,102 @@ TEST(PpoStdModes, AdaptiveStdGrowsWhenThePolicyBarelyMovesAndShrinksWhenItMovesF
   (void)capped_move;
 }
 
+// The thesis's second proposal: a normal/uniform mixture whose uniform weight is the exploration rate.
+TEST(PpoStdModes, MorphActsWithTheMixtureStoresItsLogProbAndEvaluatesWithTheMean)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = "morph";
+  c.morph_std = 0.05;
+  c.morph_weight_init = 0.5;
+  c.normalize_observations = false;  // policyMean() afterwards sees what act() saw
+  ToyEnv env;
+  PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 4);
+  EXPECT_DOUBLE_EQ(agent.morphWeight(), 0.5);
+  EXPECT_FLOAT_EQ(agent.actor().gaussianHead().logStd()(0), std::log(0.05f));
+  // The mixture's std: sqrt(0.5 * 0.05^2 + 0.5 * 2^2 / 12).
+  EXPECT_NEAR(agent.currentStd()[1], std::sqrt(0.5 * 0.0025 + 0.5 * 4.0 / 12.0), 1e-6);
+  Eigen::VectorXd obs = env.reset(0);
+  int far = 0;
+  const Eigen::VectorXf low = Eigen::VectorXf::Constant(2, -1.0f);
+  const Eigen::VectorXf high = Eigen::VectorXf::Constant(2, 1.0f);
+  for (int t = 0; t < 30; ++t)
+  {
+    const Eigen::MatrixXf mean = agent.policyMean(obs).cast<float>();
+    const Eigen::VectorXd greedy = agent.act(obs, false);
+    EXPECT_TRUE(greedy.isApprox(mean.cast<double>().array().max(-1.0).min(1.0).matrix(), 1e-12));
+    const Eigen::VectorXd a = agent.act(obs, true);
+    env::StepResult r = env.step(a);
+    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    const Eigen::VectorXf stored = agent.rolloutBuffer().actions().col(t);
+    // With a std of 0.05, a draw more than 0.5 from the mean came from the uniform part (1 in 1e23 otherwise).
+    far += ((stored - mean).array().abs() > 0.5f).cast<int>().sum();
+    Eigen::RowVectorXf lp;
+    nn::NormalUniformMixture<float>::logProb(mean, agent.actor().gaussianHead().logStd(), 0.5f, low, high, stored, lp);
+    EXPECT_NEAR(lp(0), agent.rolloutBuffer().logProbs()(t), 1e-5f) << t;
+    obs = r.observation;
+    if (r.truncated)
+      obs = env.reset();
+  }
+  // 60 draws, each uniform with probability 0.5 and then far with probability about 0.5: expect about 15.
+  EXPECT_GT(far, 5);
+  EXPECT_LT(far, 30);
+}
+
+TEST(PpoStdModes, MorphWeightFollowsTheMoveOrTheScheduleAndTheNormalStdStays)
+{
+  const auto run = [](const std::string& drive_mode, double lr, double target, double max_weight)
+  {
+    PpoConfig c = smallConfig();
+    c.std_mode = "morph";
+    c.morph_drive = drive_mode;
+    c.morph_weight_init = 0.2;
+    c.morph_weight_max = max_weight;
+    c.morph_rate = 1.5;
+    c.morph_weight_final = 0.04;
+    c.anneal_steps = 8 * static_cast<uint64_t>(c.n_steps);
+    c.lr_actor = lr;
+    c.morph_move_target = target;
+    ToyEnv env;
+    PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
+    const Eigen::VectorXf log_std_before = agent.actor().gaussianHead().logStd();
+    Eigen::VectorXd obs = env.reset(0);
+    agent.episodeStart();
+    drive(agent, env, obs, 4 * c.n_steps);
+    EXPECT_EQ(agent.updates(), 4u);
+    EXPECT_TRUE(bitIdentical(log_std_before, agent.actor().gaussianHead().logStd()));
+    EXPECT_DOUBLE_EQ(agent.metrics().at("charts/morph_weight"), agent.morphWeight());
+    return agent.morphWeight();
+  };
+  const auto odds = [](double w) { return w / (1.0 - w); };
+  // Barely moving: the odds grow by the rate at each update; a target no update stays under: they shrink.
+  EXPECT_NEAR(odds(run("adaptive", 1e-9, 0.05, 0.9)), odds(0.2) * std::pow(1.5, 4), 1e-9);
+  EXPECT_NEAR(odds(run("adaptive", 3e-3, 1e-12, 0.9)), odds(0.2) / std::pow(1.5, 4), 1e-9);
+  // Bounded by morph_weight_max.
+  EXPECT_DOUBLE_EQ(run("adaptive", 1e-9, 0.05, 0.3), 0.3);
+  // The schedule: halfway through anneal_steps after 4 of 8 rollouts.
+  EXPECT_NEAR(run("schedule", 3e-3, 0.05, 0.9), 0.2 + (0.04 - 0.2) * 0.5, 1e-12);
+}
+
+TEST(PpoStdModes, MorphNeedsABoundedActionSpace)
+{
+  PpoConfig c = smallConfig();
+  c.std_mode = "morph";
+  const env::Space obs = env::Space::box(Eigen::VectorXd::Constant(3, -1.0), Eigen::VectorXd::Constant(3, 1.0));
+  Eigen::VectorXd high = Eigen::VectorXd::Constant(2, 1.0);
+  high[1] = std::numeric_limits<double>::infinity();
+  const env::Space act = env::Space::box(Eigen::VectorXd::Constant(2, -1.0), high);
+  try
+  {
+    PpoAgent agent(c, obs, act, 1);
+    FAIL() << "an unbounded action space was taken";
+  }
+  catch (const ConfigError& e)
+  {
+    EXPECT_TRUE(contains(e.what(), "agent.std_mode")) << e.what();
+    EXPECT_TRUE(contains(e.what(), "action 1")) << e.what();
+  }
+}
+
 TEST(PpoStdModes, FixedStdIsTheConfiguredOne)
 {
   PpoConfig c = smallConfig();
@@ -625,7 +772,7 @@ TEST(PpoDeterminism, SameSeedGivesABitIdenticalRun)
 
 TEST(PpoCheckpoint, RoundTripMidRolloutContinuesBitExactly)
 {
-  for (const char* mode : {"learned", "uniform", "adaptive"})
+  for (const char* mode : {"learned", "uniform", "adaptive", "morph"})
   {
     PpoConfig c = smallConfig();
     c.std_mode = mode;

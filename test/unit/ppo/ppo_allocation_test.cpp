@@ -51,7 +51,7 @@ long updateAllocations(const PpoConfig& c)
 
 TEST(PpoAllocation, StepsBetweenUpdatesAllocateOnlyTheReturnedAction)
 {
-  for (const char* mode : {"learned", "normal"})
+  for (const char* mode : {"learned", "normal", "morph"})
   {
     PpoConfig c = smallConfig();
     c.std_mode = mode;
