@@ -15,15 +15,19 @@
 #             ours:   dqn_pendulum.yaml, ddpg_pendulum.yaml, ddpg_pendulum.yaml with agent.noise=param
 #   swimmer   DDPG vs PPO                                                             [ddpg, ppo]
 #             thesis: thesis/ddpg_swimmer.yaml, thesis/ppo_swimmer.yaml; ours: ddpg_swimmer.yaml, ppo_swimmer.yaml
-#   ppo_std   PPO policy-std modes on the swimmer                        [learned, fixed, uniform, normal]
+#   ppo_std   PPO policy-std modes on the swimmer     [learned, fixed, uniform, normal; ours also adaptive, morph, morph_schedule]
 #             thesis: thesis/ppo_{,fixed_,uniform_,normal_}swimmer.yaml
-#             ours:   ppo_swimmer.yaml with agent.std_mode=fixed|uniform|normal (learned is its default)
+#             ours:   ppo_swimmer.yaml with agent.std_mode=fixed|uniform|normal|adaptive|morph (learned is its
+#                     default), and morph_schedule (morph with agent.morph_drive=schedule, 0.3 to 0); adaptive
+#                     and morph are the thesis's proposed future work
 # Beyond the thesis (ours only, not in the default --groups):
 #   ablation  ppo_swimmer.yaml and one change at a time: gamma 0.99, GAE lambda 0.95, no observation
 #             normalization, no reward normalization, 32x32 networks, learning-rate annealing, one env
 #             [default, gamma_0.99, lambda_0.95, no_obs_norm, no_reward_norm, net_32x32, anneal_lr, one_env]
 #   snakes    PPO (ppo_swimmer.yaml) against the open-loop wave (wave_swimmer.yaml) on the 3-link swimmer
 #             and the 5- and 6-link snakes of urdf/ [ppo_swimmer3, wave_swimmer3, ppo_snake5, wave_snake5, ...]
+#   std_snake5, std_snake6  ppo_std's six modes (ours) on urdf/snake5.urdf and urdf/snake6.urdf
+#             [learned, fixed, uniform, normal, adaptive, morph, morph_schedule]
 # Identical runs are shared: the swimmer group's PPO is ppo_std's "learned", ablation's "default" and
 # snakes' "ppo_swimmer3" (same directory).
 # Each run trains for its config's own budget (trainer.total_steps / total_episodes).
@@ -95,7 +99,7 @@ esac
 IFS=',' read -r -a GROUPS_LIST <<<"$GROUPS_ARG"
 IFS=',' read -r -a SEEDS <<<"$SEEDS_ARG"
 for g in "${GROUPS_LIST[@]}"; do
-  case "$g" in cartpole|pendulum|swimmer|ppo_std|ablation|snakes) ;; *) die "unknown group '$g'" ;; esac
+  case "$g" in cartpole|pendulum|swimmer|ppo_std|ablation|snakes|std_snake5|std_snake6) ;; *) die "unknown group '$g'" ;; esac
 done
 for s in "${SEEDS[@]}"; do [[ "$s" =~ ^[0-9]+$ ]] || die "seed '$s' is not a non-negative integer"; done
 [[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs must be a positive integer"
@@ -107,6 +111,8 @@ fi
 mkdir -p "$OUT" "$IMAGES"
 OUT="$(cd "$OUT" && pwd)"
 
+# The morph mode with its schedule drive: the uniform weight from 0.3 down to 0 over the run.
+MORPH_SCHEDULE="agent.std_mode=morph agent.morph_drive=schedule agent.morph_weight_init=0.3 agent.morph_weight_final=0.0"
 # The experiments: group|config set|label|run id|algorithm|env|config file (relative to CONFIG_DIR)|--set overrides.
 # The run id names the directory: rows with the same config set and run id are the same runs.
 VARIANTS=(
@@ -132,6 +138,9 @@ VARIANTS=(
   "ppo_std|ours|fixed|ppo_fixed_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=fixed"
   "ppo_std|ours|uniform|ppo_uniform_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=uniform"
   "ppo_std|ours|normal|ppo_normal_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=normal"
+  "ppo_std|ours|adaptive|ppo_adaptive_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=adaptive"
+  "ppo_std|ours|morph|ppo_morph_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.std_mode=morph"
+  "ppo_std|ours|morph_schedule|ppo_morph_schedule_swimmer|ppo|swimmer|ppo_swimmer.yaml|$MORPH_SCHEDULE"
   "ablation|ours|default|ppo_swimmer|ppo|swimmer|ppo_swimmer.yaml|"
   "ablation|ours|gamma_0.99|ppo_gamma099_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.gamma=0.99"
   "ablation|ours|lambda_0.95|ppo_lambda095_swimmer|ppo|swimmer|ppo_swimmer.yaml|agent.gae_lambda=0.95"
@@ -147,6 +156,13 @@ VARIANTS=(
   "snakes|ours|ppo_snake6|ppo_snake6|ppo|$ROOT/urdf/snake6.urdf|ppo_swimmer.yaml|"
   "snakes|ours|wave_snake6|wave_snake6|wave|$ROOT/urdf/snake6.urdf|wave_swimmer.yaml|"
 )
+for robot in snake5 snake6; do
+  VARIANTS+=("std_$robot|ours|learned|ppo_$robot|ppo|$ROOT/urdf/$robot.urdf|ppo_swimmer.yaml|")
+  for mode in fixed uniform normal adaptive morph; do
+    VARIANTS+=("std_$robot|ours|$mode|ppo_${mode}_$robot|ppo|$ROOT/urdf/$robot.urdf|ppo_swimmer.yaml|agent.std_mode=$mode")
+  done
+  VARIANTS+=("std_$robot|ours|morph_schedule|ppo_morph_schedule_$robot|ppo|$ROOT/urdf/$robot.urdf|ppo_swimmer.yaml|$MORPH_SCHEDULE")
+done
 
 # The manifest (all groups, whatever was asked this time) lets summarize_runs.py find every run on disk.
 {
@@ -228,7 +244,7 @@ if [ "$PLOT_ONLY" -eq 0 ]; then
           SEEN[$dir]=1
           [ -f "$CONFIG_DIR/$cfg" ] || die "missing config $CONFIG_DIR/$cfg"
           e100=0
-          case "$g" in swimmer|ppo_std|ablation|snakes) [ "$EVAL100" -eq 0 ] || e100=1 ;; esac
+          case "$g" in swimmer|ppo_std|ablation|snakes|std_*) [ "$EVAL100" -eq 0 ] || e100=1 ;; esac
           JOBS_LIST+=("$dir|$alg|$env|$CONFIG_DIR/$cfg|$sets|$seed|$e100")
         done
       done
@@ -264,7 +280,7 @@ plot_opts() {
   case "$1" in
     cartpole) echo "--smooth 100 --hline 195" ;;  # the 100-episode mean is the solved criterion itself
     pendulum) echo "--smooth 10 --hline -200" ;;
-    snakes) echo "--smooth 20" ;;  # three bodies: no one bar
+    snakes|std_*) echo "--smooth 20" ;;  # other bodies: no one bar
     *) echo "--smooth 20 --hline 360" ;;
   esac
 }

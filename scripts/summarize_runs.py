@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Summarizes the runs of scripts/reproduce_thesis.sh: per run the group's metric, per variant the median.
+"""Summarizes the runs of scripts/reproduce_thesis.sh: per run the group's metric, per variant the median and
+the range over seeds (worst to best).
 
   summarize_runs.py OUT [--output OUT/summary.md]
 
@@ -14,10 +15,13 @@ Metrics:
   pendulum  eval>=-200: episodes trained at the first deterministic evaluation with mean >= -200 (so its
             resolution is the config's eval_every); train10>=-200: the episode completing the first
             10-episode window of training returns with mean >= -200; final: the last evaluation.
-  swimmer, ppo_std, ablation, snakes
+  swimmer, ppo_std, ablation, snakes, std_snake5, std_snake6
             final: the last deterministic evaluation (trainer.eval_episodes of the config); eval100: the
             100-episode deterministic evaluation of the final checkpoint; best: the best evaluation during
             training; train100: mean training return of the last 100 episodes.
+  ppo_std, std_snake5, std_snake6 also
+            steps90: training steps at the first deterministic evaluation reaching 90% of the run's final
+            one (its resolution is the config's eval_every).
 Standard library only.
 """
 import argparse
@@ -28,7 +32,7 @@ import re
 import statistics
 import sys
 
-GROUP_ORDER = ["cartpole", "pendulum", "swimmer", "ppo_std", "ablation", "snakes"]
+GROUP_ORDER = ["cartpole", "pendulum", "swimmer", "ppo_std", "ablation", "snakes", "std_snake5", "std_snake6"]
 CONFIG_ORDER = ["thesis", "ours"]
 
 
@@ -81,6 +85,9 @@ def run_metrics(group, d):
         m["train10"] = first_window(returns, ep_ids, 10, -200.0)
     else:
         m["train100"] = statistics.fmean(returns[-100:]) if returns else None
+        m["steps90"] = None
+        if ev_means and ev_means[-1] > 0:
+            m["steps90"] = next(st for st, mean in zip(ev_steps, ev_means) if mean >= 0.9 * ev_means[-1])
         m["eval100"] = None
         try:
             with open(os.path.join(d, "eval100.txt")) as f:
@@ -111,17 +118,28 @@ METRICS = {
         ("train100", "train mean, last 100 ep", "value"),
     ],
 }
-METRICS["ppo_std"] = METRICS["swimmer"]
 METRICS["ablation"] = METRICS["swimmer"]
 METRICS["snakes"] = METRICS["swimmer"]
+METRICS["ppo_std"] = METRICS["swimmer"] + [("steps90", "steps to 90% of the final eval", "steps")]
+METRICS["std_snake5"] = METRICS["ppo_std"]
+METRICS["std_snake6"] = METRICS["ppo_std"]
 
 
 def fmt(v, kind):
     if v is None:
         return "never" if kind == "episode" else "-"
-    if kind == "episode":
+    if kind in ("episode", "steps"):
         return str(int(v))
     return f"{v:.1f}"
+
+
+def value_range(values, kind):
+    """worst - best over the seeds: min - max of a value (higher is better), max - min of steps."""
+    vals = [v for v in values if v is not None]
+    if kind == "episode" or not vals:
+        return "-"
+    lo, hi = min(vals), max(vals)
+    return f"{fmt(hi, kind)} - {fmt(lo, kind)}" if kind == "steps" else f"{fmt(lo, kind)} - {fmt(hi, kind)}"
 
 
 def median(values, kind):
@@ -133,7 +151,9 @@ def median(values, kind):
         hit = sum(1 for v in values if v is not None)
         return ("never" if math.isinf(med) else f"{med:g}") + f" ({hit}/{len(values)})"
     vals = [v for v in values if v is not None]
-    return f"{statistics.median(vals):.1f}" if vals else "-"
+    if not vals:
+        return "-"
+    return f"{statistics.median(vals):.0f}" if kind == "steps" else f"{statistics.median(vals):.1f}"
 
 
 def main():
@@ -175,15 +195,17 @@ def main():
             for key, title, kind in METRICS[group]:
                 lines.append(f"**{title}**")
                 lines.append("")
-                lines.append("| variant | config | " + " | ".join(f"seed {k}" for k in all_seeds) + " | median |")
-                lines.append("|---|---|" + "---|" * len(all_seeds) + "---|")
+                lines.append("| variant | config | " + " | ".join(f"seed {k}" for k in all_seeds)
+                             + " | median | worst - best |")
+                lines.append("|---|---|" + "---|" * len(all_seeds) + "---|---|")
                 for r, seeds, _ in per_variant:
                     if not seeds:
                         continue
                     cfg = f"`{r['config']}`" + (f" `--set {r['sets']}`" if r["sets"] else "")
                     cells = [fmt(seeds[k][key], kind) if k in seeds else "n/a" for k in all_seeds]
-                    lines.append(f"| {r['label']} | {cfg} | " + " | ".join(cells) + " | "
-                                 + median([seeds[k][key] for k in sorted(seeds)], kind) + " |")
+                    values = [seeds[k][key] for k in sorted(seeds)]
+                    lines.append(f"| {r['label']} | {cfg} | " + " | ".join(cells) + " | " + median(values, kind)
+                                 + " | " + value_range(values, kind) + " |")
                 lines.append("")
             info = []
             for r, seeds, incomplete in per_variant:
