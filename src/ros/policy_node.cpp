@@ -15,11 +15,11 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/env/goal_task.h"
-#include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/servo.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
+#include "snake_rl/ros/service_call.h"
 #include "snake_rl/train/config.h"
 
 namespace snake_rl::bridge
@@ -304,7 +304,7 @@ void PolicyNode::logResult(const std::string& what, const train::ControlResult& 
 
 bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::StartTraining::Response& res)
 {
-  if (deploy_trainer_)
+  if (deploy_policy_)
   {
     res.success = false;
     res.message = "cannot start while deploying (~mode deploy)";
@@ -545,12 +545,12 @@ void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
 
 train::PolicyStatus PolicyNode::currentStatus() const
 {
-  if (!deploy_trainer_)
+  if (!deploy_policy_)
     return controller_.status();
   train::PolicyStatus s;
   s.state = toString(train::PolicyState::Deploying);
   s.run_id = config_.checkpoint;
-  s.algorithm = deploy_spec_.algorithm;
+  s.algorithm = deploy_policy_->spec().algorithm;
   s.step = commands_sent_;
   s.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - deploy_start_).count();
   s.steps_per_second = s.elapsed > 0.0 ? static_cast<double>(commands_sent_) / s.elapsed : 0.0;
@@ -559,48 +559,46 @@ train::PolicyStatus PolicyNode::currentStatus() const
 
 void PolicyNode::setupDeploy()
 {
-  deploy_trainer_ = train::loadTrainerForEvaluation(config_.checkpoint, "", 0, &deploy_spec_);
-  if (deploy_trainer_->env().actionSpace().isDiscrete())
-    throw ConfigError("~mode deploy: " + deploy_spec_.algorithm + " (discrete actions) cannot drive the sim yet");
-
   // The joints in command order come from the sim itself, so any URDF it was given works.
-  const std::string get_info = "/" + config_.sim_ns + "/swimmer_sim/get_info";
-  if (!ros::service::waitForService(get_info, ros::Duration(30.0)))
-    throw ConfigError("~mode deploy: " + get_info + " did not come up within 30 s");
+  const std::string get_info = "/" + config_.sim_ns + "/" + RosSwimmerEnvOptions().sim_node + "/get_info";
+  if (!ros::service::waitForService(get_info, ros::Duration(config_.sim_connect_timeout)))
+    throw ConfigError("~mode deploy: " + get_info + " did not come up within " +
+                      std::to_string(config_.sim_connect_timeout) + " s (~sim_connect_timeout)");
   snake_rl::GetInfo info;
-  if (!ros::service::call(get_info, info))
-    throw ConfigError("~mode deploy: " + get_info + " failed");
+  ros::NodeHandle nh;
+  const CallResult called = callWithin(nh, get_info, info, config_.sim_step_timeout);
+  if (called != CallResult::Answered)
+    throw ConfigError("~mode deploy: " + get_info +
+                      (called == CallResult::TimedOut
+                           ? " did not answer within " + std::to_string(config_.sim_step_timeout) + " s"
+                           : std::string(" failed")));
   joint_names_ = info.response.joint_names;
-  if (static_cast<int>(info.response.action_dim) != deploy_spec_.action_dim)
-    throw ConfigError("~mode deploy: the sim's robot has " + std::to_string(info.response.action_dim) +
-                      " actuated joints, the checkpoint's policy drives " + std::to_string(deploy_spec_.action_dim));
-  // The checkpoint's own task, with its params: the observation the policy was trained on.
-  const train::RunConfig run =
-      train::parseRunConfig(train::parseYaml(deploy_spec_.config_yaml, config_.checkpoint), config_.checkpoint);
-  // The node builds the observation itself, so the sim's own ~task does not matter here.
-  task_ = env::makeTask(static_cast<int>(joint_names_.size()), run.env_options.swimmer);
-  // A policy trained with an observation history sees the stack of the task's observations and its actions.
-  if (run.env_options.history > 0)
-    history_ = std::make_unique<env::ObservationHistory>(run.env_options.history, task_->observationSize(),
-                                                         static_cast<int>(joint_names_.size()));
-  const int observed = history_ ? history_->size() : task_->observationSize();
-  if (observed != deploy_spec_.observation_dim)
-    throw ConfigError(
-        "~mode deploy: the checkpoint's " + task_->name() + " task on this robot observes " + std::to_string(observed) +
-        " values" + (history_ ? " (with its history of " + std::to_string(history_->length()) + ")" : "") +
-        ", its policy " + std::to_string(deploy_spec_.observation_dim) + ": another robot than it was trained on");
+  if (joint_names_.empty() || info.response.action_dim != joint_names_.size())
+    throw ConfigError("~mode deploy: " + get_info + " describes " + std::to_string(joint_names_.size()) +
+                      " joints and " + std::to_string(info.response.action_dim) + " actions");
+  // The checkpoint's own task, with its params, rebuilds the observation the policy was trained on; the sim's own
+  // ~task does not matter here.
+  try
+  {
+    deploy_policy_ = std::make_unique<train::Policy>(config_.checkpoint, static_cast<int>(joint_names_.size()));
+  }
+  catch (const ConfigError& e)
+  {
+    throw ConfigError(std::string("~mode deploy: ") + e.what());
+  }
+  const env::SwimmerParams& trained = deploy_policy_->swimmerParams();
   // Servos take position targets (rad) on joint_commands, motors normalized efforts: the sim must drive its
   // joints as the policy was trained to, or every command would mean something else.
-  servo_ = run.env_options.swimmer.actuation == "position";
-  if (info.response.medium != run.env_options.swimmer.medium)
+  servo_ = trained.actuation == "position";
+  if (info.response.medium != trained.medium)
     throw ConfigError("~mode deploy: the sim's medium is " + info.response.medium +
-                      ", the checkpoint's policy learned in " + run.env_options.swimmer.medium +
-                      " (env_options.medium): launch the sim with ~medium " + run.env_options.swimmer.medium);
+                      ", the checkpoint's policy learned in " + trained.medium +
+                      " (env_options.medium): launch the sim with ~medium " + trained.medium);
   const std::string& sim_actuation = info.response.actuation;
-  if (sim_actuation != run.env_options.swimmer.actuation)
+  if (sim_actuation != trained.actuation)
     throw ConfigError("~mode deploy: the sim's actuation is " + sim_actuation +
-                      ", the checkpoint's policy was trained with " + run.env_options.swimmer.actuation +
-                      " (env_options.actuation): launch the sim with ~actuation " + run.env_options.swimmer.actuation);
+                      ", the checkpoint's policy was trained with " + trained.actuation +
+                      " (env_options.actuation): launch the sim with ~actuation " + trained.actuation);
   if (servo_)
   {
     if (info.response.lower_limits.size() != joint_names_.size() ||
@@ -611,19 +609,18 @@ void PolicyNode::setupDeploy()
   }
   tracker_ = std::make_unique<StateTracker>(joint_names_);
   world_frame_ = info.response.world_frame;
-  last_action_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_names_.size()));
   // The operator's commands, in the node's namespace (remappable): cmd_vel for a velocity policy, goal and
   // RViz's 2D Nav Goal for a goal policy. A policy of the forward task needs none and swims at once.
-  ros::NodeHandle nh;
-  if (task_->name() == "velocity")
+  env::Task& task = deploy_policy_->task();
+  if (task.name() == "velocity")
   {
     cmd_vel_sub_ = nh.subscribe("cmd_vel", 10, &PolicyNode::cmdVelCallback, this);
-    task_->setCommand(Eigen::Vector2d::Zero());  // held, not drawn; the snake waits for a cmd_vel
+    task.setCommand(Eigen::Vector2d::Zero());  // held, not drawn; the snake waits for a cmd_vel
     ROS_INFO_STREAM("snake_policy: velocity policy: send geometry_msgs/Twist on "
                     << cmd_vel_sub_.getTopic() << " (linear.x m/s, angular.z rad/s; "
                     << "zero effort after ~cmd_timeout " << config_.cmd_timeout << " s)");
   }
-  if (task_->name() == "goal")
+  if (task.name() == "goal")
   {
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_);
@@ -633,7 +630,7 @@ void PolicyNode::setupDeploy()
     ROS_INFO_STREAM("snake_policy: goal policy: send geometry_msgs/PoseStamped on "
                     << goal_sub_.getTopic() << " or click RViz's 2D Nav Goal (/move_base_simple/goal)");
   }
-  stopped_ = task_->commandSize() > 0;
+  stopped_ = task.commandSize() > 0;
 
   ros::NodeHandle robot(config_.sim_ns);
   command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
@@ -644,8 +641,8 @@ void PolicyNode::setupDeploy()
   step_info_sub_ =
       robot.subscribe("step_info", 10, &PolicyNode::stepInfoCallback, this, ros::TransportHints().tcpNoDelay());
   deploy_start_ = std::chrono::steady_clock::now();
-  ROS_INFO_STREAM("snake_policy: deploying " << deploy_spec_.algorithm << " from " << config_.checkpoint << " on /"
-                                             << config_.sim_ns);
+  ROS_INFO_STREAM("snake_policy: deploying " << deploy_policy_->spec().algorithm << " from " << config_.checkpoint
+                                             << " on /" << config_.sim_ns);
   status_pub_.publish(toMessage(currentStatus()));
 }
 
@@ -681,34 +678,8 @@ void PolicyNode::actIfPaired()
   {
     const bool episode_start = last_step_info_ && last_step_info_->episode_step == 0;
     const GeneralizedCoordinates q = tracker_->update(*last_joint_state_, *last_odom_, episode_start);
-    // The task's own state (the velocity task's filters) follows the robot as in training: advanced from the
-    // state before under the action sent, restarted when the sim starts an episode (the body jumps back).
-    if (!has_previous_ || episode_start)
-    {
-      if (task_->name() == "velocity")
-        task_->reset(q.qpos.data(), q.qvel.data());
-    }
-    else
-      task_->advance(previous_qpos_.data(), q.qpos.data(), q.qvel.data(), last_action_);
-    previous_qpos_ = q.qpos;
-    has_previous_ = true;
-    Eigen::VectorXd observation = task_->observation(q.qpos, q.qvel);
-    if (history_)
-    {
-      // As HistoryObservation does in training: restarted with the episode, else the action sent last and the
-      // state it led to.
-      if (episode_start || !history_started_)
-        history_->reset(observation);
-      else
-        history_->push(last_action_, observation);
-      history_started_ = true;
-      observation = history_->stacked();
-    }
     const bool active = commandActive();
-    if (active)
-      last_action_ = deploy_trainer_->agent().act(observation, false);
-    else
-      last_action_.setZero();
+    const Eigen::VectorXd& action = deploy_policy_->step(q.qpos, q.qvel, episode_start, active);
     if (stopped_ == active)
     {
       stopped_ = !active;
@@ -716,13 +687,13 @@ void PolicyNode::actIfPaired()
     }
     std_msgs::Float64MultiArray cmd;
     if (!servo_)
-      cmd.data = toStdVector(last_action_);  // JointGroupEffortController: normalized efforts
+      cmd.data = toStdVector(action);  // JointGroupEffortController: normalized efforts
     else if (active)
     {
       // JointGroupPositionController: the targets the actions ask for, in rad, as the trained servos took them.
       cmd.data.resize(servo_lower_.size());
       for (size_t i = 0; i < cmd.data.size(); ++i)
-        cmd.data[i] = env::servoTarget(servo_lower_[i], servo_upper_[i], last_action_[static_cast<Eigen::Index>(i)]);
+        cmd.data[i] = env::servoTarget(servo_lower_[i], servo_upper_[i], action[static_cast<Eigen::Index>(i)]);
     }
     else
       cmd.data = toStdVector(q.qpos.tail(static_cast<Eigen::Index>(joint_names_.size())));  // servos hold the pose
@@ -737,7 +708,7 @@ void PolicyNode::actIfPaired()
 
 void PolicyNode::onExit(const std::string& why)
 {
-  if (deploy_trainer_)
+  if (deploy_policy_)
   {
     ROS_INFO_STREAM("snake_policy: " << why << ": deploy ends");
     return;
@@ -756,12 +727,12 @@ void PolicyNode::onExit(const std::string& why)
 
 bool PolicyNode::commandActive()
 {
-  if (task_->name() == "velocity")
+  if (deploy_policy_->task().name() == "velocity")
     return has_command_ && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_command_).count() <=
                                config_.cmd_timeout;
-  if (task_->name() == "goal")
+  if (deploy_policy_->task().name() == "goal")
   {
-    const auto* goal = dynamic_cast<const env::GoalTask*>(task_.get());
+    const auto* goal = dynamic_cast<const env::GoalTask*>(&deploy_policy_->task());
     return has_command_ && goal && !goal->reached();
   }
   return true;
@@ -776,10 +747,10 @@ void PolicyNode::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
                                                                              << msg->angular.z << " (not finite)");
     return;
   }
-  const bool clamped = task_->setCommand(command);
+  const bool clamped = deploy_policy_->task().setCommand(command);
   if (clamped && !warned_clamp_)
   {
-    const Eigen::Vector2d c = task_->command();
+    const Eigen::Vector2d c = deploy_policy_->task().command();
     ROS_WARN_STREAM("snake_policy: cmd_vel (" << command[0] << " m/s, " << command[1]
                                               << " rad/s) lies outside the trained range; clamped to (" << c[0] << ", "
                                               << c[1] << "). Said once; later commands are clamped too.");
@@ -828,7 +799,7 @@ void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
     ROS_WARN("snake_policy: goal ignored: its position is not finite");
     return;
   }
-  task_->setCommand(target);
+  deploy_policy_->task().setCommand(target);
   has_command_ = true;
   goal.header.frame_id = world_frame_;
   goal.header.stamp = ros::Time::now();

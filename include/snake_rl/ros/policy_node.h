@@ -38,9 +38,8 @@
 #include "snake_rl/StartTraining.h"
 #include "snake_rl/StepInfo.h"
 #include "snake_rl/TrainingStatus.h"
-#include "snake_rl/env/observation_history.h"
-#include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
+#include "snake_rl/train/policy.h"
 #include "snake_rl/train/policy_controller.h"
 
 namespace snake_rl::bridge
@@ -49,7 +48,7 @@ namespace snake_rl::bridge
 struct PolicyNodeConfig
 {
   train::ControllerOptions controller;
-  std::string mode = "train";  // train | deploy (deploy: not yet)
+  std::string mode = "train";  // train | deploy
   std::string checkpoint;      // train: resume from it at autostart; deploy: the policy to run
   std::string config_text;     // ~config_overrides: YAML overrides for the autostart run
   bool autostart = false;
@@ -58,8 +57,8 @@ struct PolicyNodeConfig
   double progress_every = 5.0;        // s between progress log lines while training; 0: none
   std::string sim_ns = "swimmer";     // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
                                       // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
-  double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
-  double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost
+  double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start; deploy: for the sim's get_info
+  double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost; deploy: get_info's
   double cmd_timeout = 0.5;           // deploy, velocity task: wall s after the last cmd_vel before the snake stops
 };
 
@@ -150,13 +149,11 @@ private:
   ros::SteadyTimer status_timer_;
   ros::SteadyTimer progress_timer_;
 
-  // deploy mode: the checkpoint's agent acts on the observation rebuilt from the sim's messages
-  std::unique_ptr<train::Trainer> deploy_trainer_;
+  // deploy mode: the checkpoint's policy acts on the state rebuilt from the sim's messages
+  std::unique_ptr<train::Policy> deploy_policy_;
   bool servo_ = false;               // deploy: the policy drives position servos (env_options.actuation position)
   std::vector<double> servo_lower_;  // (nu) rad, the sim's joint limits (GetInfo): the servos' ranges
   std::vector<double> servo_upper_;
-  train::RunSpec deploy_spec_;
-  env::TaskPtr task_;
   std::vector<std::string> joint_names_;
   ros::Subscriber joint_state_sub_;
   ros::Subscriber odom_sub_;
@@ -180,12 +177,7 @@ private:
   bool has_command_ = false;
   std::chrono::steady_clock::time_point last_command_;
   bool warned_clamp_ = false;
-  bool stopped_ = true;        // zero effort was sent last (logged on each change)
-  bool has_previous_ = false;  // the state before: the task's filters advance from it
-  Eigen::VectorXd previous_qpos_;
-  Eigen::VectorXd last_action_;
-  std::unique_ptr<env::ObservationHistory> history_;  // a policy trained with env_options.history > 0
-  bool history_started_ = false;
+  bool stopped_ = true;  // zero effort was sent last (logged on each change)
 
   // Last: started once everything it serves exists, stopped first.
   std::unique_ptr<ros::AsyncSpinner> control_spinner_;

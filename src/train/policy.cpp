@@ -1,0 +1,87 @@
+// A checkpoint's policy driven by the robot's state: the observation rebuilt as the env built it in training.
+#include "snake_rl/train/policy.h"
+
+#include <string>
+
+#include "snake_rl/common/error.h"
+#include "snake_rl/train/config.h"
+#include "snake_rl/train/session.h"
+#include "snake_rl/train/trainer.h"
+
+namespace snake_rl::train
+{
+Policy::Policy(const std::string& checkpoint, int num_joints) : num_joints_(num_joints)
+{
+  if (num_joints <= 0)
+    throw InvalidArgument("Policy: a robot needs at least one joint, got " + std::to_string(num_joints));
+  trainer_ = loadTrainerForEvaluation(checkpoint, "", 0, &spec_);
+  run_ = parseRunConfig(parseYaml(spec_.config_yaml, checkpoint), checkpoint);
+  if (run_.env == "cartpole" || run_.env == "pendulum")
+    throw ConfigError(checkpoint + " is a " + run_.env + " policy: only a swimmer's or a URDF robot's drives joints");
+  if (trainer_->env().actionSpace().isDiscrete())
+    throw ConfigError(checkpoint + ": " + spec_.algorithm + " (discrete actions) cannot drive joints");
+  if (spec_.action_dim != num_joints)
+    throw ConfigError("the robot has " + std::to_string(num_joints) + " actuated joints, " + checkpoint +
+                      "'s policy drives " + std::to_string(spec_.action_dim));
+  task_ = env::makeTask(num_joints, run_.env_options.swimmer);
+  if (run_.env_options.history > 0)
+    history_ =
+        std::make_unique<env::ObservationHistory>(run_.env_options.history, task_->observationSize(), num_joints);
+  if (observationSize() != spec_.observation_dim)
+    throw ConfigError(
+        checkpoint + "'s " + task_->name() + " task on this robot observes " + std::to_string(observationSize()) +
+        " values" + (history_ ? " (with its history of " + std::to_string(history_->length()) + ")" : "") +
+        ", its policy " + std::to_string(spec_.observation_dim) + ": another robot than it was trained on");
+  last_action_ = Eigen::VectorXd::Zero(num_joints);
+}
+
+Policy::~Policy() = default;
+
+int Policy::observationSize() const
+{
+  return history_ ? history_->size() : task_->observationSize();
+}
+
+const Eigen::VectorXd& Policy::step(const Eigen::VectorXd& qpos, const Eigen::VectorXd& qvel, bool episode_start,
+                                    bool drive)
+{
+  const Eigen::Index n = 3 + num_joints_;
+  if (qpos.size() != n || qvel.size() != n)
+    throw ShapeError("Policy::step: the state has " + std::to_string(qpos.size()) + " positions and " +
+                     std::to_string(qvel.size()) + " velocities, this robot " + std::to_string(n) + " each");
+  if (!qpos.allFinite() || !qvel.allFinite())
+    throw InvalidArgument("Policy::step: the state is not finite");
+  episode_start = episode_start || !started_;
+  // The task's own state follows the robot as in training: advanced from the state before under the action sent,
+  // restarted when an episode starts (the body jumps back). A command task keeps the operator's command: only
+  // the velocity task's filters restart, the goal task's target stays.
+  if (episode_start)
+  {
+    if (task_->name() == "velocity")
+      task_->reset(qpos.data(), qvel.data());
+  }
+  else
+  {
+    task_->advance(previous_qpos_.data(), qpos.data(), qvel.data(), last_action_);
+  }
+  previous_qpos_ = qpos;
+  observation_ = task_->observation(qpos, qvel);
+  if (history_)
+  {
+    // As HistoryObservation does in training: restarted with the episode, else the action sent last and the state
+    // it led to.
+    if (episode_start)
+      history_->reset(observation_);
+    else
+      history_->push(last_action_, observation_);
+    observation_ = history_->stacked();
+  }
+  started_ = true;
+  if (drive)
+    last_action_ = trainer_->agent().act(observation_, false);
+  else
+    last_action_.setZero();
+  return last_action_;
+}
+
+}  // namespace snake_rl::train
