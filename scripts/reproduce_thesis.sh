@@ -37,7 +37,8 @@
 # 100-episode deterministic `evaluate` of the final checkpoint). OUT/manifest.tsv maps groups to runs.
 # Resumable: a run whose checkpoints/final.ckpt exists is skipped; an incomplete one is redone (--force).
 # Afterwards: docs/images/thesis_<group>_<thesis|ours>.png (scripts/plot_progress.py: mean over seeds and a
-# min-max band) and OUT/summary.md (scripts/summarize_runs.py), also printed.
+# min-max band; for ppo_std and std_* also ..._eval.png, the deterministic evaluations) and OUT/summary.md
+# (scripts/summarize_runs.py), also printed.
 #
 # Options:
 #   --groups LIST     comma-separated groups (default: the thesis's four, cartpole,pendulum,swimmer,ppo_std)
@@ -306,6 +307,15 @@ for g in "${GROUPS_LIST[@]}"; do
     "$PY" "$ROOT/scripts/plot_progress.py" "${group_args[@]}" -o "$png" --metric episodes $(plot_opts "$g") \
       --title "$g, $c configs: training episode return (mean over seeds, band min-max)" >/dev/null
     log "plot: $png"
+    # The std-mode groups compare exploration: their deterministic evaluations too (exploring training returns
+    # understate the modes that explore more).
+    case "$g" in
+      ppo_std|std_*)
+        "$PY" "$ROOT/scripts/plot_progress.py" "${group_args[@]}" -o "${png%.png}_eval.png" --metric evaluations \
+          --title "$g, $c configs: deterministic evaluation (mean over seeds, band min-max)" >/dev/null
+        log "plot: ${png%.png}_eval.png"
+        ;;
+    esac
   done
 done
 

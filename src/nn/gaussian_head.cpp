@@ -13,9 +13,6 @@ namespace nn
 {
 namespace
 {
-template <typename Scalar>
-constexpr Scalar kHalfLog2Pi = Scalar(0.91893853320467274178032973640562);  // 0.5 * log(2 pi)
-
 // log_std is (d x 1), shared by all columns, or (d x batch); returns the column sample j uses.
 template <typename Scalar>
 Index stdColumn(const MatrixCRef<Scalar>& log_std, Index j)
@@ -73,7 +70,7 @@ void GaussianHead<Scalar>::logProb(const MatrixCRef<Scalar>& mean, const MatrixC
     {
       const Scalar s = log_std(i, c);
       const Scalar z = (actions(i, j) - mean(i, j)) * std::exp(-s);
-      sum += Scalar(-0.5) * z * z - s - kHalfLog2Pi<Scalar>;
+      sum += Scalar(-0.5) * z * z - s - detail::kHalfLog2Pi<Scalar>;
     }
     log_prob(j) = sum;
   }
@@ -110,7 +107,7 @@ template <typename Scalar>
 Scalar GaussianHead<Scalar>::entropy() const
 {
   requireBound("entropy");
-  return logStd().sum() + static_cast<Scalar>(action_dim_) * (Scalar(0.5) + kHalfLog2Pi<Scalar>);
+  return logStd().sum() + static_cast<Scalar>(action_dim_) * (Scalar(0.5) + detail::kHalfLog2Pi<Scalar>);
 }
 
 template <typename Scalar>

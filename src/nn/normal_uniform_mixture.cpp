@@ -15,9 +15,6 @@ namespace nn
 namespace
 {
 template <typename Scalar>
-constexpr Scalar kHalfLog2Pi = Scalar(0.91893853320467274178032973640562);  // 0.5 * log(2 pi)
-
-template <typename Scalar>
 void checkArguments(const char* who, const MatrixCRef<Scalar>& mean, const MatrixCRef<Scalar>& log_std, Scalar weight,
                     const VectorCRef<Scalar>& low, const VectorCRef<Scalar>& high)
 {
@@ -62,7 +59,7 @@ Parts<Scalar> parts(Scalar a, Scalar mean, Scalar log_std, Scalar log_keep, Scal
 {
   Parts<Scalar> p{};
   p.z = (a - mean) * std::exp(-log_std);
-  p.log_normal = log_keep + Scalar(-0.5) * p.z * p.z - log_std - kHalfLog2Pi<Scalar>;
+  p.log_normal = log_keep + Scalar(-0.5) * p.z * p.z - log_std - detail::kHalfLog2Pi<Scalar>;
   p.log_uniform =
       (a >= low && a <= high) ? log_weight - std::log(high - low) : -std::numeric_limits<Scalar>::infinity();
   // log-sum-exp; the normal part is finite (w < 1), so the larger term is too.

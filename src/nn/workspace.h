@@ -47,6 +47,10 @@ ConstMatrixMap<Scalar> liveMap(const Matrix<Scalar>& m, Index batch)
   return ConstMatrixMap<Scalar>(m.data(), m.rows(), batch);
 }
 
+/// 0.5 log(2 pi), the normal log-density's constant.
+template <typename Scalar>
+constexpr Scalar kHalfLog2Pi = Scalar(0.91893853320467274178032973640562);
+
 inline std::string shapeText(Index rows, Index cols)
 {
   return std::to_string(rows) + "x" + std::to_string(cols);
