@@ -438,6 +438,59 @@ TEST_F(PolicyControllerTest, StatusAnswersFromAnotherThreadWhileTheWorkerEvaluat
   EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
 }
 
+TEST_F(PolicyControllerTest, StatusAndStopAnswerFromAnotherThreadWhileTheWorkerSavesAndLoads)
+{
+  // Networks of 1024 x 1024: the checkpoint holds about 6.4M floats (weights and Adam's moments), a save or load of
+  // tens of MB, far longer than the status calls below take.
+  PolicyController& c = *controller_;
+  StartRequest big = smallRun(256);
+  big.config_text =
+      "trainer: {eval_every: 0, eval_episodes: 1, num_envs: 1}\n"
+      "env_options: {max_episode_steps: 100}\n"
+      "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 1, actor_hidden_sizes: [1024, 1024], "
+      "critic_hidden_sizes: [1024, 1024]}\n";
+  ASSERT_TRUE(c.start(big).success);
+  ASSERT_TRUE(c.stepFor(128, 30.0).success);
+  ASSERT_TRUE(c.pause().success);
+  const uint64_t step = c.status().step;
+  std::string path;
+  for (const char* what : {"save", "load"})
+  {
+    SCOPED_TRACE(what);
+    std::atomic<bool> inside{false};
+    std::atomic<bool> finished{false};
+    ControlResult result;
+    std::thread worker(
+        [&]
+        {
+          inside = true;
+          result = std::string(what) == "save" ? c.saveCheckpoint("big", &path) : c.loadCheckpoint(path);
+          finished = true;
+        });
+    while (!inside)
+      std::this_thread::yield();
+    int answered_inside = 0;
+    while (!finished)
+    {
+      const PolicyStatus s = c.status();
+      EXPECT_EQ(s.step, step);
+      // Nor does a look at the pending request.
+      EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
+      if (!finished)
+        ++answered_inside;
+    }
+    worker.join();
+    ASSERT_TRUE(result.success) << result.message;
+    EXPECT_GE(answered_inside, 10) << "status() waited for the " << what;
+  }
+  EXPECT_EQ(c.state(), PolicyState::Paused);
+  // A stop request taken while the worker is busy is carried out by it afterwards, as during an evaluation.
+  ASSERT_TRUE(c.requestStop().success);
+  const ControlResult stopped = c.applyPendingRequest();
+  ASSERT_TRUE(stopped.success) << stopped.message;
+  EXPECT_EQ(c.state(), PolicyState::Idle);
+}
+
 TEST_F(PolicyControllerTest, AStopRequestAbortsAnEvaluationAndTheStopSavesTheRun)
 {
   PolicyController& c = *controller_;
