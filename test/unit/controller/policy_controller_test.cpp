@@ -440,15 +440,15 @@ TEST_F(PolicyControllerTest, StatusAnswersFromAnotherThreadWhileTheWorkerEvaluat
 
 TEST_F(PolicyControllerTest, StatusAndStopAnswerFromAnotherThreadWhileTheWorkerSavesAndLoads)
 {
-  // Networks of 1024 x 1024: the checkpoint holds about 6.4M floats (weights and Adam's moments), a save or load of
-  // tens of MB, far longer than the status calls below take.
+  // Networks of 384 x 384: the checkpoint holds about 0.9M floats (weights and Adam's moments), a save or load of a
+  // few MB, far longer than the status calls below take (and small enough for the qemu runs of CI).
   PolicyController& c = *controller_;
   StartRequest big = smallRun(256);
   big.config_text =
       "trainer: {eval_every: 0, eval_episodes: 1, num_envs: 1}\n"
       "env_options: {max_episode_steps: 100}\n"
-      "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 1, actor_hidden_sizes: [1024, 1024], "
-      "critic_hidden_sizes: [1024, 1024]}\n";
+      "agent: {n_steps: 128, minibatch_size: 64, n_epochs: 1, actor_hidden_sizes: [384, 384], "
+      "critic_hidden_sizes: [384, 384]}\n";
   ASSERT_TRUE(c.start(big).success);
   ASSERT_TRUE(c.stepFor(128, 30.0).success);
   ASSERT_TRUE(c.pause().success);
