@@ -202,8 +202,9 @@ public:
 
   std::string algorithm() const override { return "ppo"; }
 
-  /// explore: a sample mean + std eps (eps from the agent's Rng), clipped to the action bounds for the env,
-  /// while the unclipped sample, its log-prob and V(obs) are kept for observe(). With several training envs
+  /// explore: a sample mean + std eps (eps from the agent's Rng; morph: a draw of the mixture), clipped to the
+  /// action bounds for the env, while the unclipped sample, its log-prob and V(obs) are kept for observe(). With
+  /// several training envs
   /// (setParallelEnvs) they act through actParallel, and an exploring act() is an evaluation's: the same kind of
   /// sample, nothing kept. Without explore: the mean, clipped; no random draw, no statistics touched.
   Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
