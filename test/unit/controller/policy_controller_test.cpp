@@ -469,23 +469,36 @@ TEST_F(PolicyControllerTest, StatusAndStopAnswerFromAnotherThreadWhileTheWorkerS
         });
     while (!inside)
       std::this_thread::yield();
+    const bool ask_stop = std::string(what) == "load";
+    bool stop_taken_inside = false;
     int answered_inside = 0;
     while (!finished)
     {
       const PolicyStatus s = c.status();
       EXPECT_EQ(s.step, step);
-      // Nor does a look at the pending request.
-      EXPECT_EQ(c.pendingRequest(), PolicyController::Request::None);
       if (!finished)
         ++answered_inside;
+      // During the load, a stop request from this thread: taken at once, while the worker still loads.
+      if (ask_stop && answered_inside == 5)
+      {
+        ASSERT_TRUE(c.requestStop().success);
+        stop_taken_inside = !finished;
+      }
+      // Nor does a look at the pending request wait.
+      EXPECT_EQ(c.pendingRequest(),
+                ask_stop && answered_inside >= 5 ? PolicyController::Request::Stop : PolicyController::Request::None);
     }
     worker.join();
     ASSERT_TRUE(result.success) << result.message;
     EXPECT_GE(answered_inside, 10) << "status() waited for the " << what;
+    if (ask_stop)
+    {
+      EXPECT_TRUE(stop_taken_inside) << "the load ended before the stop request was made";
+    }
   }
   EXPECT_EQ(c.state(), PolicyState::Paused);
-  // A stop request taken while the worker is busy is carried out by it afterwards, as during an evaluation.
-  ASSERT_TRUE(c.requestStop().success);
+  // The stop taken while the worker loaded is carried out by it afterwards, as during an evaluation.
+  EXPECT_EQ(c.pendingRequest(), PolicyController::Request::Stop);
   const ControlResult stopped = c.applyPendingRequest();
   ASSERT_TRUE(stopped.success) << stopped.message;
   EXPECT_EQ(c.state(), PolicyState::Idle);
