@@ -1,6 +1,7 @@
 // Goal reaching: progress toward a target in the world, a bonus on arrival, then the next target.
 #include "snake_rl/env/goal_task.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "snake_rl/common/serialization.h"
@@ -33,7 +34,9 @@ void GoalTask::observe(const double* qpos, const double* qvel, double* obs) cons
   const double hy = -s * dx + c * dy;
   obs[k] = d > 0 ? hx / d : 1.0;
   obs[k + 1] = d > 0 ? hy / d : 0.0;
-  obs[k + 2] = d;
+  // Saturated beyond the cap, so a target farther than any seen in training looks like the farthest one.
+  const double cap = params_.goal_observe_distance_max;
+  obs[k + 2] = cap > 0 ? std::min(d, cap) : d;
 }
 
 void GoalTask::seed(uint64_t env_seed)

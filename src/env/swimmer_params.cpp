@@ -94,6 +94,8 @@ void validate(const SwimmerParams& p)
   require(std::isfinite(p.goal_progress_weight), "goal_progress_weight", "must be finite");
   require(std::isfinite(p.goal_bonus), "goal_bonus", "must be finite");
   require(p.goal_count >= 0, "goal_count", "must be >= 0 (0: no end)");
+  require(std::isfinite(p.goal_observe_distance_max) && p.goal_observe_distance_max >= 0, "goal_observe_distance_max",
+          "must be finite and >= 0 (0: no cap)");
 }
 
 }  // namespace snake_rl::env

@@ -11,7 +11,8 @@
 // pays nothing more until a new one comes.
 //
 // Observation (2n + 6): observeBody's (2n + 3), then the target's bearing in the head frame as cos and sin,
-// and its distance (m). Metrics: targets given, targets reached, and the time each took.
+// and its distance (m), capped at goal_observe_distance_max when that is > 0. Metrics: targets given, targets reached,
+// and the time each took.
 #pragma once
 
 #include "snake_rl/env/task.h"

@@ -273,6 +273,29 @@ TEST(GoalTask, ObservationIsTheTargetInTheHeadFrame)
   EXPECT_NEAR(obs[8], -1.0, 1e-12);
 }
 
+TEST(GoalTask, TheObservedDistanceSaturatesAtItsCapAndTheBearingStays)
+{
+  SwimmerParams p = goalParams();
+  p.goal_observe_distance_max = 6.0;
+  GoalTask task(2, p);
+  const State s(0, 0, 0);
+  std::vector<double> obs(task.observationSize());
+  task.setCommand(Eigen::Vector2d(0, 4));  // inside the cap: the distance as it is
+  task.observe(s.qpos.data(), s.qvel.data(), obs.data());
+  EXPECT_NEAR(obs[9], 4.0, 1e-12);
+  task.setCommand(Eigen::Vector2d(-9, 12));  // 15 m away: observed as 6 m, in the true direction
+  task.observe(s.qpos.data(), s.qvel.data(), obs.data());
+  EXPECT_NEAR(obs[7], -0.6, 1e-12);
+  EXPECT_NEAR(obs[8], 0.8, 1e-12);
+  EXPECT_NEAR(obs[9], 6.0, 1e-12);
+  EXPECT_NEAR(task.distance(s.qpos.data()), 15.0, 1e-12);  // the reward and "reached" use the true distance
+  p.goal_observe_distance_max = 0.0;                       // no cap
+  GoalTask uncapped(2, p);
+  uncapped.setCommand(Eigen::Vector2d(-9, 12));
+  uncapped.observe(s.qpos.data(), s.qvel.data(), obs.data());
+  EXPECT_NEAR(obs[9], 15.0, 1e-12);
+}
+
 TEST(GoalTask, ReachingPaysTheBonusCountsTheTimeAndDrawsTheNext)
 {
   SwimmerParams p = goalParams();
@@ -438,6 +461,9 @@ TEST(Tasks, BadParamsNameTheField)
   p = goalParams();
   p.goal_count = -2;
   expect_field(p, "goal_count");
+  p = goalParams();
+  p.goal_observe_distance_max = -1;
+  expect_field(p, "goal_observe_distance_max");
 }
 
 TEST(Tasks, AStepsObservationShowsTheTasksStateAfterTheStep)
