@@ -4,8 +4,8 @@ find_package(rosgraph_msgs REQUIRED)  # /clock
 
 # ---- snake_rl_ros: conversions, SwimmerSim (over sim::SwimmerSimCore) and RosSwimmerEnv ----
 file(GLOB snake_rl_ros_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/ros/*.cpp)
-# The policy node's sources need the trainer; they form snake_rl_policy (below) so the sim stays light.
-list(FILTER snake_rl_ros_sources EXCLUDE REGEX "/policy_[a-z_]*\\.cpp$")
+# The policy and deploy nodes' sources need the trainer; they form snake_rl_policy (below) so the sim stays light.
+list(FILTER snake_rl_ros_sources EXCLUDE REGEX "/(policy|deploy)_[a-z_]*\\.cpp$")
 add_library(snake_rl_ros ${snake_rl_ros_sources})
 target_include_directories(snake_rl_ros PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
@@ -53,8 +53,9 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
 endif()
 
-# ---- snake_rl_policy: PolicyNode (over train::PolicyController), the node snake_policy ----
-add_library(snake_rl_policy ${PROJECT_SOURCE_DIR}/src/ros/policy_node.cpp)
+# ---- snake_rl_policy: PolicyNode (over train::PolicyController) and DeployNode (over train::Policy); the nodes
+# snake_policy and snake_deploy ----
+add_library(snake_rl_policy ${PROJECT_SOURCE_DIR}/src/ros/policy_node.cpp ${PROJECT_SOURCE_DIR}/src/ros/deploy_node.cpp)
 target_compile_options(snake_rl_policy PRIVATE ${SNAKE_RL_WARNINGS})
 target_link_libraries(snake_rl_policy PUBLIC snake_rl_ros snake_rl_train)
 set_target_properties(snake_rl_policy PROPERTIES
@@ -70,13 +71,21 @@ set_target_properties(snake_policy PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS snake_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
+add_executable(snake_deploy src/nodes/deploy_node.cpp)
+target_compile_options(snake_deploy PRIVATE ${SNAKE_RL_WARNINGS})
+target_link_libraries(snake_deploy PRIVATE snake_rl_policy)
+set_target_properties(snake_deploy PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS snake_deploy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
-  # With a master: snake_policy's services through ROS.
+  # With a master: snake_policy's services through ROS, and both nodes' bad params.
   add_rostest_gtest(snake_rl_test_policy_services test/ros/policy_services.test test/ros/policy_services_test.cpp)
   target_compile_options(snake_rl_test_policy_services PRIVATE ${SNAKE_RL_WARNINGS})
   target_link_libraries(snake_rl_test_policy_services snake_rl_ros ${GTEST_LIBRARIES})
-  add_dependencies(snake_rl_test_policy_services snake_policy)
-  target_compile_definitions(snake_rl_test_policy_services PRIVATE SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>")
+  add_dependencies(snake_rl_test_policy_services snake_policy snake_deploy)
+  target_compile_definitions(snake_rl_test_policy_services PRIVATE SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>"
+    SNAKE_DEPLOY_BIN="$<TARGET_FILE:snake_deploy>")
 endif()
 
 # ---- the ROS env (RosSwimmerEnv, in snake_rl_ros) against running sims ----
@@ -93,23 +102,23 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
 endif()
 
-# ---- deploy: snake_policy in ~mode deploy driving a realtime sim ----
+# ---- deploy: snake_deploy driving a realtime sim ----
 if(CATKIN_ENABLE_TESTING)
-  # The gtest trains its own checkpoint with the train tool, then starts snake_policy on it (both by path).
+  # The gtest trains its own checkpoint with the train tool, then starts snake_deploy on it (both by path).
   add_rostest_gtest(snake_rl_test_deploy test/ros/deploy.test test/ros/deploy_test.cpp)
   target_compile_options(snake_rl_test_deploy PRIVATE ${SNAKE_RL_WARNINGS})
   target_compile_definitions(snake_rl_test_deploy PRIVATE TRAIN_BIN="$<TARGET_FILE:train>"
-    SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>")
+    SNAKE_DEPLOY_BIN="$<TARGET_FILE:snake_deploy>")
   target_link_libraries(snake_rl_test_deploy snake_rl_ros ${GTEST_LIBRARIES})
-  add_dependencies(snake_rl_test_deploy swimmer_sim snake_policy train)
+  add_dependencies(snake_rl_test_deploy swimmer_sim snake_deploy train)
 
   # The same for the command tasks: cmd_vel steers a velocity policy, a goal draws a goal policy.
   add_rostest_gtest(snake_rl_test_deploy_commands test/ros/deploy_commands.test test/ros/deploy_commands_test.cpp)
   target_compile_options(snake_rl_test_deploy_commands PRIVATE ${SNAKE_RL_WARNINGS})
   target_compile_definitions(snake_rl_test_deploy_commands PRIVATE TRAIN_BIN="$<TARGET_FILE:train>"
-    SNAKE_POLICY_BIN="$<TARGET_FILE:snake_policy>" SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    SNAKE_DEPLOY_BIN="$<TARGET_FILE:snake_deploy>" SNAKE_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(snake_rl_test_deploy_commands snake_rl_ros ${GTEST_LIBRARIES})
-  add_dependencies(snake_rl_test_deploy_commands swimmer_sim snake_policy train)
+  add_dependencies(snake_rl_test_deploy_commands swimmer_sim snake_deploy train)
 endif()
 
 # ---- training through ROS: snake_policy with ~env ros on two sims, one of them killed mid-run ----

@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- Deployment: the swimmer sim in realtime mode and snake_policy in deploy mode, which loads a checkpoint and
+<!-- Deployment: the swimmer sim in realtime mode and snake_deploy, which loads a checkpoint and
      drives the sim from joint_states + odom to joint_commands (the learned gait, in real time; RViz shows it).
      A velocity policy follows /cmd_vel (geometry_msgs/Twist), a goal policy /goal and RViz's 2D Nav Goal.
      The sim runs one endless episode, so the snake goes where it is sent instead of jumping back to the start.
@@ -27,8 +27,7 @@
     <arg name="actuation" value="$(arg actuation)"/>
   </include>
 
-  <node name="snake_policy" pkg="snake_rl" type="snake_policy" output="screen" required="true">
-    <param name="mode" value="deploy"/>
+  <node name="snake_deploy" pkg="snake_rl" type="snake_deploy" output="screen" required="true">
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="sim_ns" value="$(arg ns)"/>
     <param name="cmd_timeout" value="$(arg cmd_timeout)"/>

@@ -1,4 +1,4 @@
-// Node snake_policy: trains or deploys a policy behind services and topics (docs/ROS_API.md).
+// Node snake_policy: trains a policy behind services and topics (docs/ROS_API.md).
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 

@@ -1,23 +1,17 @@
 // PolicyNode: params, services, ~status / ~episode and the training timer around train::PolicyController.
 #include "snake_rl/ros/policy_node.h"
 
-#include <std_msgs/Float64MultiArray.h>
-
-#include <Eigen/Geometry>
-
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <filesystem>
 #include <iomanip>
 #include <map>
 #include <sstream>
 
 #include "snake_rl/common/error.h"
-#include "snake_rl/env/goal_task.h"
-#include "snake_rl/env/servo.h"
 #include "snake_rl/env/task.h"
 #include "snake_rl/ros/conversions.h"
+#include "snake_rl/ros/params.h"
 #include "snake_rl/ros/ros_swimmer_env.h"
 #include "snake_rl/ros/service_call.h"
 #include "snake_rl/train/config.h"
@@ -26,17 +20,6 @@ namespace snake_rl::bridge
 {
 namespace
 {
-/// Keeps `value` (the default) when the param is unset; a param of the wrong type is an error, not a silent
-/// fallback to the default.
-template <typename T>
-void readParam(const ros::NodeHandle& pnh, const std::string& name, T& value, const char* type_name)
-{
-  if (!pnh.hasParam(name))
-    return;
-  if (!pnh.getParam(name, value))
-    throw ConfigError("~" + name + " must be " + type_name);
-}
-
 /// A count that may exceed XmlRpc's 32-bit int: an integer, or a whole number written as a double (1e7).
 void readCount(const ros::NodeHandle& pnh, const std::string& name, uint64_t& value)
 {
@@ -116,7 +99,10 @@ PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
   if (seed < 0)
     throw ConfigError("~seed must be >= 0, got " + std::to_string(seed));
   o.seed = seed;
-  readParam(pnh, "mode", c.mode, "a string");
+  if (pnh.hasParam("mode"))
+    throw ConfigError(
+        "~mode is not a param of snake_policy, which trains; a trained policy is deployed by "
+        "snake_deploy (rosrun snake_rl snake_deploy _checkpoint:=FILE, or deploy.launch)");
   readParam(pnh, "checkpoint", c.checkpoint, "a string");
   readParam(pnh, "config_overrides", c.config_text, "a string (YAML)");
   readParam(pnh, "autostart", c.autostart, "a boolean");
@@ -126,9 +112,6 @@ PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
   readParam(pnh, "sim_ns", c.sim_ns, "a string");
   readParam(pnh, "sim_connect_timeout", c.sim_connect_timeout, "a number (s)");
   readParam(pnh, "sim_step_timeout", c.sim_step_timeout, "a number (s)");
-  readParam(pnh, "cmd_timeout", c.cmd_timeout, "a number (s)");
-  if (!std::isfinite(c.cmd_timeout) || c.cmd_timeout <= 0)
-    throw ConfigError("~cmd_timeout must be finite and > 0 s, got " + std::to_string(c.cmd_timeout));
   // env ros drives as many sims as were launched: one unless ~num_envs says otherwise, whatever the config says.
   int num_envs = o.env == "ros" ? 1 : 0;
   readParam(pnh, "num_envs", num_envs, "an integer");
@@ -143,10 +126,6 @@ PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
     throw ConfigError("~num_envs must be >= 1 with ~env ros (one per launched sim)");
   if (!(c.sim_connect_timeout > 0.0) || !(c.sim_step_timeout > 0.0))
     throw ConfigError("~sim_connect_timeout and ~sim_step_timeout must be positive");
-  if (c.mode != "train" && c.mode != "deploy")
-    throw ConfigError("~mode must be train or deploy, got '" + c.mode + "'");
-  if (c.mode == "deploy" && !std::filesystem::is_regular_file(c.checkpoint))
-    throw ConfigError("~mode deploy needs ~checkpoint, an existing checkpoint file (got '" + c.checkpoint + "')");
   if (!(c.slice > 0.0 && c.slice <= 10.0))
     throw ConfigError("~slice must be in (0, 10] s");
   if (!(c.progress_every >= 0.0 && c.progress_every <= 3600.0))
@@ -208,16 +187,10 @@ PolicyNode::PolicyNode(const ros::NodeHandle& pnh, std::function<bool()> exit_re
   status_timer_ = control_nh.createSteadyTimer(ros::WallDuration(1.0), &PolicyNode::statusTimerCallback, this);
   // Two threads: get_status answers while the other carries out a stop (its checkpoint save).
   control_spinner_ = std::make_unique<ros::AsyncSpinner>(2, &control_queue_);
-  if (config_.progress_every > 0.0 && config_.mode == "train")
+  if (config_.progress_every > 0.0)
     progress_timer_ =
         pnh_.createSteadyTimer(ros::WallDuration(config_.progress_every), &PolicyNode::progressTimerCallback, this);
 
-  if (config_.mode == "deploy")
-  {
-    setupDeploy();
-    control_spinner_->start();
-    return;
-  }
   ROS_INFO_STREAM("snake_policy: algorithm " << config_.controller.algorithm << ", env " << config_.controller.env
                                              << ", runs in " << config_.controller.run_dir_root);
   control_spinner_->start();
@@ -304,12 +277,6 @@ void PolicyNode::logResult(const std::string& what, const train::ControlResult& 
 
 bool PolicyNode::startService(snake_rl::StartTraining::Request& req, snake_rl::StartTraining::Response& res)
 {
-  if (deploy_policy_)
-  {
-    res.success = false;
-    res.message = "cannot start while deploying (~mode deploy)";
-    return true;
-  }
   train::StartRequest r;
   r.algorithm = req.algorithm;
   r.config_text = req.config;
@@ -545,174 +512,11 @@ void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
 
 train::PolicyStatus PolicyNode::currentStatus() const
 {
-  if (!deploy_policy_)
-    return controller_.status();
-  train::PolicyStatus s;
-  s.state = toString(train::PolicyState::Deploying);
-  s.run_id = config_.checkpoint;
-  s.algorithm = deploy_policy_->spec().algorithm;
-  s.step = commands_sent_;
-  s.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - deploy_start_).count();
-  s.steps_per_second = s.elapsed > 0.0 ? static_cast<double>(commands_sent_) / s.elapsed : 0.0;
-  return s;
-}
-
-void PolicyNode::setupDeploy()
-{
-  // The joints in command order come from the sim itself, so any URDF it was given works.
-  const std::string get_info = "/" + config_.sim_ns + "/" + RosSwimmerEnvOptions().sim_node + "/get_info";
-  if (!ros::service::waitForService(get_info, ros::Duration(config_.sim_connect_timeout)))
-    throw ConfigError("~mode deploy: " + get_info + " did not come up within " +
-                      std::to_string(config_.sim_connect_timeout) + " s (~sim_connect_timeout)");
-  snake_rl::GetInfo info;
-  ros::NodeHandle nh;
-  const CallResult called = callWithin(nh, get_info, info, config_.sim_step_timeout);
-  if (called != CallResult::Answered)
-    throw ConfigError("~mode deploy: " + get_info +
-                      (called == CallResult::TimedOut
-                           ? " did not answer within " + std::to_string(config_.sim_step_timeout) + " s"
-                           : std::string(" failed")));
-  joint_names_ = info.response.joint_names;
-  if (joint_names_.empty() || info.response.action_dim != joint_names_.size())
-    throw ConfigError("~mode deploy: " + get_info + " describes " + std::to_string(joint_names_.size()) +
-                      " joints and " + std::to_string(info.response.action_dim) + " actions");
-  // The checkpoint's own task, with its params, rebuilds the observation the policy was trained on; the sim's own
-  // ~task does not matter here.
-  try
-  {
-    deploy_policy_ = std::make_unique<train::Policy>(config_.checkpoint, static_cast<int>(joint_names_.size()));
-  }
-  catch (const ConfigError& e)
-  {
-    throw ConfigError(std::string("~mode deploy: ") + e.what());
-  }
-  const env::SwimmerParams& trained = deploy_policy_->swimmerParams();
-  // Servos take position targets (rad) on joint_commands, motors normalized efforts: the sim must drive its
-  // joints as the policy was trained to, or every command would mean something else.
-  servo_ = trained.actuation == "position";
-  if (info.response.medium != trained.medium)
-    throw ConfigError("~mode deploy: the sim's medium is " + info.response.medium +
-                      ", the checkpoint's policy learned in " + trained.medium +
-                      " (env_options.medium): launch the sim with ~medium " + trained.medium);
-  const std::string& sim_actuation = info.response.actuation;
-  if (sim_actuation != trained.actuation)
-    throw ConfigError("~mode deploy: the sim's actuation is " + sim_actuation +
-                      ", the checkpoint's policy was trained with " + trained.actuation +
-                      " (env_options.actuation): launch the sim with ~actuation " + trained.actuation);
-  if (servo_)
-  {
-    if (info.response.lower_limits.size() != joint_names_.size() ||
-        info.response.upper_limits.size() != joint_names_.size())
-      throw ConfigError("~mode deploy: " + get_info + " gave no joint limits for the servos' targets");
-    servo_lower_ = info.response.lower_limits;
-    servo_upper_ = info.response.upper_limits;
-  }
-  tracker_ = std::make_unique<StateTracker>(joint_names_);
-  world_frame_ = info.response.world_frame;
-  // The operator's commands, in the node's namespace (remappable): cmd_vel for a velocity policy, goal and
-  // RViz's 2D Nav Goal for a goal policy. A policy of the forward task needs none and swims at once.
-  env::Task& task = deploy_policy_->task();
-  if (task.name() == "velocity")
-  {
-    cmd_vel_sub_ = nh.subscribe("cmd_vel", 10, &PolicyNode::cmdVelCallback, this);
-    task.setCommand(Eigen::Vector2d::Zero());  // held, not drawn; the snake waits for a cmd_vel
-    ROS_INFO_STREAM("snake_policy: velocity policy: send geometry_msgs/Twist on "
-                    << cmd_vel_sub_.getTopic() << " (linear.x m/s, angular.z rad/s; "
-                    << "zero effort after ~cmd_timeout " << config_.cmd_timeout << " s)");
-  }
-  if (task.name() == "goal")
-  {
-    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
-    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_);
-    goal_sub_ = nh.subscribe("goal", 10, &PolicyNode::goalCallback, this);
-    nav_goal_sub_ = nh.subscribe("/move_base_simple/goal", 10, &PolicyNode::goalCallback, this);
-    active_goal_pub_ = pnh_.advertise<geometry_msgs::PoseStamped>("active_goal", 1, true);
-    ROS_INFO_STREAM("snake_policy: goal policy: send geometry_msgs/PoseStamped on "
-                    << goal_sub_.getTopic() << " or click RViz's 2D Nav Goal (/move_base_simple/goal)");
-  }
-  stopped_ = task.commandSize() > 0;
-
-  ros::NodeHandle robot(config_.sim_ns);
-  command_pub_ = robot.advertise<std_msgs::Float64MultiArray>("joint_commands", 1);
-  joint_state_sub_ =
-      robot.subscribe("joint_states", 10, &PolicyNode::jointStateCallback, this, ros::TransportHints().tcpNoDelay());
-  odom_sub_ = robot.subscribe("odom", 10, &PolicyNode::odomCallback, this, ros::TransportHints().tcpNoDelay());
-  // Optional: our sim's step_info says which state starts an episode (a real robot need not publish it).
-  step_info_sub_ =
-      robot.subscribe("step_info", 10, &PolicyNode::stepInfoCallback, this, ros::TransportHints().tcpNoDelay());
-  deploy_start_ = std::chrono::steady_clock::now();
-  ROS_INFO_STREAM("snake_policy: deploying " << deploy_policy_->spec().algorithm << " from " << config_.checkpoint
-                                             << " on /" << config_.sim_ns);
-  status_pub_.publish(toMessage(currentStatus()));
-}
-
-void PolicyNode::jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg)
-{
-  last_joint_state_ = msg;
-  actIfPaired();
-}
-
-void PolicyNode::odomCallback(const nav_msgs::Odometry::ConstPtr& msg)
-{
-  last_odom_ = msg;
-  actIfPaired();
-}
-
-void PolicyNode::stepInfoCallback(const StepInfo::ConstPtr& msg)
-{
-  last_step_info_ = msg;
-  actIfPaired();
-}
-
-void PolicyNode::actIfPaired()
-{
-  // joint_states and odom of one state carry the same stamp; act once per state. Once the robot has shown a
-  // step_info, wait for the state's own too: it says whether the state starts an episode (the yaw hint).
-  if (!last_joint_state_ || !last_odom_ || last_joint_state_->header.stamp != last_odom_->header.stamp ||
-      last_odom_->header.stamp == last_acted_)
-    return;
-  if (last_step_info_ && last_step_info_->header.stamp != last_odom_->header.stamp)
-    return;
-  last_acted_ = last_odom_->header.stamp;
-  try
-  {
-    const bool episode_start = last_step_info_ && last_step_info_->episode_step == 0;
-    const GeneralizedCoordinates q = tracker_->update(*last_joint_state_, *last_odom_, episode_start);
-    const bool active = commandActive();
-    const Eigen::VectorXd& action = deploy_policy_->step(q.qpos, q.qvel, episode_start, active);
-    if (stopped_ == active)
-    {
-      stopped_ = !active;
-      ROS_INFO_STREAM("snake_policy: " << (active ? "following the command" : "stopped: zero effort"));
-    }
-    std_msgs::Float64MultiArray cmd;
-    if (!servo_)
-      cmd.data = toStdVector(action);  // JointGroupEffortController: normalized efforts
-    else if (active)
-    {
-      // JointGroupPositionController: the targets the actions ask for, in rad, as the trained servos took them.
-      cmd.data.resize(servo_lower_.size());
-      for (size_t i = 0; i < cmd.data.size(); ++i)
-        cmd.data[i] = env::servoTarget(servo_lower_[i], servo_upper_[i], action[static_cast<Eigen::Index>(i)]);
-    }
-    else
-      cmd.data = toStdVector(q.qpos.tail(static_cast<Eigen::Index>(joint_names_.size())));  // servos hold the pose
-    command_pub_.publish(cmd);
-    ++commands_sent_;
-  }
-  catch (const std::exception& e)
-  {
-    ROS_WARN_STREAM_THROTTLE(1.0, "snake_policy: deploy: " << e.what());
-  }
+  return controller_.status();
 }
 
 void PolicyNode::onExit(const std::string& why)
 {
-  if (deploy_policy_)
-  {
-    ROS_INFO_STREAM("snake_policy: " << why << ": deploy ends");
-    return;
-  }
   const std::lock_guard<std::timed_mutex> lock(worker_mutex_);
   // env ros: the sims may be going too; a sim that no longer answers is saved as lost (its episode restarts).
   allowSimWait(2.0);
@@ -723,88 +527,6 @@ void PolicyNode::onExit(const std::string& why)
                                      << "; continue it with ~start resume_checkpoint:=" << path);
   else if (!r.success)
     ROS_ERROR_STREAM("snake_policy: " << why << ": " << r.message);
-}
-
-bool PolicyNode::commandActive()
-{
-  if (deploy_policy_->task().name() == "velocity")
-    return has_command_ && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_command_).count() <=
-                               config_.cmd_timeout;
-  if (deploy_policy_->task().name() == "goal")
-  {
-    const auto* goal = dynamic_cast<const env::GoalTask*>(&deploy_policy_->task());
-    return has_command_ && goal && !goal->reached();
-  }
-  return true;
-}
-
-void PolicyNode::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
-{
-  const Eigen::Vector2d command(msg->linear.x, msg->angular.z);
-  if (!command.allFinite())
-  {
-    ROS_WARN_STREAM_THROTTLE(1.0, "snake_policy: cmd_vel ignored: linear.x " << msg->linear.x << ", angular.z "
-                                                                             << msg->angular.z << " (not finite)");
-    return;
-  }
-  const bool clamped = deploy_policy_->task().setCommand(command);
-  if (clamped && !warned_clamp_)
-  {
-    const Eigen::Vector2d c = deploy_policy_->task().command();
-    ROS_WARN_STREAM("snake_policy: cmd_vel (" << command[0] << " m/s, " << command[1]
-                                              << " rad/s) lies outside the trained range; clamped to (" << c[0] << ", "
-                                              << c[1] << "). Said once; later commands are clamped too.");
-    warned_clamp_ = true;
-  }
-  has_command_ = true;
-  last_command_ = std::chrono::steady_clock::now();
-}
-
-void PolicyNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
-{
-  geometry_msgs::PoseStamped goal = *msg;
-  const std::string frame = goal.header.frame_id.empty() ? world_frame_ : goal.header.frame_id;
-  if (frame != world_frame_)
-  {
-    try
-    {
-      // The latest transform: a clicked goal is a place, not a moment.
-      const geometry_msgs::TransformStamped t =
-          tf_buffer_->lookupTransform(world_frame_, frame, ros::Time(0), ros::Duration(0.2));
-      const auto& r = t.transform.rotation;
-      const Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
-      const Eigen::Vector3d p =
-          q.normalized() * Eigen::Vector3d(goal.pose.position.x, goal.pose.position.y, goal.pose.position.z) +
-          Eigen::Vector3d(t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
-      goal.pose.position.x = p.x();
-      goal.pose.position.y = p.y();
-      goal.pose.position.z = p.z();
-      const auto& o = goal.pose.orientation;
-      const Eigen::Quaterniond w = q.normalized() * Eigen::Quaterniond(o.w, o.x, o.y, o.z);
-      goal.pose.orientation.w = w.w();
-      goal.pose.orientation.x = w.x();
-      goal.pose.orientation.y = w.y();
-      goal.pose.orientation.z = w.z();
-    }
-    catch (const tf2::TransformException& e)
-    {
-      ROS_WARN_STREAM("snake_policy: goal ignored: no transform from " << frame << " to " << world_frame_ << ": "
-                                                                       << e.what());
-      return;
-    }
-  }
-  const Eigen::Vector2d target(goal.pose.position.x, goal.pose.position.y);
-  if (!target.allFinite())
-  {
-    ROS_WARN("snake_policy: goal ignored: its position is not finite");
-    return;
-  }
-  deploy_policy_->task().setCommand(target);
-  has_command_ = true;
-  goal.header.frame_id = world_frame_;
-  goal.header.stamp = ros::Time::now();
-  active_goal_pub_.publish(goal);
-  ROS_INFO_STREAM("snake_policy: new goal (" << target[0] << ", " << target[1] << ") in " << world_frame_);
 }
 
 void PolicyNode::onDone(const train::RunSummary& s)

@@ -1,6 +1,6 @@
 // rostest (deploy_commands.test: swimmer_sim in realtime mode, one endless episode): an operator steers deployed
 // policies. The suite trains two short PPO runs with the train tool (the velocity and the goal task, into a temp
-// dir), then deploys each with snake_policy in ~mode deploy and checks, in sim time on /swimmer/odom:
+// dir), then deploys each with snake_deploy and checks, in sim time on /swimmer/odom:
 //   velocity: a Twist turning left turns the heading left, one turning right turns it right, a faster speed
 //             command swims farther, and without cmd_vel the efforts drop to zero after ~cmd_timeout;
 //   goal:     a goal given in the head's own frame (resolved through tf) gets closer.
@@ -104,7 +104,7 @@ protected:
                                                                 last_command_ = *m;
                                                                 ++commands_;
                                                               });
-    status_sub_ = nh_.subscribe<snake_rl::TrainingStatus>("/snake_policy/status", 10,
+    status_sub_ = nh_.subscribe<snake_rl::TrainingStatus>("/snake_deploy/status", 10,
                                                           [this](const snake_rl::TrainingStatus::ConstPtr& m)
                                                           {
                                                             std::lock_guard<std::mutex> lock(mutex_);
@@ -118,8 +118,8 @@ protected:
 
   void startPolicy(const fs::path& checkpoint)
   {
-    ASSERT_TRUE(policy_.start({SNAKE_POLICY_BIN, "__name:=snake_policy", "_mode:=deploy",
-                               "_checkpoint:=" + checkpoint.string(), "_sim_ns:=swimmer", "_cmd_timeout:=0.5"}));
+    ASSERT_TRUE(policy_.start({SNAKE_DEPLOY_BIN, "__name:=snake_deploy", "_checkpoint:=" + checkpoint.string(),
+                               "_sim_ns:=swimmer", "_cmd_timeout:=0.5"}));
     const bool up = waitFor(
         [this]
         {
@@ -129,8 +129,8 @@ protected:
           return status_.state == "deploying" && status_.step > 0;
         },
         90.0);
-    ASSERT_FALSE(policy_.exited()) << "snake_policy ended at start-up";
-    ASSERT_TRUE(up) << "snake_policy did not report deploying within 90 s";
+    ASSERT_FALSE(policy_.exited()) << "snake_deploy ended at start-up";
+    ASSERT_TRUE(up) << "snake_deploy did not report deploying within 90 s";
   }
 
   struct Pose

@@ -1,12 +1,16 @@
-// rostest (deploy.test: swimmer_sim in realtime mode, one endless episode): deploy mode moves the swimmer forward.
+// rostest (deploy.test: swimmer_sim in realtime mode, one endless episode): snake_deploy moves the swimmer forward.
 // The suite makes its own checkpoint first (a short PPO run of the train tool into a temp dir; nothing binary is
-// committed), then starts snake_policy with ~mode deploy on it (deploy needs ~checkpoint at start-up, so the node
-// cannot be in the .test file), and measures the head's +x travel on /swimmer/odom over a fixed span of sim time
+// committed), then starts snake_deploy on it (the node needs ~checkpoint at start-up, so it cannot be in the .test
+// file), and measures the head's +x travel on /swimmer/odom over a fixed span of sim time
 // (sim time, not wall time: a loaded machine slows the sim, not the distance per sim second).
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <ros/topic.h>
+#include <std_msgs/Float64MultiArray.h>
+#include <sys/wait.h>
+
+#include <csignal>
 
 #include <algorithm>
 #include <cmath>
@@ -69,8 +73,8 @@ protected:
                                             << (ros::WallTime::now() - train_start).toSec() << " s:\n"
                                             << tail(log, 400));
 
-    if (!policy_.start({SNAKE_POLICY_BIN, "__name:=snake_policy", "_mode:=deploy",
-                        "_checkpoint:=" + checkpoint_.string(), "_sim_ns:=swimmer"}))
+    if (!policy_.start(
+            {SNAKE_DEPLOY_BIN, "__name:=snake_deploy", "_checkpoint:=" + checkpoint_.string(), "_sim_ns:=swimmer"}))
       setup_error_ = "fork failed";
   }
 
@@ -85,7 +89,7 @@ protected:
   void SetUp() override
   {
     ASSERT_TRUE(setup_error_.empty()) << setup_error_;
-    status_sub_ = nh_.subscribe<snake_rl::TrainingStatus>("/snake_policy/status", 10,
+    status_sub_ = nh_.subscribe<snake_rl::TrainingStatus>("/snake_deploy/status", 10,
                                                           [this](const snake_rl::TrainingStatus::ConstPtr& m)
                                                           {
                                                             std::lock_guard<std::mutex> lock(mutex_);
@@ -103,8 +107,8 @@ protected:
         },
         90.0);
     int status = 0;
-    ASSERT_FALSE(policy_.exited(&status)) << "snake_policy ended at start-up (status " << status << ")";
-    ASSERT_TRUE(up) << "snake_policy did not report deploying with commands sent within 90 s (state '"
+    ASSERT_FALSE(policy_.exited(&status)) << "snake_deploy ended at start-up (status " << status << ")";
+    ASSERT_TRUE(up) << "snake_deploy did not report deploying with commands sent within 90 s (state '"
                     << lastStatus().state << "')";
   }
 
@@ -138,9 +142,9 @@ PolicyProcess DeployTest::policy_;
 
 TEST_F(DeployTest, GetStatusReportsDeploying)
 {
-  ASSERT_TRUE(ros::service::waitForService("/snake_policy/get_status", ros::Duration(30.0)));
+  ASSERT_TRUE(ros::service::waitForService("/snake_deploy/get_status", ros::Duration(30.0)));
   snake_rl::GetStatus srv;
-  ASSERT_TRUE(ros::service::call("/snake_policy/get_status", srv));
+  ASSERT_TRUE(ros::service::call("/snake_deploy/get_status", srv));
   EXPECT_EQ(srv.response.status.state, "deploying");
   EXPECT_EQ(srv.response.status.run_id, checkpoint_.string());
   EXPECT_EQ(srv.response.status.algorithm, "ppo");
@@ -299,6 +303,40 @@ TEST_F(DeployTest, KeepsSwimmingWhenTheWaterChangesMidEpisode)
   EXPECT_GT(steady, 0.05) << "the policy stopped swimming in the thinner water";
   EXPECT_GE(recovered, 0.0);
   EXPECT_LE(recovered, 5.0) << "the speed took " << recovered << " s to settle within 10% of its new value";
+}
+
+// Last: it ends the node.
+TEST_F(DeployTest, SigintSendsAStopCommandAndExitsCleanly)
+{
+  std::vector<std::vector<double>> commands;
+  ros::Subscriber sub = nh_.subscribe<std_msgs::Float64MultiArray>("/swimmer/joint_commands", 1000,
+                                                                   [&](const std_msgs::Float64MultiArray::ConstPtr& m)
+                                                                   {
+                                                                     std::lock_guard<std::mutex> lock(mutex_);
+                                                                     commands.push_back(m->data);
+                                                                   });
+  const auto received = [&]
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return commands.size();
+  };
+  ASSERT_TRUE(waitFor([&] { return received() >= 20; }, 30.0)) << "no joint_commands while deployed";
+  int status = 0;
+  ASSERT_TRUE(policy_.signalAndWait(SIGINT, 10.0, &status)) << "snake_deploy did not end within 10 s of SIGINT";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "wait status " << status;
+  ros::WallDuration(0.5).sleep();  // the last message's way through the subscriber's queue
+  sub.shutdown();
+  std::lock_guard<std::mutex> lock(mutex_);
+  // The gait's efforts are far from zero; the node's last word is the stop: zero effort on every joint.
+  bool moving = false;
+  for (size_t i = 0; i + 1 < commands.size(); ++i)
+    for (double e : commands[i])
+      moving = moving || std::abs(e) > 0.1;
+  EXPECT_TRUE(moving) << "the deployed gait sent no effort above 0.1 before the stop";
+  const std::vector<double>& last = commands.back();
+  EXPECT_EQ(last.size(), 2u);
+  for (double e : last)
+    EXPECT_EQ(e, 0.0) << "the last joint_commands after SIGINT is not a stop";
 }
 
 }  // namespace

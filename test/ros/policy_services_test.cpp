@@ -310,9 +310,8 @@ TEST(PolicyNodeParams, BadParamsMakeTheNodeExitNonZeroNamingTheParam)
       {"_seed:=-2", "~seed"},
       {"_total_steps:=-5", "~total_steps"},
       {"_num_envs:=1000", "~num_envs"},
-      {"_cmd_timeout:=0", "~cmd_timeout"},
       {"_progress_every:=-1", "~progress_every"},
-      {"_mode:=deploy _checkpoint:=/nonexistent.ckpt", "~checkpoint"},
+      {"_mode:=deploy", "snake_deploy"},  // deploying is the other node's job, and the message says so
       {"_autostart:=true _algorithm:=nonsense", "nonsense"},
   };
   for (size_t i = 0; i < cases.size(); ++i)
@@ -331,6 +330,35 @@ TEST(PolicyNodeParams, BadParamsMakeTheNodeExitNonZeroNamingTheParam)
     EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
   }
   std::filesystem::remove_all("/tmp/snake_rl_bad_policy_params");
+}
+
+TEST(DeployNodeParams, BadParamsAndAMissingRobotMakeTheNodeExitNonZeroSayingWhy)
+{
+  // /etc/hostname stands for a checkpoint file: every case fails before the file is read.
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"", "~checkpoint"},
+      {"_checkpoint:=/nonexistent.ckpt", "~checkpoint"},
+      {"_checkpoint:=/etc/hostname _cmd_timeout:=0", "~cmd_timeout"},
+      {"_checkpoint:=/etc/hostname _cmd_timeout:=soon", "~cmd_timeout"},
+      {"_checkpoint:=/etc/hostname _sim_connect_timeout:=-1", "~sim_connect_timeout"},
+      // no robot in that namespace: the wait for its get_info ends at its deadline
+      {"_checkpoint:=/etc/hostname _sim_ns:=nowhere _sim_connect_timeout:=1", "did not come up within"},
+  };
+  for (size_t i = 0; i < cases.size(); ++i)
+  {
+    const std::string cmd = "timeout 20 " + std::string(SNAKE_DEPLOY_BIN) + " __name:=bad_deploy_" + std::to_string(i) +
+                            " " + cases[i].first + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string output;
+    char buffer[512];
+    while (fgets(buffer, sizeof(buffer), pipe))
+      output += buffer;
+    const int status = pclose(pipe);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1)
+        << cases[i].first << ": status " << status << ": " << output;
+    EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
+  }
 }
 
 }  // namespace

@@ -14,7 +14,7 @@ namespace snake_rl::env
 {
 /// The stack [o_t, o_{t-1}, ..., o_{t-k}, a_{t-1}, ..., a_{t-k}], newest first: (k + 1) obs_dim + k act_dim
 /// entries. At an episode's start the past observations are its first one and the past actions zeros. ROS-free:
-/// the HistoryObservation wrapper and the policy node's deploy mode (which rebuilds observations itself) share it.
+/// the HistoryObservation wrapper and the deploy loop's train::Policy (which rebuilds observations itself) share it.
 class ObservationHistory
 {
 public:

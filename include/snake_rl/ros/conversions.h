@@ -76,7 +76,7 @@ visualization_msgs::Marker groundMarker(const std::string& world_frame);
 GeneralizedCoordinates fromMessages(const sensor_msgs::JointState& joint_state, const nav_msgs::Odometry& odom,
                                     const std::vector<std::string>& joint_names, double yaw_hint = 0.0);
 
-/// Rebuilds the coordinates of one robot's successive states (deploy mode). The base yaw is unwrapped with
+/// Rebuilds the coordinates of one robot's successive states (the deploy node). The base yaw is unwrapped with
 /// the previous state's yaw as the hint, which follows a robot that turns continuously; a state that starts
 /// an episode (the sim's step_info says episode_step 0) takes the hint 0 instead, because the sim's episode
 /// starts near yaw 0 again however far the last one turned.

@@ -1,25 +1,20 @@
 // The ROS face of the learner (node snake_policy): reads the params once, owns the services, the ~status and
 // ~episode publishers and the training timer; every handler converts messages and delegates to
-// train::PolicyController. Params, services and topics are documented in docs/ROS_API.md.
+// train::PolicyController. A trained policy runs on a robot in another node, snake_deploy (deploy_node.h).
+// Params, services and topics are documented in docs/ROS_API.md.
 //
 // Threads: the global callback queue (the node's main loop) is the worker: training slices, start, resume,
-// evaluate, save_checkpoint, load_checkpoint and deploy's callbacks, one at a time under worker_mutex_. A queue of
+// evaluate, save_checkpoint and load_checkpoint, one at a time under worker_mutex_. A queue of
 // its own, served by two threads, holds get_status, pause, stop and the ~status timer, so they answer while the
 // worker is busy: get_status from the controller's snapshot, pause and stop by a request that ends the worker's
 // slice or evaluation at its next env step, then carried out within kControlWait if the worker lets go by then
 // (else the worker carries it out when its call ends, and the reply says so).
 #pragma once
 
-#include <geometry_msgs/PoseStamped.h>
-#include <geometry_msgs/Twist.h>
-#include <nav_msgs/Odometry.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <ros/spinner.h>
-#include <sensor_msgs/JointState.h>
 #include <std_srvs/Trigger.h>
-#include <tf2_ros/buffer.h>
-#include <tf2_ros/transform_listener.h>
 
 #include <atomic>
 #include <chrono>
@@ -31,15 +26,12 @@
 
 #include "snake_rl/EpisodeStats.h"
 #include "snake_rl/Evaluate.h"
-#include "snake_rl/GetInfo.h"
 #include "snake_rl/GetStatus.h"
 #include "snake_rl/LoadCheckpoint.h"
 #include "snake_rl/SaveCheckpoint.h"
 #include "snake_rl/StartTraining.h"
-#include "snake_rl/StepInfo.h"
 #include "snake_rl/TrainingStatus.h"
 #include "snake_rl/ros/conversions.h"
-#include "snake_rl/train/policy.h"
 #include "snake_rl/train/policy_controller.h"
 
 namespace snake_rl::bridge
@@ -48,18 +40,16 @@ namespace snake_rl::bridge
 struct PolicyNodeConfig
 {
   train::ControllerOptions controller;
-  std::string mode = "train";  // train | deploy
-  std::string checkpoint;      // train: resume from it at autostart; deploy: the policy to run
-  std::string config_text;     // ~config_overrides: YAML overrides for the autostart run
+  std::string checkpoint;   // resume from it at autostart
+  std::string config_text;  // ~config_overrides: YAML overrides for the autostart run
   bool autostart = false;
   bool exit_when_done = false;        // shut the node down once the run is done (with required="true": the launch)
   double slice = 0.05;                // s of training per timer callback: the longest a service call waits
   double progress_every = 5.0;        // s between progress log lines while training; 0: none
   std::string sim_ns = "swimmer";     // the robot namespace of swimmer_sim's topics; with ~num_envs N > 1 (env ros)
                                       // the sims are <sim_ns>_0 .. <sim_ns>_<N-1>
-  double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start; deploy: for the sim's get_info
-  double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost; deploy: get_info's
-  double cmd_timeout = 0.5;           // deploy, velocity task: wall s after the last cmd_vel before the snake stops
+  double sim_connect_timeout = 30.0;  // env ros: s to wait for each sim at start
+  double sim_step_timeout = 5.0;      // env ros: s without a reply before a sim counts as lost
 };
 
 class PolicyNode
@@ -97,19 +87,6 @@ private:
   void statusTimerCallback(const ros::SteadyTimerEvent& event);
   void progressTimerCallback(const ros::SteadyTimerEvent& event);
   void onDone(const train::RunSummary& summary);
-  /// deploy: loads ~checkpoint, asks the sim for its joints, subscribes to joint_states + odom.
-  void setupDeploy();
-  void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
-  void odomCallback(const nav_msgs::Odometry::ConstPtr& msg);
-  void stepInfoCallback(const StepInfo::ConstPtr& msg);
-  /// deploy, velocity task: the operator's (linear.x, angular.z), clamped to the trained range.
-  void cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg);
-  /// deploy, goal task: a target pose in any frame tf knows, taken as a 2-D point in the sim's world frame.
-  void goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg);
-  /// deploy: whether the policy drives now; false: zero effort (no command yet, a stale one, a goal reached).
-  bool commandActive();
-  /// deploy: once a joint_states and an odom with the same new stamp are in, act on their state.
-  void actIfPaired();
   train::PolicyStatus currentStatus() const;
   /// The control thread: pause or stop, asked for already (controller_.requestPause/Stop), carried out now if the
   /// worker lets go within kControlWait.
@@ -148,36 +125,6 @@ private:
   ros::SteadyTimer train_timer_;
   ros::SteadyTimer status_timer_;
   ros::SteadyTimer progress_timer_;
-
-  // deploy mode: the checkpoint's policy acts on the state rebuilt from the sim's messages
-  std::unique_ptr<train::Policy> deploy_policy_;
-  bool servo_ = false;               // deploy: the policy drives position servos (env_options.actuation position)
-  std::vector<double> servo_lower_;  // (nu) rad, the sim's joint limits (GetInfo): the servos' ranges
-  std::vector<double> servo_upper_;
-  std::vector<std::string> joint_names_;
-  ros::Subscriber joint_state_sub_;
-  ros::Subscriber odom_sub_;
-  ros::Subscriber step_info_sub_;
-  ros::Publisher command_pub_;
-  sensor_msgs::JointState::ConstPtr last_joint_state_;
-  nav_msgs::Odometry::ConstPtr last_odom_;
-  StepInfo::ConstPtr last_step_info_;  // null until the robot publishes one (a real robot may not)
-  ros::Time last_acted_;
-  std::unique_ptr<StateTracker> tracker_;
-  std::atomic<uint64_t> commands_sent_{0};
-  std::chrono::steady_clock::time_point deploy_start_;
-  // deploy, command tasks: what the operator asked for, and the task state it drives
-  std::string world_frame_;  // the sim's odom frame: goals are resolved into it
-  ros::Subscriber cmd_vel_sub_;
-  ros::Subscriber goal_sub_;
-  ros::Subscriber nav_goal_sub_;
-  ros::Publisher active_goal_pub_;
-  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
-  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
-  bool has_command_ = false;
-  std::chrono::steady_clock::time_point last_command_;
-  bool warned_clamp_ = false;
-  bool stopped_ = true;  // zero effort was sent last (logged on each change)
 
   // Last: started once everything it serves exists, stopped first.
   std::unique_ptr<ros::AsyncSpinner> control_spinner_;

@@ -4,7 +4,7 @@
 // sent, and a policy trained with an observation history sees the stack of observations and actions. Its action is
 // the deterministic one (the agent's act without exploration), normalized to [-1, 1] per joint.
 //
-// The ROS deploy loop (snake_policy ~mode deploy) turns joint_states and odom into the state, and the action into
+// The ROS deploy loop (node snake_deploy, ros/deploy_node.h) turns joint_states and odom into the state, and the action into
 // joint_commands; a test drives it from the in-process env and gets the evaluation's actions bit for bit.
 #pragma once
 

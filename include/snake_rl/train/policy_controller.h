@@ -1,5 +1,5 @@
 // The policy node's training lifecycle as a ROS-free state machine (idle, training, waiting_for_sim, paused,
-// evaluating, done, error; deploying is the node's deploy mode). The node's services only
+// evaluating, done, error; deploying is the deploy node's one state). The node's services only
 // convert messages and call these methods; its timer calls stepFor() so training advances in short slices.
 // Every call that does not fit the state is refused with the reason and changes nothing.
 //
@@ -32,7 +32,7 @@ enum class PolicyState
   Paused,         // the run exists, stepFor() does nothing
   Evaluating,     // inside evaluate()
   Done,           // the budget is spent; the final evaluation and checkpoint are written
-  Deploying,      // a loaded policy drives the robot (reserved)
+  Deploying,      // the deploy node's state: a loaded policy drives the robot (never the controller's)
   Error           // training threw; start, stop or load_checkpoint get out of it
 };
 
