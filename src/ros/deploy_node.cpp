@@ -267,6 +267,11 @@ void DeployNode::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
 void DeployNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
 {
   geometry_msgs::PoseStamped goal = *msg;
+  // Only the position counts; an orientation left all zero (a hand-typed goal) is republished as the identity,
+  // which RViz can draw.
+  auto& o = goal.pose.orientation;
+  if (o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w < 1e-12)
+    o.w = 1.0;
   const std::string frame = goal.header.frame_id.empty() ? world_frame_ : goal.header.frame_id;
   if (frame != world_frame_)
   {
@@ -283,7 +288,6 @@ void DeployNode::goalCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
       goal.pose.position.x = p.x();
       goal.pose.position.y = p.y();
       goal.pose.position.z = p.z();
-      const auto& o = goal.pose.orientation;
       const Eigen::Quaterniond w = q * Eigen::Quaterniond(o.w, o.x, o.y, o.z);
       goal.pose.orientation.w = w.w();
       goal.pose.orientation.x = w.x();
