@@ -67,4 +67,14 @@ void loadCheckpointInto(const std::string& payload, const std::string& path, Tra
     r.fail("unexpected " + std::to_string(r.remaining()) + " bytes after the end of the checkpoint");
 }
 
+void loadCheckpointAgent(const std::string& payload, const std::string& path, rl::Agent& agent, env::Env& scratch_env)
+{
+  BinaryReader r(payload, path);
+  readSpec(r);
+  Trainer::loadAgentOnly(r, agent, scratch_env);
+  r.expectTag("end");
+  if (!r.atEnd())
+    r.fail("unexpected " + std::to_string(r.remaining()) + " bytes after the end of the checkpoint");
+}
+
 }  // namespace snake_rl::train

@@ -5,8 +5,7 @@
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/train/config.h"
-#include "snake_rl/train/session.h"
-#include "snake_rl/train/trainer.h"
+#include "snake_rl/train/run_config.h"
 
 namespace snake_rl::train
 {
@@ -14,12 +13,19 @@ Policy::Policy(const std::string& checkpoint, int num_joints) : num_joints_(num_
 {
   if (num_joints <= 0)
     throw InvalidArgument("Policy: a robot needs at least one joint, got " + std::to_string(num_joints));
-  trainer_ = loadTrainerForEvaluation(checkpoint, "", 0, &spec_);
+  // The agent alone, as the run built it, with the checkpoint's weights and normalizers: no trainer, no
+  // training or evaluation envs, no worker threads.
+  std::string payload;
+  spec_ = readCheckpointSpec(checkpoint, &payload);
   run_ = parseRunConfig(parseYaml(spec_.config_yaml, checkpoint), checkpoint);
   if (run_.env == "cartpole" || run_.env == "pendulum")
     throw ConfigError(checkpoint + " is a " + run_.env + " policy: only a swimmer's or a URDF robot's drives joints");
-  if (trainer_->env().actionSpace().isDiscrete())
+  const env::EnvPtr probe = makeEnv(run_, spec_.seed);  // the run's spaces; it also reads format 2's env states
+  if (probe->actionSpace().isDiscrete())
     throw ConfigError(checkpoint + ": " + spec_.algorithm + " (discrete actions) cannot drive joints");
+  agent_ = makeAgent(run_, probe->observationSpace(), probe->actionSpace(), spec_.seed);
+  agent_->setParallelEnvs(run_.trainer.num_envs);  // as the trainer set it: the saved state has one slot per env
+  loadCheckpointAgent(payload, checkpoint, *agent_, *probe);
   if (spec_.action_dim != num_joints)
     throw ConfigError("the robot has " + std::to_string(num_joints) + " actuated joints, " + checkpoint +
                       "'s policy drives " + std::to_string(spec_.action_dim));
@@ -59,6 +65,7 @@ const Eigen::VectorXd& Policy::step(const Eigen::VectorXd& qpos, const Eigen::Ve
   {
     if (task_->name() == "velocity")
       task_->reset(qpos.data(), qvel.data());
+    agent_->evaluationEpisodeStart();  // as an evaluation episode starts: the wave's clock restarts
   }
   else
   {
@@ -78,7 +85,7 @@ const Eigen::VectorXd& Policy::step(const Eigen::VectorXd& qpos, const Eigen::Ve
   }
   started_ = true;
   if (drive)
-    last_action_ = trainer_->agent().act(observation_, false);
+    last_action_ = agent_->act(observation_, false);
   else
     last_action_.setZero();
   return last_action_;

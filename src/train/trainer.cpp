@@ -452,12 +452,19 @@ void Trainer::save(BinaryWriter& out, bool include_replay) const
   agent_->save(out, rl::SaveOptions{config_.save_replay && include_replay});
 }
 
-void Trainer::load(BinaryReader& in, bool skip_env_states)
+namespace
+{
+/// Reads a checkpoint's trainer section up to its "agent" tag into `s`. `env_state(i, in)` handles training env
+/// i's saved state: it is called with the reader at the env's state, and must consume it (format 3 and later
+/// wrap the state in a string, format 2 stores it inline in the env's own layout). `expected_envs`: the number of
+/// training envs the reader needs, or 0 for any.
+template <class EnvState>
+void readTrainerSection(BinaryReader& in, TrainerState& s, uint64_t& seed, uint64_t& eval_seed, size_t expected_envs,
+                        const EnvState& env_state)
 {
   in.expectTag("trainer");
-  TrainerState s;
-  const auto seed = in.read<uint64_t>();
-  const auto eval_seed = in.read<uint64_t>();
+  seed = in.read<uint64_t>();
+  eval_seed = in.read<uint64_t>();
   s.step = in.read<uint64_t>();
   s.episode = in.read<uint64_t>();
   s.evaluations = in.read<uint64_t>();
@@ -465,8 +472,8 @@ void Trainer::load(BinaryReader& in, bool skip_env_states)
   const auto recent = in.readVector<double>();
   s.recent_returns.assign(recent.begin(), recent.end());
   const auto n = in.read<uint32_t>();
-  if (n != envs_.size())
-    in.fail("the checkpoint has " + std::to_string(n) + " training envs, this run " + std::to_string(envs_.size()) +
+  if (expected_envs > 0 && n != expected_envs)
+    in.fail("the checkpoint has " + std::to_string(n) + " training envs, this run " + std::to_string(expected_envs) +
             " (trainer.num_envs)");
   s.envs.resize(n);
   for (size_t i = 0; i < n; ++i)
@@ -478,28 +485,7 @@ void Trainer::load(BinaryReader& in, bool skip_env_states)
     in.readMatrix(slot.obs, true);
     slot.episode_return = in.read<double>();
     slot.episode_length = in.read<uint64_t>();
-    if (!slot.need_reset && slot.obs.size() != envs_[i]->observationSpace().dim())
-      in.fail("env " + std::to_string(i) + "'s observation has " + std::to_string(slot.obs.size()) +
-              " entries, the env has " + std::to_string(envs_[i]->observationSpace().dim()));
-    if (in.readTagIf("env_state"))
-    {
-      const std::string bytes = in.readString();
-      if (skip_env_states)
-      {
-        slot.need_reset = true;  // the env is not the one that saved it: start afresh
-        slot.seeded = false;
-        continue;
-      }
-      BinaryReader env_in(bytes, "env " + std::to_string(i) + "'s state");
-      envs_[i]->loadState(env_in);
-      if (!env_in.atEnd())
-        in.fail("env " + std::to_string(i) + "'s state has " + std::to_string(env_in.remaining()) +
-                " bytes its env did not read");
-    }
-    else
-    {
-      envs_[i]->loadState(in);  // format 2: inline, in the env's own layout
-    }
+    env_state(i, slot, in);
   }
   if (in.readTagIf("best_eval"))
   {
@@ -511,10 +497,58 @@ void Trainer::load(BinaryReader& in, bool skip_env_states)
               " steps");
   }
   in.expectTag("agent");
+}
+}  // namespace
+
+void Trainer::load(BinaryReader& in, bool skip_env_states)
+{
+  TrainerState s;
+  uint64_t seed = 0;
+  uint64_t eval_seed = 0;
+  readTrainerSection(in, s, seed, eval_seed, envs_.size(),
+                     [&](size_t i, EnvSlot& slot, BinaryReader& r)
+                     {
+                       if (!slot.need_reset && slot.obs.size() != envs_[i]->observationSpace().dim())
+                         r.fail("env " + std::to_string(i) + "'s observation has " + std::to_string(slot.obs.size()) +
+                                " entries, the env has " + std::to_string(envs_[i]->observationSpace().dim()));
+                       if (!r.readTagIf("env_state"))
+                       {
+                         envs_[i]->loadState(r);  // format 2: inline, in the env's own layout
+                         return;
+                       }
+                       const std::string bytes = r.readString();
+                       if (skip_env_states)
+                       {
+                         slot.need_reset = true;  // the env is not the one that saved it: start afresh
+                         slot.seeded = false;
+                         return;
+                       }
+                       BinaryReader env_in(bytes, "env " + std::to_string(i) + "'s state");
+                       envs_[i]->loadState(env_in);
+                       if (!env_in.atEnd())
+                         r.fail("env " + std::to_string(i) + "'s state has " + std::to_string(env_in.remaining()) +
+                                " bytes its env did not read");
+                     });
   agent_->load(in);
   seed_ = seed;
   eval_seed_ = eval_seed;
   state_ = std::move(s);
+}
+
+void Trainer::loadAgentOnly(BinaryReader& in, rl::Agent& agent, env::Env& scratch_env)
+{
+  TrainerState s;
+  uint64_t seed = 0;
+  uint64_t eval_seed = 0;
+  readTrainerSection(in, s, seed, eval_seed, 0,
+                     [&](size_t /*i*/, EnvSlot& /*slot*/, BinaryReader& r)
+                     {
+                       if (r.readTagIf("env_state"))
+                         r.readString();  // skipped
+                       else
+                         scratch_env.loadState(r);  // format 2: only the env can tell where its state ends
+                     });
+  agent.load(in);
 }
 
 }  // namespace snake_rl::train

@@ -6,6 +6,14 @@
 #include <cstdint>
 #include <string>
 
+namespace snake_rl::env
+{
+class Env;
+}
+namespace snake_rl::rl
+{
+class Agent;
+}
 namespace snake_rl::train
 {
 class Trainer;
@@ -39,5 +47,10 @@ RunSpec readCheckpointSpec(const std::string& path, std::string* payload_out = n
 /// and may run on other envs than the run trained on, e.g. in-process instead of a sim over ROS); needs format 3.
 void loadCheckpointInto(const std::string& payload, const std::string& path, Trainer& trainer,
                         bool skip_env_states = false);
+
+/// Loads the agent of a verified payload into `agent`, built from the same spec, without a trainer (deploy):
+/// the trainer's counters and the training envs' states are read and dropped (`scratch_env`, an env of the run's
+/// kind, reads format 2's inline states). Throws on mismatch, like loadCheckpointInto().
+void loadCheckpointAgent(const std::string& payload, const std::string& path, rl::Agent& agent, env::Env& scratch_env);
 
 }  // namespace snake_rl::train

@@ -2,10 +2,11 @@
 // policy was trained on from the robot's state alone, as the env did in training: the checkpoint's task (with its
 // params) observes the planar state, its own state (the velocity task's speed filters) is advanced under the action
 // sent, and a policy trained with an observation history sees the stack of observations and actions. Its action is
-// the deterministic one (the agent's act without exploration), normalized to [-1, 1] per joint.
+// the deterministic one (the agent's act without exploration), normalized to [-1, 1] per joint. Only the agent is
+// loaded (loadCheckpointAgent): no trainer, no worker threads, and no env beyond the one that gives the run's spaces.
 //
-// The ROS deploy loop (node snake_deploy, ros/deploy_node.h) turns joint_states and odom into the state, and the action into
-// joint_commands; a test drives it from the in-process env and gets the evaluation's actions bit for bit.
+// The ROS deploy loop (node snake_deploy, ros/deploy_node.h) turns joint_states and odom into the state, and the action
+// into joint_commands; a test drives it from the in-process env and gets the evaluation's actions bit for bit.
 #pragma once
 
 #include <Eigen/Core>
@@ -15,13 +16,12 @@
 
 #include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/task.h"
+#include "snake_rl/rl/agent.h"
 #include "snake_rl/train/checkpoint.h"
 #include "snake_rl/train/run_config.h"
 
 namespace snake_rl::train
 {
-class Trainer;
-
 class Policy
 {
 public:
@@ -60,7 +60,7 @@ private:
   RunSpec spec_;
   RunConfig run_;
   int num_joints_;
-  std::unique_ptr<Trainer> trainer_;  // holds the agent, loaded as an evaluation does
+  rl::AgentPtr agent_;
   env::TaskPtr task_;
   std::unique_ptr<env::ObservationHistory> history_;
   bool started_ = false;

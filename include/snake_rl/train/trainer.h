@@ -174,6 +174,10 @@ public:
   /// `skip_env_states`: keep the training envs as they are and mark their episodes for a reset (evaluation on
   /// other envs than the run's).
   void load(BinaryReader& in, bool skip_env_states = false);
+  /// Reads what save() wrote into `agent` alone, without a trainer: the counters and the training envs' states
+  /// are read and dropped. `scratch_env`, an env of the run's kind, reads the states of format 2, which only
+  /// the env can delimit; its own state is then undefined.
+  static void loadAgentOnly(BinaryReader& in, rl::Agent& agent, env::Env& scratch_env);
 
   /// Replaces the agent (after a checkpoint was loaded into a fresh one).
   void swapAgent(rl::AgentPtr agent)

@@ -18,12 +18,13 @@ namespace fs = std::filesystem;
 
 namespace
 {
-std::string trainShort(const std::string& name, const std::string& env, const std::vector<std::string>& sets)
+std::string trainShort(const std::string& name, const std::string& env, const std::vector<std::string>& sets,
+                       const std::string& algorithm = "")
 {
   const std::string out = ::testing::TempDir() + "snake_rl_policy_" + name;
   fs::remove_all(out);
   SessionOptions o;
-  o.algorithm = env == "pendulum" ? "ddpg" : "ppo";
+  o.algorithm = !algorithm.empty() ? algorithm : env == "pendulum" ? "ddpg" : "ppo";
   o.env = env;
   o.total_steps = 600;
   o.seed = 5;
@@ -46,14 +47,16 @@ Eigen::VectorXd stateOf(const double* x, int n)
 
 TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
 {
-  for (int history : {0, 2})
+  // PPO without and with a history; the open-loop wave, whose action is a function of the time since the episode
+  // started, not of the observation.
+  for (const auto& [algorithm, history] : {std::pair<std::string, int>{"ppo", 0}, {"ppo", 2}, {"wave", 0}})
   {
-    SCOPED_TRACE("history " + std::to_string(history));
+    SCOPED_TRACE(algorithm + ", history " + std::to_string(history));
     const std::string ckpt =
-        trainShort("h" + std::to_string(history), "swimmer",
-                   {"env_options.history=" + std::to_string(history), "env_options.max_episode_steps=40"});
+        trainShort(algorithm + "_h" + std::to_string(history), "swimmer",
+                   {"env_options.history=" + std::to_string(history), "env_options.max_episode_steps=40"}, algorithm);
     Policy policy(ckpt, 2);
-    EXPECT_EQ(policy.spec().algorithm, "ppo");
+    EXPECT_EQ(policy.spec().algorithm, algorithm);
     EXPECT_EQ(policy.task().name(), "forward");
     // The reference: the checkpoint's agent as an evaluation runs it, on the env stack it trained on.
     const auto trainer = loadTrainerForEvaluation(ckpt, "", 0);
@@ -70,6 +73,7 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
 
     Eigen::VectorXd obs = reference->reset(3);
     robot->reset(3);
+    trainer->agent().evaluationEpisodeStart();
     bool episode_start = true;
     int episodes = 0;
     for (int t = 0; t < 100; ++t)
@@ -90,6 +94,7 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
       {
         obs = reference->reset();
         robot->reset();
+        trainer->agent().evaluationEpisodeStart();
         ++episodes;
       }
     }
