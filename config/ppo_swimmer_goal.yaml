@@ -16,6 +16,8 @@ env_options:
   goal_radius: 0.5
   goal_distance_min: 1.5
   goal_distance_max: 6.0
+  goal_observe_distance_max: 6.0  # farther targets are observed as 6 m away: the policy swims at them as at the farthest
+                                  # it trained on (uncapped, 6-15 m targets: success 0.24-1.00 over 5 seeds; capped 0.98 median)
 agent:
   actor_hidden_sizes: [64, 64]
   critic_hidden_sizes: [64, 64]
