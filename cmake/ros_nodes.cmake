@@ -21,12 +21,17 @@ install(TARGETS snake_rl_ros
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 
 # ---- nodes ----
-add_executable(swimmer_sim src/nodes/swimmer_sim_node.cpp)
-target_compile_options(swimmer_sim PRIVATE ${SNAKE_RL_WARNINGS})
-target_link_libraries(swimmer_sim PRIVATE snake_rl_ros)
-set_target_properties(swimmer_sim PROPERTIES
-  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS swimmer_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# snake_rl_node(NAME SOURCE LIBRARY): a node executable in the package's bin dir (rosrun finds it), installed.
+function(snake_rl_node name source library)
+  add_executable(${name} ${source})
+  target_compile_options(${name} PRIVATE ${SNAKE_RL_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${library})
+  set_target_properties(${name} PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endfunction()
+
+snake_rl_node(swimmer_sim src/nodes/swimmer_sim_node.cpp snake_rl_ros)
 install(DIRECTORY msg srv DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # ---- tests ----
@@ -64,19 +69,8 @@ install(TARGETS snake_rl_policy
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 
-add_executable(snake_policy src/nodes/policy_node.cpp)
-target_compile_options(snake_policy PRIVATE ${SNAKE_RL_WARNINGS})
-target_link_libraries(snake_policy PRIVATE snake_rl_policy)
-set_target_properties(snake_policy PROPERTIES
-  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS snake_policy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-
-add_executable(snake_deploy src/nodes/deploy_node.cpp)
-target_compile_options(snake_deploy PRIVATE ${SNAKE_RL_WARNINGS})
-target_link_libraries(snake_deploy PRIVATE snake_rl_policy)
-set_target_properties(snake_deploy PROPERTIES
-  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS snake_deploy RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+snake_rl_node(snake_policy src/nodes/policy_node.cpp snake_rl_policy)
+snake_rl_node(snake_deploy src/nodes/deploy_node.cpp snake_rl_policy)
 
 if(CATKIN_ENABLE_TESTING)
   # With a master: snake_policy's services through ROS, and both nodes' bad params.

@@ -1,40 +1,22 @@
 // Node snake_deploy: a trained policy drives a robot from its checkpoint (docs/ROS_API.md).
-#include <ros/callback_queue.h>
 #include <ros/ros.h>
 
-#include <atomic>
-#include <csignal>
 #include <exception>
 
 #include "snake_rl/ros/deploy_node.h"
-
-namespace
-{
-std::atomic<int> g_signal{0};
-static_assert(std::atomic<int>::is_always_lock_free);
-
-void onSignal(int signal)
-{
-  g_signal = signal;
-}
-}  // namespace
+#include "snake_rl/ros/exit_signals.h"
 
 int main(int argc, char** argv)
 {
   // Our own SIGINT/SIGTERM handling: the node sends a stop command before ROS goes (roscpp's handler would shut
   // ROS down first, and the robot would keep the last action).
   ros::init(argc, argv, "snake_deploy", ros::init_options::NoSigintHandler);
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
+  snake_rl::bridge::installExitSignals();
   ros::NodeHandle pnh("~");
   try
   {
     snake_rl::bridge::DeployNode node(pnh);
-    ros::CallbackQueue* queue = ros::getGlobalCallbackQueue();
-    while (ros::ok() && g_signal.load() == 0)
-      queue->callAvailable(ros::WallDuration(0.05));
-    const int signal = g_signal.load();
-    node.onExit(signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "ROS shutdown");
+    node.onExit(snake_rl::bridge::spinUntilExit());
     // Time for the stop command to leave: publish() only queues it for the connections' threads.
     ros::WallDuration(0.2).sleep();
     ros::shutdown();

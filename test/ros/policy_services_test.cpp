@@ -299,6 +299,28 @@ TEST(PolicyNodeSignals, SigintDuringAnEvaluationEndsItSavesTheRunAndExitsCleanly
   std::filesystem::remove_all(root);
 }
 
+/// Runs `node` once per case (its args, under its own node name, so its private params stay its own) and expects
+/// exit code 1 with output that contains the case's text.
+void expectExitOneNaming(const std::string& node, const std::string& name_prefix,
+                         const std::vector<std::pair<std::string, std::string>>& cases)
+{
+  for (size_t i = 0; i < cases.size(); ++i)
+  {
+    const std::string cmd =
+        "timeout 20 " + node + " __name:=" + name_prefix + std::to_string(i) + " " + cases[i].first + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string output;
+    char buffer[512];
+    while (fgets(buffer, sizeof(buffer), pipe))
+      output += buffer;
+    const int status = pclose(pipe);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1)
+        << cases[i].first << ": status " << status << ": " << output;
+    EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
+  }
+}
+
 TEST(PolicyNodeParams, BadParamsMakeTheNodeExitNonZeroNamingTheParam)
 {
   // (args, what the fatal message must name); each run has its own node name, so its private params stay its own.
@@ -314,21 +336,8 @@ TEST(PolicyNodeParams, BadParamsMakeTheNodeExitNonZeroNamingTheParam)
       {"_mode:=deploy", "snake_deploy"},  // deploying is the other node's job, and the message says so
       {"_autostart:=true _algorithm:=nonsense", "nonsense"},
   };
-  for (size_t i = 0; i < cases.size(); ++i)
-  {
-    const std::string cmd = "timeout 20 " + std::string(SNAKE_POLICY_BIN) + " __name:=bad_policy_" + std::to_string(i) +
-                            " _run_dir:=/tmp/snake_rl_bad_policy_params " + cases[i].first + " 2>&1";
-    FILE* pipe = popen(cmd.c_str(), "r");
-    ASSERT_NE(pipe, nullptr);
-    std::string output;
-    char buffer[512];
-    while (fgets(buffer, sizeof(buffer), pipe))
-      output += buffer;
-    const int status = pclose(pipe);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1)
-        << cases[i].first << ": status " << status << ": " << output;
-    EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
-  }
+  expectExitOneNaming(std::string(SNAKE_POLICY_BIN) + " _run_dir:=/tmp/snake_rl_bad_policy_params", "bad_policy_",
+                      cases);
   std::filesystem::remove_all("/tmp/snake_rl_bad_policy_params");
 }
 
@@ -344,21 +353,7 @@ TEST(DeployNodeParams, BadParamsAndAMissingRobotMakeTheNodeExitNonZeroSayingWhy)
       // no robot in that namespace: the wait for its get_info ends at its deadline
       {"_checkpoint:=/etc/hostname _sim_ns:=nowhere _sim_connect_timeout:=1", "did not come up within"},
   };
-  for (size_t i = 0; i < cases.size(); ++i)
-  {
-    const std::string cmd = "timeout 20 " + std::string(SNAKE_DEPLOY_BIN) + " __name:=bad_deploy_" + std::to_string(i) +
-                            " " + cases[i].first + " 2>&1";
-    FILE* pipe = popen(cmd.c_str(), "r");
-    ASSERT_NE(pipe, nullptr);
-    std::string output;
-    char buffer[512];
-    while (fgets(buffer, sizeof(buffer), pipe))
-      output += buffer;
-    const int status = pclose(pipe);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1)
-        << cases[i].first << ": status " << status << ": " << output;
-    EXPECT_NE(output.find(cases[i].second), std::string::npos) << cases[i].first << ": " << output;
-  }
+  expectExitOneNaming(SNAKE_DEPLOY_BIN, "bad_deploy_", cases);
 }
 
 }  // namespace
