@@ -126,12 +126,12 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/ros_training_hosts.test DEPENDENCIES snake_rl_test_ros_training)
 endif()
 
-# ---- both nodes through ROS's stock command-line tools (rostopic, rosservice, rosbag), as docs/ROS_API.md prints ----
+# ---- the nodes through ROS's stock command-line tools (rostopic, rosservice, rosbag), as docs/ROS_API.md prints ----
 if(CATKIN_ENABLE_TESTING)
   # A Python unittest, test/ros/stock_tools_test.py (executable; rostest finds it in the package's source tree), on a
   # lockstep sim, a realtime sim and snake_policy with ~env ros. A tool that cannot load a message or service type
   # fails it, naming the tool, the type and the missing Python package.
-  add_rostest(test/ros/stock_tools.test DEPENDENCIES swimmer_sim snake_policy)
+  add_rostest(test/ros/stock_tools.test DEPENDENCIES swimmer_sim snake_policy snake_deploy train)
 endif()
 
 # ---- benchmark: ros_lockstep (bench/ros_lockstep.cpp) ----

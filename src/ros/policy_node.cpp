@@ -99,10 +99,13 @@ PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
   if (seed < 0)
     throw ConfigError("~seed must be >= 0, got " + std::to_string(seed));
   o.seed = seed;
-  if (pnh.hasParam("mode"))
-    throw ConfigError(
-        "~mode is not a param of snake_policy, which trains; a trained policy is deployed by "
-        "snake_deploy (rosrun snake_rl snake_deploy _checkpoint:=FILE, or deploy.launch)");
+  // The node only trains; ~mode stays accepted for launch files that say so.
+  std::string mode = "train";
+  readParam(pnh, "mode", mode, "a string");
+  if (mode != "train")
+    throw ConfigError("~mode " + mode +
+                      ": snake_policy trains; a trained policy is deployed by snake_deploy "
+                      "(rosrun snake_rl snake_deploy _checkpoint:=FILE, or deploy.launch)");
   readParam(pnh, "checkpoint", c.checkpoint, "a string");
   readParam(pnh, "config_overrides", c.config_text, "a string (YAML)");
   readParam(pnh, "autostart", c.autostart, "a boolean");

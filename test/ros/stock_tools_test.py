@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""swimmer_sim and snake_policy driven only through ROS's stock command-line tools.
+"""swimmer_sim, snake_policy and snake_deploy driven only through ROS's stock command-line tools.
 
 Started by test/ros/stock_tools.test (a lockstep sim in /swimmer, the policy's; a realtime sim in /swimmer_rt;
 snake_policy with ~env ros, idle). Every call is a `rostopic` / `rosservice` / `rosbag` subprocess (plus
@@ -908,6 +908,41 @@ class StockToolsTest(unittest.TestCase):
         self.assertEqual(self.policy_status()['state'], 'idle')
         self.policy_idle = True
         shutil.rmtree(run_dir, ignore_errors=True)
+
+
+    # ---- the deploy node, on the realtime sim ----
+
+    def test_40_deploy_node(self):
+        """snake_deploy (as rosrun starts it) on a checkpoint of the train tool: ~get_status and ~status as
+        docs/ROS_API.md prints them, joint_commands at the sim's rate, and Ctrl-C ends it cleanly with a stop."""
+        out = tempfile.mkdtemp(prefix='stock_tools_deploy_')
+        try:
+            run(['rosrun', PKG, 'train', '--algorithm', 'random', '--env', 'swimmer', '--steps', '200', '--seed', '1',
+                 '--out', os.path.join(out, 'run'), '--quiet', '--set', 'trainer.eval_every=0', '--set',
+                 'trainer.eval_episodes=1'], timeout=60.0)
+            checkpoint = os.path.join(out, 'run', 'checkpoints', 'final.ckpt')
+            self.assertTrue(os.path.isfile(checkpoint))
+            node = Tool(['rosrun', PKG, 'snake_deploy', '__name:=snake_deploy', '_checkpoint:=' + checkpoint,
+                         '_sim_ns:=' + RT_NS.lstrip('/')])
+            try:
+                status = parse_yaml(run(['rosservice', 'call', '--wait', '/snake_deploy/get_status', '{}']))['status']
+                deadline = time.time() + 20.0
+                while int(status['step']) == 0 and time.time() < deadline:
+                    time.sleep(0.5)
+                    status = call('/snake_deploy/get_status')['status']
+                self.assertEqual((status['state'], status['algorithm'], status['run_id']),
+                                 ('deploying', 'random', checkpoint))
+                self.assertGreater(int(status['step']), 0, 'no joint_commands sent within 20 s')
+                latched = echo('/snake_deploy/status')
+                self.assertEqual(latched['state'], 'deploying')
+                command = echo(RT_NS + '/joint_commands')
+                self.assertEqual(len(command['data']), 2)
+            finally:
+                result = check_result(node.interrupt(), node.env, ok_codes=None)
+            self.assertEqual(result.returncode, 0, result.describe())
+            self.assertIn('stop command sent', result.stdout + result.stderr)
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
 
 
 if __name__ == '__main__':
