@@ -454,10 +454,10 @@ void Trainer::save(BinaryWriter& out, bool include_replay) const
 
 namespace
 {
-/// Reads a checkpoint's trainer section up to its "agent" tag into `s`. `env_state(i, in)` handles training env
-/// i's saved state: it is called with the reader at the env's state, and must consume it (format 3 and later
-/// wrap the state in a string, format 2 stores it inline in the env's own layout). `expected_envs`: the number of
-/// training envs the reader needs, or 0 for any.
+/// Reads a checkpoint's trainer section up to its "agent" tag into `s`. `env_state(i, slot, in)` handles
+/// training env i's saved state: it is called with the reader at the env's state, and must consume it (format 3
+/// and later wrap the state in a string, format 2 stores it inline in the env's own layout). `expected_envs`: the
+/// number of training envs the reader needs, or 0 for any.
 template <class EnvState>
 void readTrainerSection(BinaryReader& in, TrainerState& s, uint64_t& seed, uint64_t& eval_seed, size_t expected_envs,
                         const EnvState& env_state)
