@@ -400,7 +400,7 @@ bool PolicyNode::evaluateService(snake_rl::Evaluate::Request& req, snake_rl::Eva
 
 bool PolicyNode::getStatusService(snake_rl::GetStatus::Request&, snake_rl::GetStatus::Response& res)
 {
-  res.status = toMessage(currentStatus());
+  res.status = toMessage(controller_.status());
   return true;
 }
 
@@ -502,7 +502,7 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
 
 void PolicyNode::statusTimerCallback(const ros::SteadyTimerEvent&)
 {
-  status_pub_.publish(toMessage(currentStatus()));
+  status_pub_.publish(toMessage(controller_.status()));
 }
 
 void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
@@ -511,11 +511,6 @@ void PolicyNode::progressTimerCallback(const ros::SteadyTimerEvent&)
   const auto lock = lockForWork("a progress line");
   if (controller_.state() == train::PolicyState::Training)
     ROS_INFO_STREAM("snake_policy: " << controller_.progressLine());
-}
-
-train::PolicyStatus PolicyNode::currentStatus() const
-{
-  return controller_.status();
 }
 
 void PolicyNode::onExit(const std::string& why)

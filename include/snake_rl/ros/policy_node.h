@@ -87,7 +87,6 @@ private:
   void statusTimerCallback(const ros::SteadyTimerEvent& event);
   void progressTimerCallback(const ros::SteadyTimerEvent& event);
   void onDone(const train::RunSummary& summary);
-  train::PolicyStatus currentStatus() const;
   /// The control thread: pause or stop, asked for already (controller_.requestPause/Stop), carried out now if the
   /// worker lets go within kControlWait.
   train::ControlResult carryOutRequest(const std::string& what);
