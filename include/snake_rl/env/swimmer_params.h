@@ -76,8 +76,7 @@ struct SwimmerParams
   double goal_progress_weight = 1.0;  // reward = w * (distance before - after) / control_period + bonus
   double goal_bonus = 10.0;           // reward for reaching a target
   int goal_count = 0;                 // the episode ends (terminated) after this many targets; 0 = never
-  double goal_observe_distance_max =
-      0.0;  // m: the observed distance saturates here (farther looks this far); 0: no cap
+  double goal_observe_distance_max = 0.0;  // m: the observed distance saturates here; 0: no cap
 
   // ---- domain randomization (DomainRandomizer): drawn per episode at reset; every one off by default ----
   // Factors on the nominal value, log-uniform in [min, max]; min = max = 1 switches one off.
