@@ -70,12 +70,12 @@ struct SwimmerParams
   double tracking_settle_time = 5.0;  // s after a command change (or a reset) before the settled metrics count
 
   // ---- goal task (GoalTask): targets in the world, a new one when one is reached ----
-  double goal_radius = 0.5;           // m: reached when the head frame origin is this close
-  double goal_distance_min = 1.5;     // m from the head, uniform in [min, max], any direction
-  double goal_distance_max = 6.0;     // m
-  double goal_progress_weight = 1.0;  // reward = w * (distance before - after) / control_period + bonus
-  double goal_bonus = 10.0;           // reward for reaching a target
-  int goal_count = 0;                 // the episode ends (terminated) after this many targets; 0 = never
+  double goal_radius = 0.5;                // m: reached when the head frame origin is this close
+  double goal_distance_min = 1.5;          // m from the head, uniform in [min, max], any direction
+  double goal_distance_max = 6.0;          // m
+  double goal_progress_weight = 1.0;       // reward = w * (distance before - after) / control_period + bonus
+  double goal_bonus = 10.0;                // reward for reaching a target
+  int goal_count = 0;                      // the episode ends (terminated) after this many targets; 0 = never
   double goal_observe_distance_max = 0.0;  // m: the observed distance saturates here; 0: no cap
 
   // ---- domain randomization (DomainRandomizer): drawn per episode at reset; every one off by default ----
