@@ -46,11 +46,22 @@ for t in $tests; do
   cmake --build "$build" --target "$target" -j"$(nproc)" >"$build/$target.build.log" 2>&1 ||
     { grep -E 'error' "$build/$target.build.log" | head -20 >&2; snake_rl_log "FAILED: building $target"; exit 1; }
   log="$build/$target.$sanitizer.log"
+  bin="$build/devel/lib/snake_rl/$target"
+  # The binary's RUNPATH names this build's libraries, but LD_LIBRARY_PATH wins over RUNPATH, and catkin's
+  # setup.bash (sourced by the test command) puts the main build's uninstrumented libsnake_rl_*.so there. A
+  # binary that loads those cannot see the worker pool's atomics and reports races that are not there.
+  libs="$build/devel/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  foreign=$(LD_LIBRARY_PATH="$libs" ldd "$bin" | awk '/libsnake_rl_/ && index($3, "'"$build"'/") != 1 {print $1 " => " $3}')
+  if [ -n "$foreign" ]; then
+    snake_rl_log "FAILED: $target would load libraries from outside $build: $foreign"
+    status=1
+    continue
+  fi
   snake_rl_log "running $target under the $sanitizer sanitizer"
   set +e
-  (cd "$SNAKE_RL_ROOT" && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=0 second_deadlock_stack=1}" \
+  (cd "$SNAKE_RL_ROOT" && LD_LIBRARY_PATH="$libs" TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=0 second_deadlock_stack=1}" \
     ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}" \
-    timeout --kill-after=10 3600 "$build/devel/lib/snake_rl/$target") >"$log" 2>&1
+    timeout --kill-after=10 3600 "$bin") >"$log" 2>&1
   rc=$?
   set -e
   reports=$(grep -cE 'WARNING: ThreadSanitizer|ERROR: (Address|Leak)Sanitizer|runtime error:' "$log" || true)
