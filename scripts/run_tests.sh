@@ -3,7 +3,8 @@
 # tests again under qemu as a CPU without AVX (scripts/check_portable.sh) and the common and nn layers
 # cross-built for aarch64 under qemu-aarch64 (scripts/check_aarch64.sh); those two on x86-64 hosts. Last, the
 # style checks (scripts/check_style.sh: clang-format on every file, clang-tidy on the files a change touches) and
-# the libFuzzer targets under AddressSanitizer and UBSan (scripts/run_fuzzers.sh, SNAKE_RL_FUZZ_SECONDS per target).
+# the libFuzzer targets under AddressSanitizer and UBSan (scripts/run_fuzzers.sh, SNAKE_RL_FUZZ_SECONDS per target),
+# and the policy controller's threaded tests under ThreadSanitizer (scripts/run_sanitizers.sh; SNAKE_RL_TSAN=0 skips).
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -47,6 +48,14 @@ snake_rl_log "fuzzing: scripts/run_fuzzers.sh (${SNAKE_RL_FUZZ_SECONDS:-20}s per
 fuzz_status=0
 "$SNAKE_RL_ROOT/scripts/run_fuzzers.sh" || fuzz_status=$?
 
+# The controller's tests drive it from a worker and a control thread, as the policy node does: under
+# ThreadSanitizer a data race fails the run (about 3 minutes, most of it the clang build).
+tsan_status=0
+if [ "${SNAKE_RL_TSAN:-1}" != "0" ]; then
+  snake_rl_log "threads: the controller's tests under ThreadSanitizer (scripts/run_sanitizers.sh)"
+  SNAKE_RL_SANITIZER=thread "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" || tsan_status=$?
+fi
+
 # catkin_test_results gives the verdict catkin users know (and catches missing result files);
 # test_summary.py prints the honest count (catkin double-counts gtest >= 1.10 files) as the closing line.
 catkin_out=$(catkin_test_results --all "$SNAKE_RL_BUILD/test_results" 2>&1) && catkin_status=0 || catkin_status=$?
@@ -61,7 +70,10 @@ fi
 if [ "$fuzz_status" -ne 0 ]; then
   snake_rl_log "fuzzing found something or did not build (scripts/run_fuzzers.sh, above)"
 fi
+if [ "$tsan_status" -ne 0 ]; then
+  snake_rl_log "ThreadSanitizer found something or did not build (scripts/run_sanitizers.sh, above)"
+fi
 if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ] || [ "$portable_status" -ne 0 ] || [ "$style_status" -ne 0 ] ||
-  [ "$fuzz_status" -ne 0 ]; then
+  [ "$fuzz_status" -ne 0 ] || [ "$tsan_status" -ne 0 ]; then
   exit 1
 fi
