@@ -13,9 +13,10 @@
        (sincos) (~heading_observation)"/>
   <arg name="medium" default="fluid" doc="fluid | ground: swim, or crawl on a plane with anisotropic friction (the
        physics of config/sim_ground.yaml, which matches config/*_swimmer_ground.yaml)"/>
-  <arg name="sim_params" default="$(eval find('snake_rl') + '/config/sim_ground.yaml' if medium == 'ground' else '')"
+  <arg name="sim_params" default="$(eval find('snake_rl') + '/config/sim_ground.yaml' if medium == 'ground' else (find('snake_rl') + '/config/sim_goal.yaml' if task == 'goal' else ''))"
        doc="YAML file of the sim's private params, loaded last (e.g. config/sim_changing_water.yaml: domain
-       randomization as in config/ppo_swimmer_changing_water.yaml); default: config/sim_ground.yaml on the ground"/>
+       randomization as in config/ppo_swimmer_changing_water.yaml); default: config/sim_ground.yaml on the ground,
+       config/sim_goal.yaml for the goal task (the shipped goal configs' target ranges and distance cap)"/>
   <arg name="actuation" default="torque" doc="torque | position: motors taking normalized efforts, or position servos
        taking joint position targets in rad on joint_commands (~actuation)"/>
   <arg name="use_sim_time" default="false"

@@ -1,6 +1,13 @@
 // The YAML binding: strict keys and types, overrides, the run config's sections.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "snake_rl/env/swimmer_params.h"
 #include "snake_rl/train/config.h"
 #include "snake_rl/train/run_config.h"
 
@@ -188,4 +195,94 @@ TEST(RunConfig, AnObservationHistoryOutOfRangeOrOnDiscreteActionsIsAConfigError)
   const RunConfig pendulum =
       parseRunConfig(YAML::Load("{algorithm: ppo, env: pendulum, env_options: {history: 2}}"), "t");
   EXPECT_EQ(makeEnv(pendulum, 0)->observationSpace().dim(), 3 * 3 + 2);
+}
+
+namespace
+{
+std::string readFile(const std::string& path)
+{
+  std::ifstream file(path);
+  EXPECT_TRUE(file.good()) << path;
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+/// The fields a learner checks against its ROS sim (policy_node.cpp), as text.
+struct SimFieldText
+{
+  std::map<std::string, std::string> values;
+  template <typename T>
+  void operator()(const char* key, T& field, const char* /*doc*/)
+  {
+    std::ostringstream out;
+    out << std::setprecision(17) << field;
+    values[key] = out.str();
+  }
+};
+
+std::map<std::string, std::string> simFields(env::SwimmerParams p, int max_episode_steps)
+{
+  SimFieldText text;
+  env::visitTaskFields(p, text);
+  text("timestep", p.timestep, "");
+  text("frame_skip", p.frame_skip, "");
+  text("max_episode_steps", max_episode_steps, "");
+  return text.values;
+}
+}  // namespace
+
+// What `roslaunch snake_rl train.launch algorithm:=A task:=T medium:=M actuation:=U` starts must agree with the config
+// it picks, or the policy node refuses to start. The sim's side as launch/train.launch and launch/sim.launch build
+// it: task, medium, actuation and heading_observation from the args, max_episode_steps 2000 for the goal task and
+// 1000 otherwise, then the sim_params file (config/sim_ground.yaml on the ground, config/sim_goal.yaml for goals).
+TEST(ShippedConfigs, EachTrainLaunchCombinationStartsASimThatMatchesItsConfig)
+{
+  struct Case
+  {
+    const char* config;
+    const char* algorithm;
+    const char* task;
+    const char* medium;
+    const char* actuation;
+  };
+  const std::string dir = std::string(SNAKE_RL_SOURCE_DIR) + "/config/";
+  for (const Case& c : {Case{"ppo_swimmer.yaml", "ppo", "forward", "fluid", "torque"},
+                        Case{"ddpg_swimmer.yaml", "ddpg", "forward", "fluid", "torque"},
+                        Case{"wave_swimmer.yaml", "wave", "forward", "fluid", "torque"},
+                        Case{"ppo_swimmer_velocity.yaml", "ppo", "velocity", "fluid", "torque"},
+                        Case{"steer_wave_swimmer_velocity.yaml", "steer_wave", "velocity", "fluid", "torque"},
+                        Case{"ppo_swimmer_goal.yaml", "ppo", "goal", "fluid", "torque"},
+                        Case{"steer_wave_swimmer_goal.yaml", "steer_wave", "goal", "fluid", "torque"},
+                        Case{"ppo_swimmer_servo.yaml", "ppo", "forward", "fluid", "position"},
+                        Case{"ppo_swimmer_ground.yaml", "ppo", "forward", "ground", "torque"},
+                        Case{"wave_swimmer_ground.yaml", "wave", "forward", "ground", "torque"},
+                        Case{"ppo_swimmer_ground_servo.yaml", "ppo", "forward", "ground", "position"}})
+  {
+    const RunConfig run = parseRunConfig(parseYaml(readFile(dir + c.config), c.config), c.config);
+    const env::SwimmerParams& p = run.env_options.swimmer;
+    EXPECT_EQ(p.task, c.task) << c.config;
+    const int run_steps = run.env_options.max_episode_steps < 0 ? p.max_episode_steps : run.env_options.max_episode_steps;
+
+    const std::string task = c.task;
+    const std::string medium = c.medium;
+    std::string sim_text = "algorithm: ppo\nenv: swimmer\nenv_options:\n";
+    sim_text += "  task: " + task + "\n  medium: " + medium + "\n  actuation: " + std::string(c.actuation) + "\n";
+    sim_text += std::string("  heading_observation: ") +
+                (std::string(c.algorithm) == "ddpg" && task == "forward" ? "sincos" : "raw") + "\n";
+    const std::string sim_params = medium == "ground" ? "sim_ground.yaml" : (task == "goal" ? "sim_goal.yaml" : "");
+    if (!sim_params.empty())
+    {
+      std::istringstream lines(readFile(dir + sim_params));
+      for (std::string line; std::getline(lines, line);)
+        if (!line.empty() && line[0] != '#')
+          sim_text += "  " + line + "\n";
+    }
+    const RunConfig sim = parseRunConfig(parseYaml(sim_text, sim_params), sim_params);
+    const auto want = simFields(p, run_steps);
+    const auto got = simFields(sim.env_options.swimmer, task == "goal" ? 2000 : 1000);
+    for (const auto& [key, value] : want)
+      EXPECT_EQ(got.at(key), value) << c.config << ": the sim train.launch starts has " << key << " " << got.at(key)
+                                    << (sim_params.empty() ? "" : " (with config/" + sim_params + ")");
+  }
 }
