@@ -37,6 +37,12 @@ void GoalTask::observe(const double* qpos, const double* qvel, double* obs) cons
   // Saturated beyond the cap, so a target farther than any seen in training looks like the farthest one.
   const double cap = params_.goal_observe_distance_max;
   obs[k + 2] = cap > 0 ? std::min(d, cap) : d;
+  if (params_.goal_phase_hz > 0)
+  {
+    const double phase = 2.0 * M_PI * std::fmod(params_.goal_phase_hz * phase_time_, 1.0);
+    obs[k + 3] = std::cos(phase);
+    obs[k + 4] = std::sin(phase);
+  }
 }
 
 void GoalTask::seed(uint64_t env_seed)
@@ -58,6 +64,7 @@ void GoalTask::reset(const double* qpos, const double* /*qvel*/)
 {
   terminated_ = false;
   reached_in_episode_ = 0;
+  phase_time_ = 0.0;
   if (external_)
   {
     goal_time_ = 0.0;
@@ -70,6 +77,7 @@ double GoalTask::advance(const double* qpos_before, const double* qpos, const do
                          const Eigen::VectorXd& action)
 {
   double reward = -ctrlCost(action);
+  phase_time_ += control_period_;
   if (reached_ || terminated_)
     return reward;  // an operator's target, reached: nothing more to earn until the next one
   const double d_before = distance(qpos_before);
@@ -114,6 +122,8 @@ void GoalTask::saveState(BinaryWriter& out) const
   out.write<double>(goal_time_);
   out.write<int32_t>(reached_in_episode_);
   out.writeRng(rng_);
+  if (params_.goal_phase_hz > 0)  // a field only with the clock on: checkpoints without it keep their layout
+    out.write<double>(phase_time_);
 }
 
 void GoalTask::loadState(BinaryReader& in)
@@ -129,6 +139,9 @@ void GoalTask::loadState(BinaryReader& in)
   const auto reached_in_episode = in.read<int32_t>();
   Rng rng;
   in.readRng(rng);
+  const double phase_time = params_.goal_phase_hz > 0 ? in.read<double>() : 0.0;
+  if (!std::isfinite(phase_time) || phase_time < 0)
+    throw SerializationError("goal task state: the clock's time must be finite and >= 0");
   target_ = target;
   external_ = external;
   reached_ = reached;
@@ -136,6 +149,7 @@ void GoalTask::loadState(BinaryReader& in)
   goal_time_ = goal_time;
   reached_in_episode_ = reached_in_episode;
   rng_ = rng;
+  phase_time_ = phase_time;
 }
 
 }  // namespace snake_rl::env

@@ -146,14 +146,14 @@ TaskPtr makeTask(int n_joints, const SwimmerParams& params)
   return task;
 }
 
-int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation)
+int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation, bool goal_phase)
 {
   if (task == "forward")
     return SwimmerTask::observationSizeFor(n_joints, heading_observation == "sincos");
   if (task == "velocity")
     return VelocityTask::observationSizeFor(n_joints);
   if (task == "goal")
-    return GoalTask::observationSizeFor(n_joints);
+    return GoalTask::observationSizeFor(n_joints, goal_phase);
   throw InvalidArgument("unknown task '" + task + "' (known: forward, velocity, goal)");
 }
 

@@ -269,10 +269,13 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   // The forward task's heading layout is a sim param, not part of get_info (unset: gym's raw angle).
   std::string heading = "raw";
   nh.param(node + "/heading_observation", heading, heading);
+  // So is the goal task's clock (unset: off).
+  double goal_phase_hz = 0.0;
+  nh.param(node + "/goal_phase_hz", goal_phase_hz, goal_phase_hz);
   int task_obs = -1;
   try
   {
-    task_obs = env::taskObservationSize(task_name, static_cast<int>(n), heading);
+    task_obs = env::taskObservationSize(task_name, static_cast<int>(n), heading, goal_phase_hz > 0);
   }
   catch (const InvalidArgument& e)
   {
@@ -308,6 +311,7 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   p.density = info.density;
   p.task = task_name;
   p.heading_observation = heading;
+  p.goal_phase_hz = goal_phase_hz;
   d.task = task_name;
   try
   {

@@ -11,7 +11,9 @@
 // pays nothing more until a new one comes.
 //
 // Observation (2n + 6): observeBody's (2n + 3), then the target's bearing in the head frame as cos and sin,
-// and its distance (m), capped at goal_observe_distance_max when that is > 0. Metrics: targets given, targets reached,
+// and its distance (m), capped at goal_observe_distance_max when that is > 0; with goal_phase_hz > 0, two more:
+// cos and sin of 2 pi goal_phase_hz t, t the time since the episode started. That clock is an input that always
+// moves, so a deterministic policy has no still posture to settle into. Metrics: targets given, targets reached,
 // and the time each took.
 #pragma once
 
@@ -24,11 +26,11 @@ class GoalTask : public Task
 public:
   GoalTask(int n_joints, const SwimmerParams& params);
 
-  static int observationSizeFor(int n_joints) { return 2 * n_joints + 6; }
+  static int observationSizeFor(int n_joints, bool phase = false) { return 2 * n_joints + 6 + (phase ? 2 : 0); }
 
   std::unique_ptr<Task> clone() const override { return std::make_unique<GoalTask>(*this); }
   std::string name() const override { return "goal"; }
-  int observationSize() const override { return observationSizeFor(n_joints_); }
+  int observationSize() const override { return observationSizeFor(n_joints_, params_.goal_phase_hz > 0); }
   void observe(const double* qpos, const double* qvel, double* obs) const override;
   void seed(uint64_t env_seed) override;
   void reset(const double* qpos, const double* qvel) override;
@@ -58,6 +60,7 @@ private:
   bool terminated_ = false;
   double goal_time_ = 0.0;  // s since the current target was given
   int reached_in_episode_ = 0;
+  double phase_time_ = 0.0;  // s since the episode started (the clock of goal_phase_hz)
 };
 
 }  // namespace snake_rl::env

@@ -77,6 +77,7 @@ struct SwimmerParams
   double goal_bonus = 10.0;                // reward for reaching a target
   int goal_count = 0;                      // the episode ends (terminated) after this many targets; 0 = never
   double goal_observe_distance_max = 0.0;  // m: the observed distance saturates here; 0: no cap
+  double goal_phase_hz = 0.0;              // Hz: observe (cos, sin) of a clock running at this rate; 0: off
 
   // ---- domain randomization (DomainRandomizer): drawn per episode at reset; every one off by default ----
   // Factors on the nominal value, log-uniform in [min, max]; min = max = 1 switches one off.
@@ -125,6 +126,8 @@ void visitTaskFields(SwimmerParams& p, V& v)
   v("goal_count", p.goal_count, "goal: episode ends after this many targets; 0: never");
   v("goal_observe_distance_max", p.goal_observe_distance_max,
     "goal: the observed distance saturates at this, m (farther targets look this far); 0: no cap");
+  v("goal_phase_hz", p.goal_phase_hz,
+    "goal: observe cos, sin of a clock at this rate (Hz) from the episode's start, two more entries; 0: off");
   v("medium", p.medium, "fluid | ground: swim in the fluid, or crawl on a plane with anisotropic friction");
   v("ground_friction_axial", p.ground_friction_axial, "ground: friction coefficient along each link's axis");
   v("ground_friction_lateral", p.ground_friction_lateral, "ground: friction coefficient across each link");

@@ -140,8 +140,10 @@ using TaskPtr = std::unique_ptr<Task>;
 TaskPtr makeTask(int n_joints, const SwimmerParams& params);
 
 /// The observation size of task `task` on a robot with n_joints joints, without building the task
-/// (InvalidArgument for an unknown name). `heading_observation` is the forward task's (SwimmerParams).
-int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation = "raw");
+/// (InvalidArgument for an unknown name). `heading_observation` is the forward task's, `goal_phase` whether the
+/// goal task observes its clock (goal_phase_hz > 0; SwimmerParams).
+int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation = "raw",
+                        bool goal_phase = false);
 
 /// The seed of a task's RNG for an env seed: a separate stream, so drawing commands leaves the reset noise
 /// (the env's own RNG) exactly as the forward task has it.

@@ -296,6 +296,40 @@ TEST(GoalTask, TheObservedDistanceSaturatesAtItsCapAndTheBearingStays)
   EXPECT_NEAR(obs[9], 15.0, 1e-12);
 }
 
+TEST(GoalTask, TheClockRunsFromTheEpisodesStartAtItsRate)
+{
+  SwimmerParams p = goalParams();
+  p.goal_phase_hz = 0.5;  // a turn every 2 s: 50 control periods of 0.04 s
+  GoalTask task(2, p);
+  ASSERT_EQ(task.observationSize(), GoalTask::observationSizeFor(2) + 2);
+  EXPECT_EQ(taskObservationSize("goal", 2, "raw", true), task.observationSize());
+  task.seed(3);
+  const State s(0, 0, 0);
+  std::vector<double> obs(task.observationSize());
+  std::vector<double> without(GoalTask::observationSizeFor(2));
+  GoalTask plain(2, goalParams());
+  plain.seed(3);
+  const Eigen::VectorXd action = Eigen::VectorXd::Zero(2);
+  for (int round = 0; round < 2; ++round)  // a reset restarts the clock
+  {
+    task.reset(s.qpos.data(), s.qvel.data());
+    plain.reset(s.qpos.data(), s.qvel.data());
+    for (int k = 0; k <= 60; ++k)
+    {
+      task.observe(s.qpos.data(), s.qvel.data(), obs.data());
+      const double phase = 2 * M_PI * 0.5 * 0.04 * k;
+      ASSERT_NEAR(obs[10], std::cos(phase), 1e-9) << "step " << k;
+      ASSERT_NEAR(obs[11], std::sin(phase), 1e-9) << "step " << k;
+      // The rest of the observation is the plain task's, entry for entry.
+      plain.observe(s.qpos.data(), s.qvel.data(), without.data());
+      for (size_t i = 0; i < without.size(); ++i)
+        ASSERT_EQ(obs[i], without[i]) << "entry " << i;
+      task.advance(s.qpos.data(), s.qpos.data(), s.qvel.data(), action);
+      plain.advance(s.qpos.data(), s.qpos.data(), s.qvel.data(), action);
+    }
+  }
+}
+
 TEST(GoalTask, ReachingPaysTheBonusCountsTheTimeAndDrawsTheNext)
 {
   SwimmerParams p = goalParams();
@@ -377,7 +411,9 @@ TEST(Tasks, SameSeedSameCommandsAndTheResetNoiseOfTheForwardTask)
 
 TEST(Tasks, SaveLoadMidEpisodeContinuesBitForBit)
 {
-  for (SwimmerParams p : {velocityParams(), goalParams()})
+  SwimmerParams goal_clock = goalParams();
+  goal_clock.goal_phase_hz = 0.7;
+  for (SwimmerParams p : {velocityParams(), goalParams(), goal_clock})
   {
     p.cmd_resample_min = 0.5;  // several command changes within the steps below
     p.cmd_resample_max = 1.5;
@@ -464,6 +500,11 @@ TEST(Tasks, BadParamsNameTheField)
   p = goalParams();
   p.goal_observe_distance_max = -1;
   expect_field(p, "goal_observe_distance_max");
+  p = goalParams();
+  p.goal_phase_hz = -0.5;
+  expect_field(p, "goal_phase_hz");
+  p.goal_phase_hz = 7.0;  // more than a quarter turn per 0.04 s period
+  expect_field(p, "goal_phase_hz");
 }
 
 TEST(Tasks, AStepsObservationShowsTheTasksStateAfterTheStep)
