@@ -97,8 +97,7 @@ void validate(const SwimmerParams& p)
   require(std::isfinite(p.goal_observe_distance_max) && p.goal_observe_distance_max >= 0, "goal_observe_distance_max",
           "must be finite and >= 0 (0: no cap)");
   // Beyond a quarter turn per control period the clock aliases: its samples no longer tell its direction.
-  require(std::isfinite(p.goal_phase_hz) && p.goal_phase_hz >= 0 &&
-              p.goal_phase_hz * p.timestep * p.frame_skip <= 0.25,
+  require(std::isfinite(p.goal_phase_hz) && p.goal_phase_hz >= 0 && p.goal_phase_hz * p.timestep * p.frame_skip <= 0.25,
           "goal_phase_hz", "must be >= 0 (0: off) and at most a quarter turn per control period");
 }
 

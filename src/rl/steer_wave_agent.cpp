@@ -41,10 +41,13 @@ SteerWaveAgent::SteerWaveAgent(const SteerWaveConfig& config, const std::string&
   dim_ = action_space.dim();
   command_index_ = 2 * dim_ + 3;
   const int expected = 2 * dim_ + (goal_ ? 6 : 7);
-  if (observation_space.dim() != expected)
-    throw InvalidArgument("the steered wave expects the " + task + " task's observation of " +
-                          std::to_string(expected) + " values for " + std::to_string(dim_) + " joints, got " +
-                          std::to_string(observation_space.dim()));
+  // The goal task may add its clock's two entries (goal_phase_hz); the wave keeps its own clock and ignores them.
+  const bool goal_clock = goal_ && observation_space.dim() == expected + 2;
+  if (observation_space.dim() != expected && !goal_clock)
+    throw InvalidArgument(
+        "the steered wave expects the " + task + " task's observation of " + std::to_string(expected) +
+        (goal_ ? " (or, with goal_phase_hz, " + std::to_string(expected + 2) + ")" : "") + " values for " +
+        std::to_string(dim_) + " joints, got " + std::to_string(observation_space.dim()));
   low_ = action_space.low;
   high_ = action_space.high;
   box_low_ << config_.amplitude_low, config_.amplitude_gain_low, config_.frequency_low, config_.phase_low,

@@ -262,7 +262,8 @@ TEST(ShippedConfigs, EachTrainLaunchCombinationStartsASimThatMatchesItsConfig)
     const RunConfig run = parseRunConfig(parseYaml(readFile(dir + c.config), c.config), c.config);
     const env::SwimmerParams& p = run.env_options.swimmer;
     EXPECT_EQ(p.task, c.task) << c.config;
-    const int run_steps = run.env_options.max_episode_steps < 0 ? p.max_episode_steps : run.env_options.max_episode_steps;
+    const int run_steps =
+        run.env_options.max_episode_steps < 0 ? p.max_episode_steps : run.env_options.max_episode_steps;
 
     const std::string task = c.task;
     const std::string medium = c.medium;

@@ -50,6 +50,18 @@ TEST(SteerWaveAgent, GaitScalesWithTheCommandedSpeedAndSteersWithTheYawRateOrBea
   gobs[8] = 1.0;
   p[4] = 0.5;
   EXPECT_NEAR(g.gait(p, gobs, 0)[0], std::clamp(0.5 * M_PI / 2, -1.0, 1.0), 1e-12);
+
+  // With the goal task's clock (two more entries) the wave steers the same: it keeps its own clock.
+  env::SwimmerParams clock_params = taskParams("goal");
+  clock_params.goal_phase_hz = 0.7;
+  env::Swimmer clocked(swimmerUrdf(), clock_params);
+  ASSERT_EQ(clocked.observationSpace().dim(), 12);
+  rl::SteerWaveAgent gc(rl::SteerWaveConfig{}, "goal", clocked.observationSpace(), clocked.actionSpace(), 1);
+  Eigen::VectorXd cobs = Eigen::VectorXd::Zero(12);
+  cobs.head(10) = gobs;
+  cobs[10] = -0.3;
+  cobs[11] = 0.9;
+  EXPECT_EQ(gc.gait(p, cobs, 0), g.gait(p, gobs, 0));
 }
 
 TEST(SteerWaveAgent, SearchLearnsToFollowTheCommandedSpeed)
