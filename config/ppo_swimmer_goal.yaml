@@ -18,6 +18,8 @@ env_options:
   goal_distance_max: 6.0
   goal_observe_distance_max: 6.0  # farther targets are observed as 6 m away: the policy swims at them as at the farthest
                                   # it trained on (uncapped, 6-15 m targets: success 0.24-1.00 over 5 seeds; capped 0.98 median)
+  goal_phase_hz: 0.7  # a clock in the observation (about the stroke's rate): without it the deterministic policy can
+                      # settle into a still posture (swimmer3 seed 4: 0.42 of near targets; with it 1.00, every seed)
 agent:
   actor_hidden_sizes: [64, 64]
   critic_hidden_sizes: [64, 64]

@@ -5,3 +5,4 @@ goal_radius: 0.5
 goal_distance_min: 1.5
 goal_distance_max: 6.0
 goal_observe_distance_max: 6.0
+goal_phase_hz: 0.7

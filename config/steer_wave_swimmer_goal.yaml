@@ -15,7 +15,8 @@ env_options:
   goal_radius: 0.5
   goal_distance_min: 1.5
   goal_distance_max: 6.0
-  goal_observe_distance_max: 6.0  # as config/ppo_swimmer_goal.yaml (the wave steers by the bearing alone)
+  goal_observe_distance_max: 6.0  # as config/ppo_swimmer_goal.yaml (the wave steers by the bearing alone
+  goal_phase_hz: 0.7              # and keeps its own clock: both only so a sim serves either config)
 agent:
   control_period: 0.04
   population: 24
