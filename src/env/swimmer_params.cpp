@@ -3,6 +3,8 @@
 #include "snake_rl/env/swimmer_params.h"
 
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 #include "snake_rl/common/error.h"
 
@@ -99,6 +101,19 @@ void validate(const SwimmerParams& p)
   // Beyond a quarter turn per control period the clock aliases: its samples no longer tell its direction.
   require(std::isfinite(p.goal_phase_hz) && p.goal_phase_hz >= 0 && p.goal_phase_hz * p.timestep * p.frame_skip <= 0.25,
           "goal_phase_hz", "must be >= 0 (0: off) and at most a quarter turn per control period");
+}
+
+std::map<std::string, std::string> taskFieldText(SwimmerParams p)
+{
+  std::map<std::string, std::string> values;
+  const auto text = [&values](const char* key, const auto& field, const char* /*doc*/)
+  {
+    std::ostringstream out;
+    out << std::setprecision(17) << field;
+    values[key] = out.str();
+  };
+  visitTaskFields(p, text);
+  return values;
 }
 
 }  // namespace snake_rl::env

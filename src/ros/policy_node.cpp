@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <iomanip>
 #include <map>
 #include <sstream>
 
@@ -68,18 +67,6 @@ struct SimParamReader
   }
 };
 
-/// The task fields as text, for comparing two configs and naming what differs.
-struct FieldText
-{
-  std::map<std::string, std::string> values;
-  template <typename T>
-  void operator()(const char* key, T& field, const char* /*doc*/)
-  {
-    std::ostringstream out;
-    out << std::setprecision(17) << field;
-    values[key] = out.str();
-  }
-};
 }  // namespace
 
 PolicyNodeConfig PolicyNode::readConfig(const ros::NodeHandle& pnh)
@@ -486,14 +473,12 @@ env::EnvPtr PolicyNode::makeRosEnv(const train::RunConfig& config, int index)
   env::SwimmerParams sim_params;
   SimParamReader reader{ros::NodeHandle(ns + "/" + o.sim_node), {}};
   env::visitTaskFields(sim_params, reader);
-  FieldText sim_text, run_text;
-  env::SwimmerParams run_params = p;
-  env::visitTaskFields(sim_params, sim_text);
-  env::visitTaskFields(run_params, run_text);
+  std::map<std::string, std::string> sim_text = env::taskFieldText(sim_params);
+  const std::map<std::string, std::string> run_text = env::taskFieldText(p);
   std::string differences = reader.error;
-  for (const auto& [key, value] : run_text.values)
-    if (sim_text.values[key] != value)
-      differences += (differences.empty() ? "" : ", ") + key + " " + sim_text.values[key] + " (the run: " + value + ")";
+  for (const auto& [key, value] : run_text)
+    if (sim_text[key] != value)
+      differences += (differences.empty() ? "" : ", ") + key + " " + sim_text[key] + " (the run: " + value + ")";
   if (!differences.empty())
     throw ConfigError("the sim " + ns + " runs its task with " + differences +
                       " (env_options): launch the sim with the run's task params");

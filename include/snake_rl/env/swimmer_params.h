@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 
 namespace snake_rl::env
@@ -145,6 +146,10 @@ void visitTaskFields(SwimmerParams& p, V& v)
   v("dr_observation_noise", p.dr_observation_noise, "randomization: observation noise std per entry and step");
   v("dr_action_delay_max", p.dr_action_delay_max, "randomization: action delay per episode, 0 to this many periods");
 }
+
+/// The fields of visitTaskFields as text (17 significant digits), key by key: for comparing a learner's with a
+/// sim's and naming what differs.
+std::map<std::string, std::string> taskFieldText(SwimmerParams p);
 
 /// Throws InvalidArgument naming the first field outside its domain (timestep > 0, frame_skip >= 1,
 /// densities and viscosity >= 0, gear != 0, ctrl_limit > 0, max_episode_steps >= 0, noise >= 0, a known integrator).

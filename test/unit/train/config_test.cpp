@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <iomanip>
 #include <map>
 #include <sstream>
 #include <string>
@@ -209,26 +208,13 @@ std::string readFile(const std::string& path)
 }
 
 /// The fields a learner checks against its ROS sim (policy_node.cpp), as text.
-struct SimFieldText
+std::map<std::string, std::string> simFields(const env::SwimmerParams& p, int max_episode_steps)
 {
-  std::map<std::string, std::string> values;
-  template <typename T>
-  void operator()(const char* key, T& field, const char* /*doc*/)
-  {
-    std::ostringstream out;
-    out << std::setprecision(17) << field;
-    values[key] = out.str();
-  }
-};
-
-std::map<std::string, std::string> simFields(env::SwimmerParams p, int max_episode_steps)
-{
-  SimFieldText text;
-  env::visitTaskFields(p, text);
-  text("timestep", p.timestep, "");
-  text("frame_skip", p.frame_skip, "");
-  text("max_episode_steps", max_episode_steps, "");
-  return text.values;
+  std::map<std::string, std::string> values = env::taskFieldText(p);
+  values["timestep"] = std::to_string(p.timestep);
+  values["frame_skip"] = std::to_string(p.frame_skip);
+  values["max_episode_steps"] = std::to_string(max_episode_steps);
+  return values;
 }
 }  // namespace
 
