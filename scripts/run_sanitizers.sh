@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds unit-test binaries with clang 14 and a sanitizer (a CMake build dir of its own per sanitizer) and runs
 # them; any sanitizer report fails the run.
-#   thread (default): ThreadSanitizer, on the policy controller's tests (test/unit/controller/) by default: their
-#     threaded cases drive PolicyController from a worker and a control thread, as the policy node does.
+#   thread (default): ThreadSanitizer, by default on the worker pool's tests (test/unit/common/: the fork-join
+#     hand-off the trainer steps its parallel envs on) and the policy controller's (test/unit/controller/: a
+#     worker and a control thread drive PolicyController, as the policy node does).
 #   address: AddressSanitizer (with its leak checker) and UndefinedBehaviorSanitizer, on every unit-test layer
 #     by default.
 #
@@ -19,7 +20,7 @@ case "$sanitizer" in
   thread)
     flags="-fsanitize=thread -O1 -g -DSNAKE_RL_SANITIZED"
     build="${SNAKE_RL_SANITIZER_BUILD:-$SNAKE_RL_ROOT/build_tsan}"
-    tests="${SNAKE_RL_SANITIZER_TESTS:-controller}"
+    tests="${SNAKE_RL_SANITIZER_TESTS:-common controller}"
     ;;
   address)
     flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g -DSNAKE_RL_SANITIZED"

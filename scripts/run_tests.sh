@@ -4,7 +4,8 @@
 # cross-built for aarch64 under qemu-aarch64 (scripts/check_aarch64.sh); those two on x86-64 hosts. Last, the
 # style checks (scripts/check_style.sh: clang-format on every file, clang-tidy on the files a change touches) and
 # the libFuzzer targets under AddressSanitizer and UBSan (scripts/run_fuzzers.sh, SNAKE_RL_FUZZ_SECONDS per target),
-# and the policy controller's threaded tests under ThreadSanitizer (scripts/run_sanitizers.sh; SNAKE_RL_TSAN=0 skips).
+# and the worker pool's and policy controller's threaded tests under ThreadSanitizer (scripts/run_sanitizers.sh;
+# SNAKE_RL_TSAN=0 skips).
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -48,11 +49,11 @@ snake_rl_log "fuzzing: scripts/run_fuzzers.sh (${SNAKE_RL_FUZZ_SECONDS:-20}s per
 fuzz_status=0
 "$SNAKE_RL_ROOT/scripts/run_fuzzers.sh" || fuzz_status=$?
 
-# The controller's tests drive it from a worker and a control thread, as the policy node does: under
-# ThreadSanitizer a data race fails the run (about 3 minutes, most of it the clang build).
+# The worker pool's tests and the controller's (driven from a worker and a control thread, as the policy node
+# does it): under ThreadSanitizer a data race fails the run (a few minutes, most of it the clang build).
 tsan_status=0
 if [ "${SNAKE_RL_TSAN:-1}" != "0" ]; then
-  snake_rl_log "threads: the controller's tests under ThreadSanitizer (scripts/run_sanitizers.sh)"
+  snake_rl_log "threads: the worker pool's and the controller's tests under ThreadSanitizer (scripts/run_sanitizers.sh)"
   SNAKE_RL_SANITIZER=thread "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" || tsan_status=$?
 fi
 
