@@ -29,7 +29,8 @@ agent:
   gae_lambda: 0.99       # long credit assignment: with 0.95 every seed stalls at the 150 gait
   clip_range: 0.2
   clip_range_vf: 0.0
-  ent_coef: 0.0
+  ent_coef: 0.003        # keeps the std from shrinking before the stroke is chosen: with 0, 3 of 5 seeds settled on
+                         # slower strokes on the avx512/avx2 path (301-335); with 0.003 every seed 360.6-364.0 on every path
   max_grad_norm: 0.5
   target_kl: 0.0
   normalize_advantage: true

@@ -52,7 +52,7 @@ struct PpoConfig
   double gae_lambda = 0.99;         // GAE lambda: 0 one-step TD, 1 Monte Carlo (0.95 stalls the swimmer at 150)
   double clip_range = 0.2;          // the surrogate clips the probability ratio to [1 - clip, 1 + clip]
   double clip_range_vf = 0.0;       // > 0: value clipping around the rollout's values (baselines' max form); 0 off
-  double ent_coef = 0.0;            // entropy bonus weight in the policy loss
+  double ent_coef = 0.003;          // entropy bonus weight in the policy loss (learned std only)
   double max_grad_norm = 0.5;       // global gradient-norm clip, per network and step; 0 off
   double target_kl = 0.0;           // > 0: stop the update's epochs once approx KL > 1.5 target_kl (SB3); 0 off
   bool normalize_advantage = true;  // advantages to zero mean, unit std per minibatch

@@ -79,8 +79,8 @@ TEST(PpoLearning, SwimmerBeatsTheRandomPolicyClearly)
   const train::RunConfig run = shippedConfig("ppo_swimmer.yaml");
   const double random_return = randomPolicyReturn(run, 5);
   EXPECT_LT(random_return, 20.0);
-  // 100k steps of config/ppo_swimmer.yaml (two envs) on seeds 1..5: 268, 275, 314, 218, 171 (5 deterministic
-  // episodes; with one env they were 202, 214, 297, 227, 231);
+  // 100k steps of config/ppo_swimmer.yaml (two envs), seed 1: 310 (5 deterministic episodes; without the entropy
+  // bonus, ent_coef 0, seeds 1..5 gave 268, 275, 314, 218, 171, and with one env 202, 214, 297, 227, 231);
   // the random policy scores about 0 to 15, the gait PPO with lambda 0.95 settles in about 150.
   const double learned = trainAndEvaluate(run, 100000, 5, 1);
   RecordProperty("random_return", std::to_string(random_return));
