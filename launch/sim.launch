@@ -16,7 +16,7 @@
   <arg name="sim_params" default="$(eval find('snake_rl') + '/config/sim_ground.yaml' if medium == 'ground' else (find('snake_rl') + '/config/sim_goal.yaml' if task == 'goal' else ''))"
        doc="YAML file of the sim's private params, loaded last (e.g. config/sim_changing_water.yaml: domain
        randomization as in config/ppo_swimmer_changing_water.yaml); default: config/sim_ground.yaml on the ground,
-       config/sim_goal.yaml for the goal task (the shipped goal configs' target ranges and distance cap)"/>
+       config/sim_goal.yaml for the goal task (the shipped goal configs' target ranges, distance cap and clock)"/>
   <arg name="actuation" default="torque" doc="torque | position: motors taking normalized efforts, or position servos
        taking joint position targets in rad on joint_commands (~actuation)"/>
   <arg name="use_sim_time" default="false"
