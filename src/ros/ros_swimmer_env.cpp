@@ -450,8 +450,9 @@ RosSwimmerEnv::Impl::Answer RosSwimmerEnv::Impl::awaitAnswer(env::StepResult* re
       if (m.status != snake_rl::StepInfo::STEPPED)
       {
         *message = m.message;
+        const Answer answer = m.status == snake_rl::StepInfo::IGNORED ? Answer::Ignored : Answer::Rejected;
         inbox.clear();  // m is gone now
-        return m.status == snake_rl::StepInfo::IGNORED ? Answer::Ignored : Answer::Rejected;
+        return answer;
       }
       // The next state of this episode, or the first of the next one after the episode ended. An answer that
       // is neither means someone else stepped the sim in between: the episode is not ours any more.
