@@ -32,7 +32,7 @@ snake_rl_devel() {
   fi
 }
 
-snake_rl_log() { printf '\033[1m[snake_rl]\033[0m %s\n' "$*" >&2; }
+snake_rl_log() { printf '\033[1m[snake_rl %s]\033[0m %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
 
 # The standalone builds' Makefiles (check_aarch64.sh, run_fuzzers.sh: no catkin, no CMake).
 # snake_rl_flags_stamp BUILD_DIR TEXT: prints BUILD_DIR/flags.stamp, rewritten only when TEXT (the compiler and

@@ -4,8 +4,9 @@
 # cross-built for aarch64 under qemu-aarch64 (scripts/check_aarch64.sh); those two on x86-64 hosts. Last, the
 # style checks (scripts/check_style.sh: clang-format on every file, clang-tidy on the files a change touches) and
 # the libFuzzer targets under AddressSanitizer and UBSan (scripts/run_fuzzers.sh, SNAKE_RL_FUZZ_SECONDS per target),
-# and the worker pool's and policy controller's threaded tests under ThreadSanitizer (scripts/run_sanitizers.sh;
-# SNAKE_RL_TSAN=0 skips).
+# every unit-test layer and most rostest suites under AddressSanitizer and UBSan (SNAKE_RL_ASAN=0 skips), and the
+# threaded tests (worker pool, policy controller, trainer) under ThreadSanitizer (SNAKE_RL_TSAN=0 skips), both
+# with scripts/run_sanitizers.sh.
 # Exits non-zero if any test fails or errors. `make run_tests` itself exits 0 on failures, so the verdict
 # comes from catkin_test_results over the XML results.
 set -euo pipefail
@@ -49,12 +50,25 @@ snake_rl_log "fuzzing: scripts/run_fuzzers.sh (${SNAKE_RL_FUZZ_SECONDS:-20}s per
 fuzz_status=0
 "$SNAKE_RL_ROOT/scripts/run_fuzzers.sh" || fuzz_status=$?
 
-# The worker pool's tests and the controller's (driven from a worker and a control thread, as the policy node
-# does it): under ThreadSanitizer a data race fails the run (a few minutes, most of it the clang build).
+# Every unit-test layer, and the rostest suites with this build's nodes, under AddressSanitizer (leaks included)
+# and UBSan: a report from any process fails the run. Two suites are left to a run by hand for time (the full
+# list passes): deploy_commands (it trains two policies to their targets, 11 minutes under the sanitizer) and
+# stock_tools (the Python tools, whose nodes the other suites run too).
+asan_status=0
+if [ "${SNAKE_RL_ASAN:-1}" != "0" ]; then
+  snake_rl_log "memory: the unit tests and the rostests under AddressSanitizer and UBSan (scripts/run_sanitizers.sh)"
+  SNAKE_RL_SANITIZER=address SNAKE_RL_SANITIZER_ROSTESTS="${SNAKE_RL_ASAN_ROSTESTS:-deploy policy_services ros_env \
+ros_training ros_training_hosts sim_lockstep sim_realtime sim_respawn}" "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" ||
+    asan_status=$?
+fi
+
+# The worker pool's tests, the controller's (driven from a worker and a control thread, as the policy node does
+# it) and the trainer's (parallel envs, one thread against two): under ThreadSanitizer a data race fails the run.
 tsan_status=0
 if [ "${SNAKE_RL_TSAN:-1}" != "0" ]; then
-  snake_rl_log "threads: the worker pool's and the controller's tests under ThreadSanitizer (scripts/run_sanitizers.sh)"
-  SNAKE_RL_SANITIZER=thread "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" || tsan_status=$?
+  snake_rl_log "threads: the worker pool's, the controller's and the trainer's tests under ThreadSanitizer (scripts/run_sanitizers.sh)"
+  SNAKE_RL_SANITIZER=thread SNAKE_RL_SANITIZER_TESTS="common controller train" "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" ||
+    tsan_status=$?
 fi
 
 # catkin_test_results gives the verdict catkin users know (and catches missing result files);
@@ -71,10 +85,13 @@ fi
 if [ "$fuzz_status" -ne 0 ]; then
   snake_rl_log "fuzzing found something or did not build (scripts/run_fuzzers.sh, above)"
 fi
+if [ "$asan_status" -ne 0 ]; then
+  snake_rl_log "AddressSanitizer or UBSan found something, a test failed under them, or they did not build (scripts/run_sanitizers.sh, above)"
+fi
 if [ "$tsan_status" -ne 0 ]; then
   snake_rl_log "ThreadSanitizer found something or did not build (scripts/run_sanitizers.sh, above)"
 fi
 if [ "$catkin_status" -ne 0 ] || [ "$count_status" -ne 0 ] || [ "$portable_status" -ne 0 ] || [ "$style_status" -ne 0 ] ||
-  [ "$fuzz_status" -ne 0 ] || [ "$tsan_status" -ne 0 ]; then
+  [ "$fuzz_status" -ne 0 ] || [ "$asan_status" -ne 0 ] || [ "$tsan_status" -ne 0 ]; then
   exit 1
 fi
