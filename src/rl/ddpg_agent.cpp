@@ -35,32 +35,6 @@ std::string num(double x)
   return s.str();
 }
 
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-
-void checkWidths(const std::vector<int>& widths, const char* key, bool allow_empty)
-{
-  if (!allow_empty && widths.empty())
-    bad(key, "needs at least one hidden layer (the action enters the critic at its second layer)");
-  const std::string why = detail::hiddenSizesProblem(widths);
-  if (!why.empty())
-    throw ConfigError(std::string("agent.") + key + why);
-}
-
-void checkPositive(double x, const char* key)
-{
-  if (!(x > 0.0) || !std::isfinite(x))
-    bad(key, "must be finite and > 0, got " + num(x));
-}
-
-void checkNonNegative(double x, const char* key)
-{
-  if (!(x >= 0.0) || !std::isfinite(x))
-    bad(key, "must be finite and >= 0, got " + num(x));
-}
-
 // One stream per component (the k*Stream numbers below), common/random.h.
 uint64_t streamSeed(uint64_t seed, uint64_t stream)
 {
@@ -75,33 +49,6 @@ constexpr uint64_t kActionNoiseStream = 2;
 constexpr uint64_t kParamNoiseStream = 3;
 constexpr uint64_t kActStream = 4;
 constexpr uint64_t kTargetNoiseStream = 5;
-
-nn::MlpConfig actorConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
-{
-  nn::MlpConfig m;
-  m.sizes.push_back(obs_dim);
-  for (int w : c.actor_hidden)
-    m.sizes.push_back(w);
-  m.sizes.push_back(act_dim);
-  m.hidden = hidden;
-  m.output = nn::Activation::Tanh;
-  return m;
-}
-
-nn::MlpConfig criticConfig(const DdpgConfig& c, int obs_dim, int act_dim, nn::Activation hidden)
-{
-  nn::MlpConfig m;
-  m.sizes.push_back(obs_dim);
-  for (int w : c.critic_hidden)
-    m.sizes.push_back(w);
-  m.sizes.push_back(1);
-  m.hidden = hidden;
-  m.output = nn::Activation::Identity;
-  // The paper: "actions were not included until the 2nd hidden layer of Q".
-  m.side_input_dim = act_dim;
-  m.side_input_layer = 1;
-  return m;
-}
 
 const DdpgConfig& validated(const DdpgConfig& c)
 {
@@ -119,67 +66,7 @@ int boxDim(const env::Space& space, const char* which)
   return space.dim();
 }
 
-// The paper's final-layer init: weights and biases in U(-x, x), so the initial policy and Q are near zero.
-void initFinalLayer(nn::Dense<float>& layer, double x, Rng& rng)
-{
-  auto w = layer.weight();
-  for (Eigen::Index j = 0; j < w.cols(); ++j)
-    for (Eigen::Index i = 0; i < w.rows(); ++i)
-      w(i, j) = static_cast<float>(uniform(rng, -x, x));
-  auto b = layer.bias();
-  for (Eigen::Index i = 0; i < b.size(); ++i)
-    b(i) = static_cast<float>(uniform(rng, -x, x));
-}
 }  // namespace
-
-// ---- config ----
-
-void DdpgConfig::validate() const
-{
-  checkWidths(actor_hidden, "actor_hidden", true);
-  checkWidths(critic_hidden, "critic_hidden", false);
-  if (activation != "relu" && activation != "tanh")
-    bad("activation", "must be relu or tanh, got '" + activation + "'");
-  checkPositive(final_layer_init, "final_layer_init");
-  checkPositive(actor_lr, "actor_lr");
-  checkPositive(critic_lr, "critic_lr");
-  if (!(gamma >= 0.0 && gamma <= 1.0))
-    bad("gamma", "must be in [0, 1], got " + num(gamma));
-  if (!(tau > 0.0 && tau <= 1.0))
-    bad("tau", "must be in (0, 1], got " + num(tau));
-  checkNonNegative(critic_weight_decay, "critic_weight_decay");
-  checkNonNegative(max_grad_norm, "max_grad_norm");
-  checkPositive(reward_scale, "reward_scale");
-  if (const std::string why = detail::replaySizesProblem(buffer_size, batch_size); !why.empty())
-    throw ConfigError("agent." + why);
-  if (static_cast<uint64_t>(batch_size) > buffer_size)
-    bad("batch_size", std::to_string(batch_size) + " exceeds buffer_size " + std::to_string(buffer_size));
-  if (policy_delay <= 0)
-    bad("policy_delay", "must be positive, got " + std::to_string(policy_delay));
-  checkNonNegative(target_noise, "target_noise");
-  checkNonNegative(target_noise_clip, "target_noise_clip");
-  if (train_frequency <= 0)
-    bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
-  if (gradient_steps <= 0)
-    bad("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
-  checkPositive(observation_clip, "observation_clip");
-  if (noise != "ou" && noise != "gaussian" && noise != "param" && noise != "none")
-    bad("noise", "must be ou, gaussian, param or none, got '" + noise + "'");
-  checkNonNegative(ou_theta, "ou_theta");
-  checkNonNegative(ou_sigma, "ou_sigma");
-  checkPositive(ou_dt, "ou_dt");
-  if (!(ou_theta * ou_dt < 2.0))
-    bad("ou_theta", "ou_theta * ou_dt must be < 2 for a stable process, got " + num(ou_theta * ou_dt));
-  checkNonNegative(gaussian_sigma, "gaussian_sigma");
-  checkPositive(param_noise_initial_stddev, "param_noise_initial_stddev");
-  checkPositive(param_noise_target, "param_noise_target");
-  if (!(param_noise_adoption > 1.0) || !std::isfinite(param_noise_adoption))
-    bad("param_noise_adoption", "must be finite and > 1, got " + num(param_noise_adoption));
-  if (param_noise_adapt_every <= 0)
-    bad("param_noise_adapt_every", "must be positive, got " + std::to_string(param_noise_adapt_every));
-  if (param_noise_reperturb_every < 0)
-    bad("param_noise_reperturb_every", "must be >= 0, got " + std::to_string(param_noise_reperturb_every));
-}
 
 // ---- construction ----
 
@@ -190,8 +77,8 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
     act_dim_(boxDim(action_space, "action")),
     activation_(nn::parseActivation(config_.activation)),
     use_param_noise_(config_.noise == "param"),
-    actor_(actorConfig(config_, obs_dim_, act_dim_, activation_)),
-    critic_(criticConfig(config_, obs_dim_, act_dim_, activation_)),
+    actor_(ddpgActorNetwork(config_, obs_dim_, act_dim_, activation_)),
+    critic_(ddpgCriticNetwork(config_, obs_dim_, act_dim_, activation_)),
     actor_target_(actor_.config()),
     critic_target_(critic_.config()),
     critic2_(critic_.config()),
@@ -256,13 +143,13 @@ void DdpgAgent::buildNetworks(Rng& init_rng)
   for (nn::Mlp<float>* net : {&actor_, &critic_})
   {
     net->initialize(init, init_rng);
-    initFinalLayer(net->layer(net->numLayers() - 1), config_.final_layer_init, init_rng);
+    initDdpgFinalLayer(net->layer(net->numLayers() - 1), config_.final_layer_init, init_rng);
   }
   // The twin is drawn after both, so plain DDPG's initial weights do not depend on the option.
   if (config_.twin_critics)
   {
     critic2_.initialize(init, init_rng);
-    initFinalLayer(critic2_.layer(critic2_.numLayers() - 1), config_.final_layer_init, init_rng);
+    initDdpgFinalLayer(critic2_.layer(critic2_.numLayers() - 1), config_.final_layer_init, init_rng);
   }
   actor_target_.copyFrom(actor_);
   critic_target_.copyFrom(critic_);

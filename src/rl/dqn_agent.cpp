@@ -1,4 +1,4 @@
-// DQN: config checks, epsilon-greedy acting, the TD update (plain / double targets, uniform / prioritized replay)
+// DQN: epsilon-greedy acting, the TD update (plain / double targets, uniform / prioritized replay)
 // and bit-exact checkpoints.
 #include "snake_rl/rl/dqn_agent.h"
 
@@ -19,64 +19,6 @@ namespace
 {
 constexpr char kTag[] = "dqn";
 constexpr uint32_t kVersion = 1;
-
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-
-void requirePositive(const std::string& key, double x)
-{
-  if (!(x > 0.0) || !std::isfinite(x))
-    bad(key, "must be positive, got " + std::to_string(x));
-}
-
-void requireUnit(const std::string& key, double x)
-{
-  if (!(x >= 0.0 && x <= 1.0))
-    bad(key, "must lie in [0, 1], got " + std::to_string(x));
-}
-
-nn::Activation activationOf(const std::string& name)
-{
-  try
-  {
-    return nn::parseActivation(name);
-  }
-  catch (const InvalidArgument&)
-  {
-    bad("activation", "unknown '" + name + "' (known: relu, tanh, identity)");
-  }
-}
-
-nn::InitConfig initOf(const DqnConfig& c)
-{
-  nn::InitConfig init;
-  if (c.init == "orthogonal")
-  {
-    // SB3-style orthogonal trunk: gain sqrt(2) for relu, 1 for the Q outputs; zero biases.
-    init.weights = nn::WeightInit::Orthogonal;
-    init.bias = nn::BiasInit::Zero;
-    init.hidden_gain = c.activation == "relu" ? std::sqrt(2.0) : 1.0;
-    init.output_gain = 1.0;
-  }
-  else if (c.init != "fan_in_uniform")
-    bad("init", "unknown '" + c.init + "' (known: fan_in_uniform, orthogonal)");
-  return init;
-}
-
-nn::MlpConfig networkOf(const DqnConfig& c, int obs_dim, int num_actions)
-{
-  nn::MlpConfig m;
-  m.sizes.push_back(obs_dim);
-  for (int h : c.hidden_sizes)
-    m.sizes.push_back(h);
-  m.sizes.push_back(num_actions);
-  m.hidden = activationOf(c.activation);
-  m.output = nn::Activation::Identity;
-  m.head = c.dueling ? nn::Head::Dueling : nn::Head::Plain;
-  return m;
-}
 
 const DqnConfig& validated(const DqnConfig& c)
 {
@@ -104,45 +46,6 @@ int checkedActions(const env::Space& action_space)
 
 }  // namespace
 
-// ---- config ----
-
-void DqnConfig::validate() const
-{
-  if (const std::string why = detail::hiddenSizesProblem(hidden_sizes); !why.empty())
-    throw ConfigError("agent.hidden_sizes" + why);
-  activationOf(activation);
-  initOf(*this);
-  requirePositive("learning_rate", learning_rate);
-  requirePositive("adam_epsilon", adam_epsilon);
-  if (loss != "huber" && loss != "mse")
-    bad("loss", "unknown '" + loss + "' (known: huber, mse)");
-  requirePositive("huber_delta", huber_delta);
-  if (!(max_grad_norm >= 0.0) || !std::isfinite(max_grad_norm))
-    bad("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
-  requireUnit("gamma", gamma);
-  if (const std::string why = detail::replaySizesProblem(buffer_size, batch_size); !why.empty())
-    throw ConfigError("agent." + why);
-  if (train_frequency <= 0)
-    bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
-  if (gradient_steps <= 0)
-    bad("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
-  if (target_update_interval == 0)
-    bad("target_update_interval", "must be positive");
-  if (!(tau > 0.0 && tau <= 1.0))
-    bad("tau", "must lie in (0, 1], got " + std::to_string(tau));
-  requireUnit("epsilon_start", epsilon_start);
-  requireUnit("epsilon_end", epsilon_end);
-  if (prioritized)
-  {
-    if (!(prioritized_alpha >= 0.0) || !std::isfinite(prioritized_alpha))
-      bad("prioritized_alpha", "must be >= 0, got " + std::to_string(prioritized_alpha));
-    requireUnit("prioritized_beta0", prioritized_beta0);
-    if (prioritized_beta_steps == 0)
-      bad("prioritized_beta_steps", "must be positive");
-    requirePositive("prioritized_epsilon", prioritized_epsilon);
-  }
-}
-
 // ---- construction ----
 
 DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space, const env::Space& action_space,
@@ -150,7 +53,7 @@ DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space,
   : config_(validated(config)),
     obs_dim_(checkedObsDim(observation_space)),
     num_actions_(checkedActions(action_space)),
-    online_(networkOf(config_, obs_dim_, num_actions_)),
+    online_(dqnNetwork(config_, obs_dim_, num_actions_)),
     target_(online_),
     adam_(online_.numParams(), nn::AdamConfig{config_.learning_rate, 0.9, 0.999, config_.adam_epsilon}),
     rng_(streamSeed(seed, 2)),
@@ -158,7 +61,7 @@ DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space,
     last_q_mean_(std::numeric_limits<double>::quiet_NaN())
 {
   Rng init_rng(streamSeed(seed, 0));
-  online_.initialize(initOf(config_), init_rng);
+  online_.initialize(dqnInit(config_), init_rng);
   target_.copyFrom(online_);
 
   const uint64_t replay_seed = streamSeed(seed, 1);

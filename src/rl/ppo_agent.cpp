@@ -1,4 +1,4 @@
-// PPO: config checks, sampling with per-trajectory std modes, the in-agent normalizers, rollout collection with
+// PPO: sampling with the std modes, the in-agent normalizers, rollout collection with
 // exact truncation bootstraps, the minibatch update (clipped surrogate, value loss, entropy) and bit-exact
 // checkpoints.
 #include "snake_rl/rl/ppo_agent.h"
@@ -41,56 +41,9 @@ std::string num(double x)
   return s.str();
 }
 
-void requirePositive(const std::string& key, double x)
+bool sampledMode(PpoStdMode mode)
 {
-  if (!(x > 0.0) || !std::isfinite(x))
-    bad(key, "must be positive, got " + num(x));
-}
-
-void requireNonNegative(const std::string& key, double x, const char* zero_means)
-{
-  if (!(x >= 0.0) || !std::isfinite(x))
-    bad(key, std::string("must be >= 0 (0: ") + zero_means + "), got " + num(x));
-}
-
-void requireUnit(const std::string& key, double x)
-{
-  if (!(x >= 0.0 && x <= 1.0))
-    bad(key, "must lie in [0, 1], got " + num(x));
-}
-
-nn::Activation activationOf(const std::string& name)
-{
-  try
-  {
-    return nn::parseActivation(name);
-  }
-  catch (const InvalidArgument&)
-  {
-    bad("activation", "unknown '" + name + "' (known: tanh, relu, identity)");
-  }
-}
-
-PpoAgent::StdMode stdModeOf(const std::string& name)
-{
-  if (name == "learned")
-    return PpoAgent::StdMode::Learned;
-  if (name == "fixed")
-    return PpoAgent::StdMode::Fixed;
-  if (name == "uniform")
-    return PpoAgent::StdMode::Uniform;
-  if (name == "normal")
-    return PpoAgent::StdMode::Normal;
-  if (name == "adaptive")
-    return PpoAgent::StdMode::Adaptive;
-  if (name == "morph")
-    return PpoAgent::StdMode::Morph;
-  bad("std_mode", "unknown '" + name + "' (known: learned, fixed, uniform, normal, adaptive, morph)");
-}
-
-bool sampledMode(PpoAgent::StdMode mode)
-{
-  return mode == PpoAgent::StdMode::Uniform || mode == PpoAgent::StdMode::Normal;
+  return mode == PpoStdMode::Uniform || mode == PpoStdMode::Normal;
 }
 
 using Mixture = nn::NormalUniformMixture<float>;
@@ -101,58 +54,9 @@ bool morphAdaptive(const PpoConfig& c)
 }
 
 // The modes that measure how far each update moved the policy mean.
-bool measuresMove(PpoAgent::StdMode mode, const PpoConfig& c)
+bool measuresMove(PpoStdMode mode, const PpoConfig& c)
 {
-  return mode == PpoAgent::StdMode::Adaptive || (mode == PpoAgent::StdMode::Morph && morphAdaptive(c));
-}
-
-void requireWeight(const std::string& key, double w)
-{
-  if (!(w >= 0.0 && w < 1.0))
-    bad(key, "must lie in [0, 1), got " + num(w));
-}
-
-void checkHidden(const std::string& key, const std::vector<int>& sizes)
-{
-  const std::string why = detail::hiddenSizesProblem(sizes);
-  if (!why.empty())
-    throw ConfigError("agent." + key + why);
-}
-
-nn::InitConfig initOf(const PpoConfig& c, double output_gain, double log_std)
-{
-  nn::InitConfig init;
-  if (c.init == "orthogonal")
-  {
-    init.weights = nn::WeightInit::Orthogonal;
-    init.bias = nn::BiasInit::Zero;
-    init.hidden_gain = std::sqrt(2.0);
-    init.output_gain = output_gain;
-  }
-  else if (c.init == "fan_in_uniform")
-  {
-    init.weights = nn::WeightInit::FanInUniform;
-    init.bias = nn::BiasInit::FanInUniform;
-  }
-  else
-  {
-    bad("init", "unknown '" + c.init + "' (known: orthogonal, fan_in_uniform)");
-  }
-  init.log_std = log_std;
-  return init;
-}
-
-nn::MlpConfig networkOf(const PpoConfig& c, const std::vector<int>& hidden, int in, int out, nn::Head head)
-{
-  nn::MlpConfig m;
-  m.sizes.push_back(in);
-  for (int h : hidden)
-    m.sizes.push_back(h);
-  m.sizes.push_back(out);
-  m.hidden = activationOf(c.activation);
-  m.output = nn::Activation::Identity;
-  m.head = head;
-  return m;
+  return mode == PpoStdMode::Adaptive || (mode == PpoStdMode::Morph && morphAdaptive(c));
 }
 
 const PpoConfig& validated(const PpoConfig& c)
@@ -185,12 +89,6 @@ uint64_t streamSeed(uint64_t seed, uint64_t stream)
   return snake_rl::streamSeed(seed, stream, kPpoDomain);
 }
 
-nn::Mlp<float> makeNetwork(const nn::MlpConfig& config, const nn::InitConfig& init, uint64_t seed)
-{
-  Rng rng(seed);
-  return nn::Mlp<float>(config, init, rng);
-}
-
 /// Population variance of a vector, in double.
 double variance(const Eigen::Ref<const Eigen::VectorXf>& x)
 {
@@ -201,185 +99,31 @@ double variance(const Eigen::Ref<const Eigen::VectorXf>& x)
 }
 
 // The actor's log-std parameters at construction: the learned mode's init, else the std the mode starts from.
-double initialLogStd(const PpoConfig& c, PpoAgent::StdMode mode)
+double initialLogStd(const PpoConfig& c, PpoStdMode mode)
 {
-  if (mode == PpoAgent::StdMode::Fixed || mode == PpoAgent::StdMode::Adaptive)
+  if (mode == PpoStdMode::Fixed || mode == PpoStdMode::Adaptive)
     return std::log(c.fixed_std);
-  if (mode == PpoAgent::StdMode::Morph)
+  if (mode == PpoStdMode::Morph)
     return std::log(c.morph_std);
   return c.log_std_init;
 }
 
 }  // namespace
 
-// ---- config ----
-
-void PpoConfig::validate() const
-{
-  checkHidden("actor_hidden_sizes", actor_hidden_sizes);
-  checkHidden("critic_hidden_sizes", critic_hidden_sizes);
-  activationOf(activation);
-  initOf(*this, 1.0, 0.0);
-  if (!std::isfinite(log_std_init))
-    bad("log_std_init", "must be finite, got " + num(log_std_init));
-  if (n_steps <= 0 || n_steps > detail::kMaxRolloutSteps)
-    bad("n_steps", "must lie in [1, " + std::to_string(detail::kMaxRolloutSteps) + "], got " + std::to_string(n_steps));
-  if (rollout_episodes < 0)
-    bad("rollout_episodes", "must be >= 0 (0: update every n_steps), got " + std::to_string(rollout_episodes));
-  requirePositive("lr_actor", lr_actor);
-  requirePositive("lr_critic", lr_critic);
-  if (anneal_lr && anneal_steps == 0)
-    bad("anneal_steps", "must be positive when anneal_lr is on");
-  requirePositive("adam_epsilon", adam_epsilon);
-  if (n_epochs <= 0)
-    bad("n_epochs", "must be positive, got " + std::to_string(n_epochs));
-  if (minibatch_size <= 0 || minibatch_size > detail::kMaxBatchSize)
-    bad("minibatch_size",
-        "must lie in [1, " + std::to_string(detail::kMaxBatchSize) + "], got " + std::to_string(minibatch_size));
-  requireUnit("gamma", gamma);
-  requireUnit("gae_lambda", gae_lambda);
-  requirePositive("clip_range", clip_range);
-  requireNonNegative("clip_range_vf", clip_range_vf, "off");
-  if (!std::isfinite(ent_coef))
-    bad("ent_coef", "must be finite, got " + num(ent_coef));
-  requireNonNegative("max_grad_norm", max_grad_norm, "off");
-  requireNonNegative("target_kl", target_kl, "off");
-  requirePositive("obs_clip", obs_clip);
-  requirePositive("reward_clip", reward_clip);
-  const PpoAgent::StdMode mode = stdModeOf(std_mode);
-  if (mode == PpoAgent::StdMode::Fixed)
-    requirePositive("fixed_std", fixed_std);
-  if (mode == PpoAgent::StdMode::Adaptive)
-  {
-    requirePositive("adaptive_move_target", adaptive_move_target);
-    if (!(std::isfinite(adaptive_std_rate) && adaptive_std_rate > 1.0 && adaptive_std_rate <= 2.0))
-      bad("adaptive_std_rate", "must lie in (1, 2], got " + num(adaptive_std_rate));
-    requirePositive("adaptive_std_min", adaptive_std_min);
-    if (!(std::isfinite(adaptive_std_max) && adaptive_std_max >= adaptive_std_min))
-      bad("adaptive_std_max",
-          "must be finite and >= adaptive_std_min (" + num(adaptive_std_min) + "), got " + num(adaptive_std_max));
-    if (!(fixed_std >= adaptive_std_min && fixed_std <= adaptive_std_max))
-      bad("fixed_std", "is the adaptive mode's initial std and must lie in [adaptive_std_min, adaptive_std_max] = [" +
-                           num(adaptive_std_min) + ", " + num(adaptive_std_max) + "], got " + num(fixed_std));
-  }
-  if (mode == PpoAgent::StdMode::Morph)
-  {
-    requirePositive("morph_std", morph_std);
-    requireWeight("morph_weight_init", morph_weight_init);
-    if (morph_drive == "schedule")
-    {
-      requireWeight("morph_weight_final", morph_weight_final);
-      if (anneal_steps == 0)
-        bad("anneal_steps", "must be positive for the morph schedule");
-    }
-    else if (morph_drive == "adaptive")
-    {
-      requirePositive("morph_move_target", morph_move_target);
-      if (!(std::isfinite(morph_rate) && morph_rate > 1.0 && morph_rate <= 2.0))
-        bad("morph_rate", "must lie in (1, 2], got " + num(morph_rate));
-      if (!(morph_weight_min > 0.0 && morph_weight_min < 1.0))
-        bad("morph_weight_min", "must lie in (0, 1), got " + num(morph_weight_min));
-      if (!(morph_weight_max >= morph_weight_min && morph_weight_max < 1.0))
-        bad("morph_weight_max",
-            "must lie in [morph_weight_min (" + num(morph_weight_min) + "), 1), got " + num(morph_weight_max));
-      if (!(morph_weight_init >= morph_weight_min && morph_weight_init <= morph_weight_max))
-        bad("morph_weight_init", "must lie in [morph_weight_min, morph_weight_max] = [" + num(morph_weight_min) + ", " +
-                                     num(morph_weight_max) + "], got " + num(morph_weight_init));
-    }
-    else
-    {
-      bad("morph_drive", "unknown '" + morph_drive + "' (known: adaptive, schedule)");
-    }
-  }
-  if (mode == PpoAgent::StdMode::Uniform)
-  {
-    requirePositive("uniform_std_low", uniform_std_low);
-    requirePositive("uniform_std_high", uniform_std_high);
-    if (uniform_std_high < uniform_std_low)
-      bad("uniform_std_high",
-          "must be >= uniform_std_low (" + num(uniform_std_low) + "), got " + num(uniform_std_high));
-  }
-  if (mode == PpoAgent::StdMode::Normal)
-  {
-    if (!std::isfinite(normal_std_mean))
-      bad("normal_std_mean", "must be finite, got " + num(normal_std_mean));
-    requireNonNegative("normal_std_stddev", normal_std_stddev, "always the mean");
-    requirePositive("normal_std_min", normal_std_min);
-  }
-}
-
-// ---- the surrogate ----
-
-SurrogateStats clippedSurrogate(const Eigen::Ref<const Eigen::RowVectorXf>& new_log_probs,
-                                const Eigen::Ref<const Eigen::VectorXf>& old_log_probs,
-                                const Eigen::Ref<const Eigen::VectorXf>& advantages, float clip_range,
-                                Eigen::RowVectorXf& grad_new_log_probs)
-{
-  const Eigen::Index m = new_log_probs.size();
-  if (old_log_probs.size() != m || advantages.size() != m)
-    throw ShapeError("clippedSurrogate: " + std::to_string(m) + " new log-probs, " +
-                     std::to_string(old_log_probs.size()) + " old log-probs, " + std::to_string(advantages.size()) +
-                     " advantages");
-  grad_new_log_probs.resize(m);
-  SurrogateStats stats;
-  if (m == 0)
-    return stats;
-  const double eps = clip_range;
-  const double inv_m = 1.0 / static_cast<double>(m);
-  double loss = 0.0;
-  double kl = 0.0;
-  double clipped = 0.0;
-  for (Eigen::Index j = 0; j < m; ++j)
-  {
-    const double log_ratio = static_cast<double>(new_log_probs(j)) - static_cast<double>(old_log_probs(j));
-    const double r = std::exp(log_ratio);
-    const double a = advantages(j);
-    loss -= std::min(r * a, std::clamp(r, 1.0 - eps, 1.0 + eps) * a);
-    // Where the clipped term is the smaller one it is constant in the parameters: no gradient.
-    const bool active = (a > 0.0 && r > 1.0 + eps) || (a < 0.0 && r < 1.0 - eps);
-    grad_new_log_probs(j) = active ? 0.0f : static_cast<float>(-a * r * inv_m);
-    kl += (r - 1.0) - log_ratio;
-    if (std::abs(r - 1.0) > eps)
-      clipped += 1.0;
-  }
-  stats.loss = loss * inv_m;
-  stats.approx_kl = kl * inv_m;
-  stats.clip_fraction = clipped * inv_m;
-  return stats;
-}
-
-SurrogateStats clippedSurrogateGaussian(const Eigen::MatrixXf& mean, const Eigen::MatrixXf& log_std,
-                                        const Eigen::MatrixXf& actions, const Eigen::VectorXf& old_log_probs,
-                                        const Eigen::VectorXf& advantages, float clip_range, Eigen::MatrixXf& grad_mean,
-                                        Eigen::MatrixXf& grad_log_std)
-{
-  if (log_std.rows() != mean.rows() || log_std.cols() != mean.cols())
-    throw ShapeError("clippedSurrogateGaussian: log_std must have the shape of mean");
-  Eigen::RowVectorXf log_probs;
-  nn::GaussianHead<float>::logProb(mean, log_std, actions, log_probs);
-  Eigen::RowVectorXf grad_log_probs;
-  const SurrogateStats stats = clippedSurrogate(log_probs, old_log_probs, advantages, clip_range, grad_log_probs);
-  nn::GaussianHead<float>::logProbGradMean(mean, log_std, actions, grad_log_probs, grad_mean);
-  // d log N / d log_std_i = z_i^2 - 1
-  const Eigen::ArrayXXf z = (actions - mean).array() * (-log_std.array()).exp();
-  grad_log_std = ((z.square() - 1.0f).rowwise() * grad_log_probs.array()).matrix();
-  return stats;
-}
-
 // ---- construction ----
 
 PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space, const env::Space& action_space,
                    uint64_t seed)
   : config_(validated(config)),
-    std_mode_(stdModeOf(config_.std_mode)),
+    std_mode_(ppoStdMode(config_.std_mode)),
     obs_dim_(checkedObsDim(observation_space)),
     act_dim_(checkedActDim(action_space)),
     act_low_(action_space.low),
     act_high_(action_space.high),
-    actor_(makeNetwork(networkOf(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
-                       initOf(config_, 0.01, initialLogStd(config_, std_mode_)), streamSeed(seed, 0))),
-    critic_(makeNetwork(networkOf(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
-                        initOf(config_, 1.0, 0.0), streamSeed(seed, 1))),
+    actor_(makePpoNetwork(ppoNetwork(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
+                          ppoInit(config_, 0.01, initialLogStd(config_, std_mode_)), streamSeed(seed, 0))),
+    critic_(makePpoNetwork(ppoNetwork(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
+                           ppoInit(config_, 1.0, 0.0), streamSeed(seed, 1))),
     actor_adam_(actor_.numParams(), nn::AdamConfig{config_.lr_actor, 0.9, 0.999, config_.adam_epsilon}),
     critic_adam_(critic_.numParams(), nn::AdamConfig{config_.lr_critic, 0.9, 0.999, config_.adam_epsilon}),
     buffer_(static_cast<size_t>(config_.n_steps), obs_dim_, act_dim_, streamSeed(seed, 2)),
