@@ -2,10 +2,12 @@
 // ~num_envs 2). The run must (1) improve the return, (2) give exactly the episodes of the same run with
 // in-process envs (the sims run the same core code, and the doubles travel unrounded), and (3) survive a sim
 // killed mid-training: the learner goes to waiting_for_sim, roslaunch respawns the sim, the broken episode is
-// dropped and the run finishes with only whole episodes logged. ros_training_hosts.test runs (1) with the sims
-// on other loopback addresses, as if on other machines.
+// dropped and the run finishes with only whole episodes logged; and (4) survive a sim frozen (SIGSTOP) for 30 s:
+// the node answers get_status and a pause at once meanwhile, and the run, resumed, finishes.
+// ros_training_hosts.test runs (1) with the sims on other loopback addresses, as if on other machines.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <std_srvs/Trigger.h>
 
 #include <algorithm>
 #include <csignal>
@@ -206,6 +208,107 @@ TEST_F(RosTrainingTest, ASimKilledMidTrainingIsRespawnedAndTheRunFinishes)
   for (const auto& r : rows)
     EXPECT_EQ(r.length, 250u) << "a broken episode was logged: " << r.text;
   // The broken episode is missing: fewer whole episodes than steps / 250.
+  EXPECT_LT(rows.size(), steps / 250);
+  EXPECT_GE(rows.size(), steps / 250 - 2);
+}
+
+/// SIGSTOPs a process now and SIGCONTs it when thaw() is called or the guard goes (a failed assertion included).
+class Freeze
+{
+public:
+  explicit Freeze(int pid) : pid_(pid), frozen_(kill(pid, SIGSTOP) == 0) {}
+  ~Freeze() { thaw(); }
+  Freeze(const Freeze&) = delete;
+  Freeze& operator=(const Freeze&) = delete;
+  bool frozen() const { return frozen_; }
+  void thaw()
+  {
+    if (frozen_)
+      kill(pid_, SIGCONT);
+    frozen_ = false;
+  }
+
+private:
+  int pid_;
+  bool frozen_;
+};
+
+bool callTrigger(const std::string& service, std::string* message, double* seconds)
+{
+  std_srvs::Trigger srv;
+  const ros::WallTime asked = ros::WallTime::now();
+  const bool called = ros::service::call(service, srv);
+  *seconds = (ros::WallTime::now() - asked).toSec();
+  *message = srv.response.message;
+  return called && srv.response.success;
+}
+
+TEST_F(RosTrainingTest, ASimFrozenFor30SecondsLeavesTheNodeAnsweringAndTheRunThenContinues)
+{
+  const uint64_t steps = 30000;
+  const std::string run_dir = start(steps, 5);
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(120.0);
+  while (status().step < 10100 && ros::WallTime::now() < end)
+    ros::WallDuration(0.01).sleep();
+  ASSERT_LT(status().step, steps) << "the run ended before the sim could be frozen";
+  const int pid = snake_rl_test::nodePid("/swimmer_1/swimmer_sim");
+  ASSERT_GT(pid, 0);
+
+  // Frozen, not dead: its connections stay open, so only the step's deadline (~sim_step_timeout, 5 s) can tell.
+  Freeze freeze(pid);
+  ASSERT_TRUE(freeze.frozen());
+  const ros::WallTime frozen_at = ros::WallTime::now();
+  auto frozen_for = [&] { return (ros::WallTime::now() - frozen_at).toSec(); };
+  std::vector<std::string> seen;
+  std::vector<double> replies;
+  while (frozen_for() < 10.0)
+  {
+    const ros::WallTime asked = ros::WallTime::now();
+    const std::string s = status().state;
+    replies.push_back((ros::WallTime::now() - asked).toSec());
+    if (seen.empty() || seen.back() != s)
+      seen.push_back(s);
+    ros::WallDuration(0.05).sleep();
+  }
+  EXPECT_NE(std::find(seen.begin(), seen.end(), "waiting_for_sim"), seen.end())
+      << "the learner never reported waiting_for_sim in 10 s of a frozen sim";
+  std::sort(replies.begin(), replies.end());
+  std::cout << "get_status during the freeze: " << replies.size() << " replies, median "
+            << replies[replies.size() / 2] * 1e3 << " ms, max " << replies.back() * 1e3 << " ms\n";
+  EXPECT_LT(replies[replies.size() / 2], 0.1);
+  EXPECT_LT(replies.back(), 1.0);
+
+  // A pause while the sim is still frozen is answered at once ("pausing" while the worker's slice ends, at its
+  // next look at the request) and carried out.
+  std::string message;
+  double seconds = 0.0;
+  EXPECT_TRUE(callTrigger("/snake_policy/pause", &message, &seconds)) << message;
+  EXPECT_LT(seconds, 0.1) << message;
+  const ros::WallTime asked = ros::WallTime::now();
+  while (status().state != "paused" && (ros::WallTime::now() - asked).toSec() < 5.0)
+    ros::WallDuration(0.01).sleep();
+  std::cout << "pause during the freeze: answered in " << seconds * 1e3 << " ms (" << message << "), paused after "
+            << (ros::WallTime::now() - asked).toSec() * 1e3 << " ms more\n";
+  ASSERT_EQ(status().state, "paused");
+  const uint64_t paused_at = status().step;
+
+  // The rest of the 30 s; the paused run stays where it is, and the node keeps answering.
+  while (frozen_for() < 30.0)
+  {
+    EXPECT_EQ(status().state, "paused");
+    ros::WallDuration(0.2).sleep();
+  }
+  EXPECT_EQ(status().step, paused_at);
+  freeze.thaw();
+
+  // Thawed: the same process (no respawn), and the run resumes and finishes with whole episodes only.
+  EXPECT_EQ(snake_rl_test::nodePid("/swimmer_1/swimmer_sim"), pid);
+  EXPECT_TRUE(callTrigger("/snake_policy/resume", &message, &seconds)) << message;
+  ASSERT_TRUE(waitUntilDone(200.0)) << "state " << status().state;
+  EXPECT_GE(status().step, steps);
+  const auto rows = episodes(run_dir + "/episodes.csv");
+  for (const auto& r : rows)
+    EXPECT_EQ(r.length, 250u) << "a broken episode was logged: " << r.text;
   EXPECT_LT(rows.size(), steps / 250);
   EXPECT_GE(rows.size(), steps / 250 - 2);
 }
