@@ -16,6 +16,9 @@
 #   SNAKE_RL_PORTABLE_BUILD=DIR   build dir (default: build_portable/ in the repository)
 #   SNAKE_RL_QEMU_CPU=MODEL       qemu CPU model without AVX (default: Nehalem)
 #   SNAKE_RL_QEMU_AVX2_CPU=MODEL  qemu CPU model with AVX2 but not AVX-512 (default: Haswell; empty skips step 4)
+#   SNAKE_RL_QEMU_AVX2_FILTER=PATTERN  the --gtest_filter of step 4 (default: all but the sin-fitting learning test,
+#                                 which takes over 2 minutes under qemu's AVX2 emulation and checks no instruction
+#                                 the kernel tests do not; it runs natively on every path in step 2)
 #   SNAKE_RL_QEMU_FILTER_<layer>=PATTERN   a --gtest_filter for that binary under qemu (e.g.
 #                                 SNAKE_RL_QEMU_FILTER_rl='-*Learning*'); by default every test runs
 set -euo pipefail
@@ -24,6 +27,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 build="${SNAKE_RL_PORTABLE_BUILD:-$SNAKE_RL_ROOT/build_portable}"
 cpu="${SNAKE_RL_QEMU_CPU:-Nehalem}"
 avx2_cpu="${SNAKE_RL_QEMU_AVX2_CPU-Haswell}"
+avx2_filter="${SNAKE_RL_QEMU_AVX2_FILTER--Mlp.FitsSinWithAdamBelowTheStatedError}"
 layers=(common nn env sim rl)
 
 case "$(uname -m)" in
@@ -127,7 +131,8 @@ snake_rl_log "qemu runs without AVX took $(seconds_since "$total_start")s in all
 if [ -n "$avx2_cpu" ] && [ -x "$nn_bin" ]; then
   start=$(now_ms)
   set +e
-  out=$(cd "$SNAKE_RL_ROOT" && env -u SNAKE_RL_SIMD qemu-x86_64 -cpu "$avx2_cpu" "$nn_bin" 2>&1 | grep -v "$qemu_noise")
+  out=$(cd "$SNAKE_RL_ROOT" && env -u SNAKE_RL_SIMD qemu-x86_64 -cpu "$avx2_cpu" "$nn_bin" \
+    --gtest_filter="${avx2_filter:-*}" 2>&1 | grep -v "$qemu_noise")
   rc=$?
   set -e
   paths=$(echo "$out" | sed -n 's/^simd paths on this CPU: //p')

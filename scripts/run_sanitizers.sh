@@ -46,7 +46,12 @@ fi
 snake_rl_install_deps clang-14
 mkdir -p "$build"
 snake_rl_log "configuring $build (clang++-14, $flags)"
-cmake -S "$SNAKE_RL_ROOT" -B "$build" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_C_COMPILER=clang-14 \
+# Configured, built and run outside any sourced catkin workspace: catkin records the workspaces on
+# CMAKE_PREFIX_PATH (at configure time, and again whenever the build re-runs cmake) as ones this build extends,
+# and its environment (devel/env.sh, under which the rostests run) would then keep the main build's
+# uninstrumented libraries on LD_LIBRARY_PATH, ahead of this build's.
+clean_env=(env -u CMAKE_PREFIX_PATH -u LD_LIBRARY_PATH -u PKG_CONFIG_PATH -u PYTHONPATH -u ROS_PACKAGE_PATH)
+"${clean_env[@]}" cmake -S "$SNAKE_RL_ROOT" -B "$build" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_C_COMPILER=clang-14 \
   -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="$flags" -DCMAKE_SHARED_LINKER_FLAGS="$flags" \
   -DCATKIN_DEVEL_PREFIX="$build/devel" >"$build/configure.log" 2>&1 ||
@@ -55,7 +60,7 @@ status=0
 for t in $tests; do
   target="snake_rl_test_$t"
   snake_rl_log "building $target ($sanitizer sanitizer)"
-  cmake --build "$build" --target "$target" -j"$(nproc)" >"$build/$target.build.log" 2>&1 ||
+  "${clean_env[@]}" cmake --build "$build" --target "$target" -j"$(nproc)" >"$build/$target.build.log" 2>&1 ||
     { grep -E 'error' "$build/$target.build.log" | head -20 >&2; snake_rl_log "FAILED: building $target"; exit 1; }
   log="$build/$target.$sanitizer.log"
   bin="$build/devel/lib/snake_rl/$target"
@@ -94,11 +99,11 @@ if [ -n "$rostests" ]; then
       { snake_rl_log "FAILED: no test/ros/$t.test (SNAKE_RL_SANITIZER_ROSTESTS)"; exit 1; }
   done
   snake_rl_log "building the nodes and the rostest binaries ($sanitizer sanitizer)"
-  cmake --build "$build" --target all tests -j"$(nproc)" >"$build/rostest.build.log" 2>&1 ||
+  "${clean_env[@]}" cmake --build "$build" --target all tests -j"$(nproc)" >"$build/rostest.build.log" 2>&1 ||
     { grep -E 'error' "$build/rostest.build.log" | head -20 >&2; snake_rl_log "FAILED: building the nodes"; exit 1; }
   # catkin's environment of this build must put its own libraries first, as for the unit tests above.
   for node in swimmer_sim snake_policy snake_deploy train; do
-    foreign=$("$build/catkin_generated/env_cached.sh" ldd "$build/devel/lib/snake_rl/$node" |
+    foreign=$("${clean_env[@]}" "$build/catkin_generated/env_cached.sh" ldd "$build/devel/lib/snake_rl/$node" |
       awk '/libsnake_rl_/ && index($3, "'"$build"'/") != 1 {print $1 " => " $3}')
     if [ -n "$foreign" ]; then
       snake_rl_log "FAILED: $node would load libraries from outside $build in its rostests: $foreign"
@@ -115,7 +120,7 @@ if [ -n "$rostests" ]; then
     # catkin's target runs rostest under this build's devel/env.sh: its nodes, its libraries, its paths. Every
     # sanitized process (the nodes, the gtest nodes, the processes they start) writes a report to its own file.
     set +e
-    (cd "$build" && ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}:log_path=$reports/asan" \
+    (cd "$build" && "${clean_env[@]}" ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}:log_path=$reports/asan" \
       UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}:log_path=$reports/ubsan" \
       LSAN_OPTIONS="${LSAN_OPTIONS:-}" timeout --kill-after=10 3600 \
       cmake --build . --target "_run_tests_snake_rl_rostest_test_ros_$t.test") >"$log" 2>&1

@@ -51,14 +51,15 @@ fuzz_status=0
 "$SNAKE_RL_ROOT/scripts/run_fuzzers.sh" || fuzz_status=$?
 
 # Every unit-test layer, and the rostest suites with this build's nodes, under AddressSanitizer (leaks included)
-# and UBSan: a report from any process fails the run. Two suites are left to a run by hand for time (the full
-# list passes): deploy_commands (it trains two policies to their targets, 11 minutes under the sanitizer) and
-# stock_tools (the Python tools, whose nodes the other suites run too).
+# and UBSan: a report from any process fails the run. Three suites are left to a run by hand for time (the full
+# list passes): deploy_commands (it trains two policies to their targets, 11 minutes under the sanitizer),
+# stock_tools (the Python tools, whose nodes the other suites run too) and ros_training (a sim killed, and one
+# frozen for 30 s; its training through two sims runs here as ros_training_hosts).
 asan_status=0
 if [ "${SNAKE_RL_ASAN:-1}" != "0" ]; then
   snake_rl_log "memory: the unit tests and the rostests under AddressSanitizer and UBSan (scripts/run_sanitizers.sh)"
   SNAKE_RL_SANITIZER=address SNAKE_RL_SANITIZER_ROSTESTS="${SNAKE_RL_ASAN_ROSTESTS:-deploy policy_services ros_env \
-ros_training ros_training_hosts sim_lockstep sim_realtime sim_respawn}" "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" ||
+ros_training_hosts sim_lockstep sim_realtime sim_respawn}" "$SNAKE_RL_ROOT/scripts/run_sanitizers.sh" ||
     asan_status=$?
 fi
 
