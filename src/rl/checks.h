@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/nn/activation.h"
 
 namespace snake_rl
 {
@@ -27,6 +29,33 @@ constexpr size_t kMaxHiddenLayers = 16;        // hidden layers per network
 constexpr uint64_t kMaxReplaySize = 50000000;  // transitions in a replay buffer
 constexpr int kMaxBatchSize = 1 << 20;         // transitions per gradient step (batch, minibatch)
 constexpr int kMaxRolloutSteps = 1 << 24;      // PPO's n_steps
+
+/// x as an ostream prints it (6 significant digits), for messages.
+inline std::string num(double x)
+{
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+/// The ConfigError of one key of the agent section: "agent.<key>: <what>".
+[[noreturn]] inline void badKey(const std::string& key, const std::string& what)
+{
+  throw ConfigError("agent." + key + ": " + what);
+}
+
+/// agent.activation's name as the nn layer's activation; the ConfigError lists `known` for an unknown one.
+inline nn::Activation activationKey(const std::string& name, const char* known)
+{
+  try
+  {
+    return nn::parseActivation(name);
+  }
+  catch (const InvalidArgument&)
+  {
+    badKey("activation", "unknown '" + name + "' (known: " + known + ")");
+  }
+}
 
 /// "" when lo <= value <= hi, else "must lie in [lo, hi], got value".
 inline std::string rangeProblem(uint64_t value, uint64_t lo, uint64_t hi)

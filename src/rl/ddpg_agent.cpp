@@ -7,7 +7,6 @@
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <utility>
 
@@ -27,13 +26,6 @@ namespace
 constexpr char kTag[] = "snake_rl::rl::DdpgAgent";
 constexpr uint32_t kVersion = 3;       // 2: TD3 options (twin critic, smoothing noise stream); 3: action diagnostics
 constexpr double kNormEpsilon = 1e-8;  // added to the running variance before the square root
-
-std::string num(double x)
-{
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
 
 // One stream per component (the k*Stream numbers below), common/random.h.
 uint64_t streamSeed(uint64_t seed, uint64_t stream)
@@ -101,8 +93,8 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
   const Eigen::VectorXd& high = action_space.high;
   for (int i = 0; i < act_dim_; ++i)
     if (!std::isfinite(low(i)) || !std::isfinite(high(i)) || !(low(i) < high(i)))
-      throw InvalidArgument("DdpgAgent: action bound " + std::to_string(i) + " is [" + num(low(i)) + ", " +
-                            num(high(i)) + "]; the tanh actor needs finite bounds with low < high");
+      throw InvalidArgument("DdpgAgent: action bound " + std::to_string(i) + " is [" + detail::num(low(i)) + ", " +
+                            detail::num(high(i)) + "]; the tanh actor needs finite bounds with low < high");
   action_low_ = low;
   action_center_ = (high + low) / 2.0;
   action_scale_ = (high - low) / 2.0;

@@ -12,21 +12,16 @@ namespace snake_rl::rl
 {
 namespace
 {
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-
 void requirePositive(const std::string& key, double x)
 {
   if (!(x > 0.0) || !std::isfinite(x))
-    bad(key, "must be positive, got " + std::to_string(x));
+    detail::badKey(key, "must be positive, got " + std::to_string(x));
 }
 
 void requireUnit(const std::string& key, double x)
 {
   if (!(x >= 0.0 && x <= 1.0))
-    bad(key, "must lie in [0, 1], got " + std::to_string(x));
+    detail::badKey(key, "must lie in [0, 1], got " + std::to_string(x));
 }
 }  // namespace
 
@@ -39,30 +34,30 @@ void DqnConfig::validate() const
   requirePositive("learning_rate", learning_rate);
   requirePositive("adam_epsilon", adam_epsilon);
   if (loss != "huber" && loss != "mse")
-    bad("loss", "unknown '" + loss + "' (known: huber, mse)");
+    detail::badKey("loss", "unknown '" + loss + "' (known: huber, mse)");
   requirePositive("huber_delta", huber_delta);
   if (!(max_grad_norm >= 0.0) || !std::isfinite(max_grad_norm))
-    bad("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
+    detail::badKey("max_grad_norm", "must be >= 0 (0: off), got " + std::to_string(max_grad_norm));
   requireUnit("gamma", gamma);
   if (const std::string why = detail::replaySizesProblem(buffer_size, batch_size); !why.empty())
     throw ConfigError("agent." + why);
   if (train_frequency <= 0)
-    bad("train_frequency", "must be positive, got " + std::to_string(train_frequency));
+    detail::badKey("train_frequency", "must be positive, got " + std::to_string(train_frequency));
   if (gradient_steps <= 0)
-    bad("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
+    detail::badKey("gradient_steps", "must be positive, got " + std::to_string(gradient_steps));
   if (target_update_interval == 0)
-    bad("target_update_interval", "must be positive");
+    detail::badKey("target_update_interval", "must be positive");
   if (!(tau > 0.0 && tau <= 1.0))
-    bad("tau", "must lie in (0, 1], got " + std::to_string(tau));
+    detail::badKey("tau", "must lie in (0, 1], got " + std::to_string(tau));
   requireUnit("epsilon_start", epsilon_start);
   requireUnit("epsilon_end", epsilon_end);
   if (prioritized)
   {
     if (!(prioritized_alpha >= 0.0) || !std::isfinite(prioritized_alpha))
-      bad("prioritized_alpha", "must be >= 0, got " + std::to_string(prioritized_alpha));
+      detail::badKey("prioritized_alpha", "must be >= 0, got " + std::to_string(prioritized_alpha));
     requireUnit("prioritized_beta0", prioritized_beta0);
     if (prioritized_beta_steps == 0)
-      bad("prioritized_beta_steps", "must be positive");
+      detail::badKey("prioritized_beta_steps", "must be positive");
     requirePositive("prioritized_epsilon", prioritized_epsilon);
   }
 }

@@ -4,28 +4,14 @@
 #include <cmath>
 #include <string>
 
+#include "checks.h"
 #include "snake_rl/common/error.h"
 
 namespace snake_rl::rl
 {
-namespace
-{
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-}  // namespace
-
 nn::Activation dqnActivation(const DqnConfig& c)
 {
-  try
-  {
-    return nn::parseActivation(c.activation);
-  }
-  catch (const InvalidArgument&)
-  {
-    bad("activation", "unknown '" + c.activation + "' (known: relu, tanh, identity)");
-  }
+  return detail::activationKey(c.activation, "relu, tanh, identity");
 }
 
 nn::InitConfig dqnInit(const DqnConfig& c)
@@ -40,7 +26,7 @@ nn::InitConfig dqnInit(const DqnConfig& c)
     init.output_gain = 1.0;
   }
   else if (c.init != "fan_in_uniform")
-    bad("init", "unknown '" + c.init + "' (known: fan_in_uniform, orthogonal)");
+    detail::badKey("init", "unknown '" + c.init + "' (known: fan_in_uniform, orthogonal)");
   return init;
 }
 

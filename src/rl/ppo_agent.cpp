@@ -7,7 +7,6 @@
 #include <cmath>
 #include <limits>
 #include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 
@@ -28,18 +27,6 @@ constexpr double kNormEpsilon = 1e-8;                   // VecNormalize's epsilo
 constexpr double kAdvantageEpsilon = 1e-8;              // SB3's advantage normalization epsilon
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 log(2 pi)
 constexpr double kStatsPrior = 1e-4;                    // RunningMeanStd's pseudo-count
-
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-
-std::string num(double x)
-{
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
 
 bool sampledMode(PpoStdMode mode)
 {
@@ -139,8 +126,9 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
   {
     for (int i = 0; i < act_dim_; ++i)
       if (!(std::isfinite(act_low_[i]) && std::isfinite(act_high_[i]) && act_low_[i] < act_high_[i]))
-        bad("std_mode", "morph needs a bounded action space (its uniform part spans the box); action " +
-                            std::to_string(i) + " spans [" + num(act_low_[i]) + ", " + num(act_high_[i]) + "]");
+        detail::badKey("std_mode", "morph needs a bounded action space (its uniform part spans the box); action " +
+                                       std::to_string(i) + " spans [" + detail::num(act_low_[i]) + ", " +
+                                       detail::num(act_high_[i]) + "]");
     box_low_ = act_low_.cast<float>();
     box_high_ = act_high_.cast<float>();
     morph_weight_ = config_.morph_weight_init;
@@ -185,8 +173,8 @@ void PpoAgent::setParallelEnvs(int n)
   if (pending_ || steps_ > 0 || buffer_.steps() > 0)
     throw ConfigError("trainer.num_envs: the ppo agent's number of envs is fixed once it has seen a transition");
   if (n >= 1 && config_.n_steps % n != 0)
-    bad("n_steps",
-        "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " + std::to_string(config_.n_steps));
+    detail::badKey("n_steps", "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " +
+                                  std::to_string(config_.n_steps));
   Agent::setParallelEnvs(n);
   buffer_ =
       RolloutBuffer(static_cast<size_t>(config_.n_steps / n), obs_dim_, act_dim_, buffer_seed_, static_cast<size_t>(n));
@@ -902,7 +890,7 @@ void PpoAgent::load(BinaryReader& in)
   // Format 2 predates the morph mode, which it cannot hold.
   const double morph_weight = version >= 3 ? in.read<double>() : morph_weight_;
   if (std_mode_ == StdMode::Morph && !(morph_weight >= 0.0 && morph_weight < 1.0))
-    in.fail("ppo agent morph weight " + num(morph_weight) + " lies outside [0, 1)");
+    in.fail("ppo agent morph weight " + detail::num(morph_weight) + " lies outside [0, 1)");
   const auto n_metrics = in.read<uint64_t>();
   if (n_metrics > in.remaining())
     in.fail("ppo agent metrics count " + std::to_string(n_metrics) + " exceeds the data");

@@ -5,32 +5,18 @@
 #include <cmath>
 #include <string>
 
+#include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/random.h"
 #include "snake_rl/nn/gaussian_head.h"
 
 namespace snake_rl::rl
 {
-namespace
-{
-[[noreturn]] void bad(const std::string& key, const std::string& what)
-{
-  throw ConfigError("agent." + key + ": " + what);
-}
-}  // namespace
-
 // ---- networks ----
 
 nn::Activation ppoActivation(const PpoConfig& c)
 {
-  try
-  {
-    return nn::parseActivation(c.activation);
-  }
-  catch (const InvalidArgument&)
-  {
-    bad("activation", "unknown '" + c.activation + "' (known: tanh, relu, identity)");
-  }
+  return detail::activationKey(c.activation, "tanh, relu, identity");
 }
 
 nn::InitConfig ppoInit(const PpoConfig& c, double output_gain, double log_std)
@@ -50,7 +36,7 @@ nn::InitConfig ppoInit(const PpoConfig& c, double output_gain, double log_std)
   }
   else
   {
-    bad("init", "unknown '" + c.init + "' (known: orthogonal, fan_in_uniform)");
+    detail::badKey("init", "unknown '" + c.init + "' (known: orthogonal, fan_in_uniform)");
   }
   init.log_std = log_std;
   return init;
