@@ -48,6 +48,7 @@ SteerWaveAgent::SteerWaveAgent(const SteerWaveConfig& config, const std::string&
         "the steered wave expects the " + task + " task's observation of " + std::to_string(expected) +
         (goal_ ? " (or, with goal_phase_hz, " + std::to_string(expected + 2) + ")" : "") + " values for " +
         std::to_string(dim_) + " joints, got " + std::to_string(observation_space.dim()));
+  obs_dim_ = observation_space.dim();
   low_ = action_space.low;
   high_ = action_space.high;
   box_low_ << config_.amplitude_low, config_.amplitude_gain_low, config_.frequency_low, config_.phase_low,
@@ -97,8 +98,9 @@ void SteerWaveAgent::episodeStart()
 
 Eigen::VectorXd SteerWaveAgent::act(const Eigen::VectorXd& obs, bool explore)
 {
-  if (obs.size() != 2 * dim_ + (goal_ ? 6 : 7))
-    throw ShapeError("steer_wave: observation of " + std::to_string(obs.size()) + " values");
+  if (obs.size() != obs_dim_)
+    throw ShapeError("steer_wave: observation of " + std::to_string(obs.size()) + " values, expected " +
+                     std::to_string(obs_dim_));
   if (explore)
     return gait(candidate_, obs, episode_step_);
   return gait(best_, obs, eval_step_++);

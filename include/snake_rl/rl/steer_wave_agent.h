@@ -89,6 +89,7 @@ private:
   SteerWaveConfig config_;
   bool goal_ = false;
   int dim_;
+  int obs_dim_;        // the observation space's size (the goal task's may carry its clock)
   int command_index_;  // where the task's command (velocity) or bearing (goal) starts in the observation
   Eigen::VectorXd low_, high_;
   Rng rng_;

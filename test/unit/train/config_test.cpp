@@ -1,6 +1,9 @@
 // The YAML binding: strict keys and types, overrides, the run config's sections.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -9,6 +12,7 @@
 #include "snake_rl/env/swimmer_params.h"
 #include "snake_rl/train/config.h"
 #include "snake_rl/train/run_config.h"
+#include "snake_rl/train/session.h"
 
 using namespace snake_rl;
 using namespace snake_rl::train;
@@ -271,5 +275,55 @@ TEST(ShippedConfigs, EachTrainLaunchCombinationStartsASimThatMatchesItsConfig)
     for (const auto& [key, value] : want)
       EXPECT_EQ(got.at(key), value) << c.config << ": the sim train.launch starts has " << key << " " << got.at(key)
                                     << (sim_params.empty() ? "" : " (with config/" + sim_params + ")");
+  }
+}
+
+// Every shipped swimmer config trains and evaluates with its algorithm, a few hundred steps of it, on the robot
+// it is shipped for: a key that the env or agent refuses only once it runs (an observation of the wrong size,
+// an agent that cannot act on it) fails here with the config's name.
+TEST(ShippedConfigs, EachTrainsAFewStepsAndEvaluatesWithItsAlgorithm)
+{
+  namespace fs = std::filesystem;
+  const std::string dir = std::string(SNAKE_RL_SOURCE_DIR) + "/config/";
+  const std::pair<const char*, const char*> cases[] = {
+      {"ppo_swimmer.yaml", "ppo"},
+      {"ddpg_swimmer.yaml", "ddpg"},
+      {"wave_swimmer.yaml", "wave"},
+      {"ppo_swimmer_velocity.yaml", "ppo"},
+      {"steer_wave_swimmer_velocity.yaml", "steer_wave"},
+      {"ppo_swimmer_goal.yaml", "ppo"},
+      {"steer_wave_swimmer_goal.yaml", "steer_wave"},
+      {"ppo_swimmer_servo.yaml", "ppo"},
+      {"ppo_swimmer_changing_water.yaml", "ppo"},
+      {"ppo_swimmer_ground.yaml", "ppo"},
+      {"wave_swimmer_ground.yaml", "wave"},
+      {"ppo_swimmer_ground_servo.yaml", "ppo"},
+  };
+  for (const auto& [config, algorithm] : cases)
+  {
+    SCOPED_TRACE(config);
+    const std::string out =
+        (fs::temp_directory_path() / ("snake_rl_shipped_" + std::to_string(getpid()) + "_" + config)).string();
+    fs::remove_all(out);
+    SessionOptions o;
+    o.algorithm = algorithm;
+    o.env = "swimmer";
+    o.config_path = dir + config;
+    o.total_steps = 300;
+    o.seed = 1;
+    o.out = out;
+    o.overrides = {"trainer.eval_every=0", "trainer.eval_episodes=1", "env_options.max_episode_steps=100"};
+    try
+    {
+      Session s(o);
+      s.trainer().run();
+      EXPECT_EQ(s.trainer().state().step, 300u);
+      EXPECT_TRUE(std::isfinite(s.finish().mean_return));
+    }
+    catch (const std::exception& e)
+    {
+      ADD_FAILURE() << config << " with " << algorithm << ": " << e.what();
+    }
+    fs::remove_all(out);
   }
 }

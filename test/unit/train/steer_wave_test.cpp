@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/rl/steer_wave_agent.h"
@@ -62,6 +63,9 @@ TEST(SteerWaveAgent, GaitScalesWithTheCommandedSpeedAndSteersWithTheYawRateOrBea
   cobs[10] = -0.3;
   cobs[11] = 0.9;
   EXPECT_EQ(gc.gait(p, cobs, 0), g.gait(p, gobs, 0));
+  // And it acts on that observation (act() once refused every size but the clock-free one).
+  EXPECT_EQ(gc.act(cobs, false), g.act(gobs, false));
+  EXPECT_THROW(gc.act(gobs, false), ShapeError);
 }
 
 TEST(SteerWaveAgent, SearchLearnsToFollowTheCommandedSpeed)
