@@ -225,6 +225,27 @@ void PolicyNode::applyRequestLocked()
   allowSimWait(config_.sim_step_timeout);
   const train::ControlResult result = controller_.applyPendingRequest();
   logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);
+  {
+    const std::lock_guard<std::mutex> applied(applied_mutex_);
+    applied_result_ = result;
+    ++applied_count_;
+  }
+  applied_cv_.notify_all();
+}
+
+train::ControlResult PolicyNode::handStopToWorker(std::unique_lock<std::timed_mutex>& lock)
+{
+  std::unique_lock<std::mutex> applied(applied_mutex_);
+  const uint64_t before = applied_count_;
+  // control_waiting_ is false: the worker's next timer tick (1 ms) takes the stop.
+  lock.unlock();
+  if (applied_cv_.wait_for(applied, kStopResultWait, [&] { return applied_count_ != before; }))
+    return applied_result_;
+  train::ControlResult result{true,
+                              "stop requested: the run's checkpoint is being saved (get_status says stopping "
+                              "until the run is idle)"};
+  logResult("stop", result);
+  return result;
 }
 
 train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
@@ -251,6 +272,8 @@ train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
     // Carried out meanwhile by the worker (lockForWork) or by the other control thread.
     return {true, what + ": done, the run is " + controller_.status().state + " now"};
   }
+  if (request == train::PolicyController::Request::Stop)
+    return handStopToWorker(lock);
   allowSimWait(config_.sim_step_timeout);
   train::ControlResult result = controller_.applyPendingRequest();
   logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);

@@ -121,9 +121,18 @@ ControlResult PolicyController::requestStop()
 ControlResult PolicyController::applyPendingRequest()
 {
   const RefreshOnExit refresh{*this};
-  const Request r = request_.exchange(Request::None);
+  Request r = request_.load();
+  // A stop clears its request only once done, so get_status says `stopping` through its checkpoint save; a pause
+  // is taken off at once (unless a stop replaced it meanwhile).
+  if (r == Request::Pause && !request_.compare_exchange_strong(r, Request::None) && r != Request::Stop)
+    return {true, ""};
   if (r == Request::Stop)
-    return stop();
+  {
+    const ControlResult result = stop();
+    Request expected = Request::Stop;
+    request_.compare_exchange_strong(expected, Request::None);  // a refused stop's request too
+    return result;
+  }
   if (r == Request::Pause)
   {
     if (state_ == PolicyState::Training || state_ == PolicyState::WaitingForSim)
@@ -218,7 +227,13 @@ ControlResult PolicyController::stop()
   const RefreshOnExit refresh{*this};
   if (!hasRun() || state_ == PolicyState::Evaluating)
     return refuse("stop");
-  request_.store(Request::None);  // a pending pause or stop is moot once stopped
+  // A pending pause or stop is moot once stopped. The request goes last (before the status refresh), after the
+  // state: a status() that still sees it says `stopping`, one that does not sees the state it left.
+  struct ClearRequest
+  {
+    std::atomic<Request>& request;
+    ~ClearRequest() { request.store(Request::None); }
+  } const clear{request_};
   std::string message = "stopped run " + run_id_;
   if (state_ == PolicyState::Training || state_ == PolicyState::Paused || state_ == PolicyState::WaitingForSim)
   {
@@ -437,8 +452,9 @@ PolicyStatus PolicyController::status() const
     start = status_start_;
   }
   // The state as of now (the worker sets it before a long call), the rest as of the last refresh.
-  s.state = toString(state_);
+  // The request before the state: stop() sets the state first and clears the request last.
   const Request r = request_.load();
+  s.state = toString(state_);
   if (r == Request::Pause)
     s.state = "pausing";
   else if (r == Request::Stop)

@@ -187,7 +187,7 @@ TEST_F(PolicyServicesTest, LifecycleThroughServices)
   EXPECT_GT(statuses.load(), 0);
 
   ASSERT_TRUE(trigger("stop"));
-  EXPECT_EQ(status().state, "idle");
+  EXPECT_TRUE(waitForState("idle", 10.0)) << status().state;  // the reply may come before the save ends
   EXPECT_FALSE(trigger("stop"));
   std::error_code ec;
   std::filesystem::remove_all(run_dir, ec);
@@ -242,12 +242,14 @@ TEST_F(PolicyServicesTest, GetStatusPauseAndStopAnswerWhileAnEvaluationRunsAndSt
   std::cout << "pause answered in " << pause_ms << " ms, stop (with its checkpoint) in " << stop_ms << " ms\n";
   EXPECT_LT(pause_ms, 1000.0);  // loose bounds for a loaded machine; the medians are a few ms
   EXPECT_LT(stop_ms, 1000.0);
-  EXPECT_NE(message.find("stopped.ckpt"), std::string::npos) << message;
+  // The reply is the stop's result if its save ends within 50 ms (a few ms here), else that it is being saved.
+  EXPECT_TRUE(message.find("stopped.ckpt") != std::string::npos || message.find("being saved") != std::string::npos)
+      << message;
   evaluator.join();
   EXPECT_TRUE(eval_called.load());
   EXPECT_FALSE(eval.response.success);
   EXPECT_NE(eval.response.message.find("evaluation aborted"), std::string::npos) << eval.response.message;
-  EXPECT_EQ(status().state, "idle");
+  EXPECT_TRUE(waitForState("idle", 10.0)) << status().state;
   EXPECT_TRUE(std::filesystem::is_regular_file(run_dir + "/checkpoints/stopped.ckpt"));
   std::error_code ec;
   std::filesystem::remove_all(run_dir, ec);

@@ -3,7 +3,8 @@
 // in-process envs (the sims run the same core code, and the doubles travel unrounded), and (3) survive a sim
 // killed mid-training: the learner goes to waiting_for_sim, roslaunch respawns the sim, the broken episode is
 // dropped and the run finishes with only whole episodes logged; and (4) survive a sim frozen (SIGSTOP) for 30 s:
-// the node answers get_status and a pause at once meanwhile, and the run, resumed, finishes.
+// the node answers get_status and a pause at once meanwhile, and the run, resumed, finishes; and a stop while a
+// sim is frozen is answered at once, its save waits for that sim's deadline, and the saved run resumes.
 // ros_training_hosts.test runs (1) with the sims on other loopback addresses, as if on other machines.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -311,6 +312,68 @@ TEST_F(RosTrainingTest, ASimFrozenFor30SecondsLeavesTheNodeAnsweringAndTheRunThe
     EXPECT_EQ(r.length, 250u) << "a broken episode was logged: " << r.text;
   EXPECT_LT(rows.size(), steps / 250);
   EXPECT_GE(rows.size(), steps / 250 - 2);
+}
+
+TEST_F(RosTrainingTest, AStopWhileASimIsFrozenIsAnsweredAtOnceAndTheRunIsSavedAndResumes)
+{
+  const std::string run_dir = start(12000, 6);
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(60.0);
+  while (status().step < 3000 && ros::WallTime::now() < end)
+    ros::WallDuration(0.01).sleep();
+  std::string message;
+  double seconds = 0.0;
+  ASSERT_TRUE(callTrigger("/snake_policy/pause", &message, &seconds)) << message;
+  ros::WallTime asked = ros::WallTime::now();
+  while (status().state != "paused" && (ros::WallTime::now() - asked).toSec() < 5.0)
+    ros::WallDuration(0.01).sleep();
+  ASSERT_EQ(status().state, "paused");
+  const int pid = snake_rl_test::nodePid("/swimmer_1/swimmer_sim");
+  ASSERT_GT(pid, 0);
+
+  // Paused, the learner has not stepped the frozen sim, so only the stop's save (~save_state, with a step's
+  // deadline) meets it: the stop answers at once and the save goes on in the worker.
+  Freeze freeze(pid);
+  ASSERT_TRUE(freeze.frozen());
+  EXPECT_TRUE(callTrigger("/snake_policy/stop", &message, &seconds)) << message;
+  EXPECT_LT(seconds, 0.1) << message;
+  EXPECT_NE(message.find("being saved"), std::string::npos) << message;
+  std::vector<double> replies;
+  std::vector<std::string> seen;
+  asked = ros::WallTime::now();
+  while ((ros::WallTime::now() - asked).toSec() < 15.0)
+  {
+    const ros::WallTime t0 = ros::WallTime::now();
+    const std::string s = status().state;
+    replies.push_back((ros::WallTime::now() - t0).toSec());
+    if (seen.empty() || seen.back() != s)
+      seen.push_back(s);
+    if (s == "idle")
+      break;
+    ros::WallDuration(0.02).sleep();
+  }
+  const double save_s = (ros::WallTime::now() - asked).toSec();
+  std::sort(replies.begin(), replies.end());
+  std::cout << "stop during a freeze: answered in " << seconds * 1e3 << " ms (" << message << "); idle after " << save_s
+            << " s; get_status meanwhile median " << replies[replies.size() / 2] * 1e3 << " ms, max "
+            << replies.back() * 1e3 << " ms over " << replies.size() << " calls\n";
+  ASSERT_EQ(seen.back(), "idle");
+  EXPECT_EQ(seen.front(), "stopping") << "get_status did not say stopping while the save ran";
+  EXPECT_EQ(std::count(seen.begin(), seen.end(), "paused"), 0) << "get_status went back to paused during the stop";
+  EXPECT_GT(save_s, 1.0) << "the save did not wait for the frozen sim: was it frozen?";
+  EXPECT_LT(replies[replies.size() / 2], 0.1);
+  EXPECT_LT(replies.back(), 1.0);
+  const std::string checkpoint = run_dir + "/checkpoints/stopped.ckpt";
+  ASSERT_TRUE(fs::is_regular_file(checkpoint));
+  freeze.thaw();
+
+  // The checkpoint holds the frozen sim as lost: the resumed run starts that sim's episode afresh and finishes.
+  snake_rl::StartTraining resume;
+  resume.request.resume_checkpoint = checkpoint;
+  ASSERT_TRUE(ros::service::call("/snake_policy/start", resume));
+  ASSERT_TRUE(resume.response.success) << resume.response.message;
+  ASSERT_TRUE(waitUntilDone(120.0)) << "state " << status().state;
+  EXPECT_GE(status().step, 12000u);
+  EXPECT_TRUE(callTrigger("/snake_policy/stop", &message, &seconds)) << message;
 }
 
 // ros_training_hosts.test: the sims serve on other loopback addresses (ROS_IP 127.0.0.2 and 127.0.0.3), which

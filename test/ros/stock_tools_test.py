@@ -822,9 +822,8 @@ class StockToolsTest(unittest.TestCase):
         self.assertIn('step %d' % int(paused['step']), load['message'])
 
         self.assertOk(call(POLICY + '/stop', '{}'), '~stop')
-        idle, stop_again = call_all([(POLICY + '/get_status', '{}'), (POLICY + '/stop', '{}')])
-        self.assertEqual(idle['status']['state'], 'idle')
-        self.assertRefused(stop_again, what='~stop while idle')
+        self.wait_for_state(['idle'], 10.0)  # the reply may come before the checkpoint is written
+        self.assertRefused(call(POLICY + '/stop', '{}'), what='~stop while idle')
         self.assertTrue(os.path.isfile(os.path.join(run_dir, 'checkpoints', 'stopped.ckpt')))
         self.policy_idle = True
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -905,7 +904,7 @@ class StockToolsTest(unittest.TestCase):
         self.load_checkpoint_documented(os.path.join(run_dir, 'checkpoints', 'final.ckpt'), 'done', 'done', 3000)
 
         self.assertOk(call(POLICY + '/stop', '{}'), '~stop a done run')
-        self.assertEqual(self.policy_status()['state'], 'idle')
+        self.wait_for_state(['idle'], 10.0)
         self.policy_idle = True
         shutil.rmtree(run_dir, ignore_errors=True)
 

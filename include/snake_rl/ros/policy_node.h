@@ -7,8 +7,10 @@
 // evaluate, save_checkpoint and load_checkpoint, one at a time under worker_mutex_. A queue of
 // its own, served by two threads, holds get_status, pause, stop and the ~status timer, so they answer while the
 // worker is busy: get_status from the controller's snapshot, pause and stop by a request that ends the worker's
-// slice or evaluation at its next env step, then carried out within kControlWait if the worker lets go by then
-// (else the worker carries it out when its call ends, and the reply says so).
+// slice or evaluation at its next env step. A pause is then carried out on the control thread within kControlWait
+// if the worker lets go by then (else the worker carries it out when its call ends, and the reply says so). A
+// stop is always carried out by the worker, since its checkpoint save may wait for a sim (~save_state) as long
+// as a step may: the reply is the stop's result if it is done within kStopResultWait, else that it is saving.
 #pragma once
 
 #include <ros/callback_queue.h>
@@ -18,6 +20,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -65,6 +69,8 @@ public:
 
   /// How long pause and stop wait for the worker to let go before they answer that it carries them out later.
   static constexpr std::chrono::milliseconds kControlWait{40};
+  /// How long stop waits for the worker's stop (its checkpoint save) before it answers that the save is running.
+  static constexpr std::chrono::milliseconds kStopResultWait{50};
 
   static PolicyNodeConfig readConfig(const ros::NodeHandle& pnh);
   static TrainingStatus toMessage(const train::PolicyStatus& status);
@@ -96,8 +102,11 @@ private:
   /// The worker: locks worker_mutex_ for `what` ("an evaluation", ...) and first carries out a request that no
   /// control thread is waiting to carry out.
   std::unique_lock<std::timed_mutex> lockForWork(const char* what);
-  /// Under worker_mutex_: carries out a pending request, and logs it.
+  /// Under worker_mutex_: carries out a pending request, logs it, and posts its result (applied_*).
   void applyRequestLocked();
+  /// The control thread, with worker_mutex_ in `lock` and a stop pending: lets the worker carry it out and
+  /// answers with its result if that comes within kStopResultWait.
+  train::ControlResult handStopToWorker(std::unique_lock<std::timed_mutex>& lock);
   /// Logs a lifecycle call's outcome (info on success, warn on refusal).
   void logResult(const std::string& what, const train::ControlResult& result) const;
 
@@ -113,6 +122,11 @@ private:
   std::timed_mutex worker_mutex_;
   std::atomic<bool> control_waiting_{false};  // a control thread waits for worker_mutex_ to carry out a request
   std::atomic<const char*> busy_{"no call"};  // what the worker does, for the replies ("an evaluation", ...)
+  // The results of applyRequestLocked, counted, for a stop's reply.
+  std::mutex applied_mutex_;
+  std::condition_variable applied_cv_;
+  uint64_t applied_count_ = 0;
+  train::ControlResult applied_result_;
   ros::CallbackQueue control_queue_;
   // env ros: a blocked sim wait gives up (SimUnavailable) after this steady-clock time, so a lost sim costs
   // one slice of the single-threaded spinner, not the node's responsiveness.

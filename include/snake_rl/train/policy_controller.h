@@ -160,6 +160,7 @@ public:
   Request pendingRequest() const { return request_.load(); }
   /// The worker: carries out the pending request (pause() or stop()) and clears it; without one, success and an
   /// empty message. A pause that no longer fits (the run ended meanwhile) is dropped, and the result says why.
+  /// A stop's request stays pending until the stop is done, so status() says `stopping` through its save.
   ControlResult applyPendingRequest();
   /// A predicate checked with the requests (the node's: a signal arrived): when it is true, the slice or
   /// evaluation in progress ends at its next env step, as for a stop, and the owner decides what follows.
