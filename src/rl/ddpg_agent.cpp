@@ -13,6 +13,7 @@
 #include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/common/state_archive.h"
 #include "snake_rl/common/worker_pool.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/parameters.h"
@@ -69,25 +70,10 @@ DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_spa
     act_dim_(boxDim(action_space, "action")),
     activation_(nn::parseActivation(config_.activation)),
     use_param_noise_(config_.noise == "param"),
-    actor_(ddpgActorNetwork(config_, obs_dim_, act_dim_, activation_)),
-    critic_(ddpgCriticNetwork(config_, obs_dim_, act_dim_, activation_)),
-    actor_target_(actor_.config()),
-    critic_target_(critic_.config()),
-    critic2_(critic_.config()),
-    critic2_target_(critic_.config()),
-    perturbed_actor_(actor_.config()),
-    adaptive_actor_(actor_.config()),
-    actor_adam_(actor_.numParams(), nn::AdamConfig{config_.actor_lr}),
-    critic_adam_(critic_.numParams(), nn::AdamConfig{config_.critic_lr}),
-    critic2_adam_(critic_.numParams(), nn::AdamConfig{config_.critic_lr}),
+    s_(initialState(config_, obs_dim_, act_dim_, activation_, seed)),
+    adaptive_actor_(s_.actor.config()),
     replay_(static_cast<size_t>(config_.buffer_size), obs_dim_, act_dim_, streamSeed(seed, kReplayStream)),
-    action_noise_(makeActionNoise(streamSeed(seed, kActionNoiseStream))),
-    param_noise_(streamSeed(seed, kParamNoiseStream),
-                 AdaptiveParamNoiseConfig{config_.param_noise_initial_stddev, config_.param_noise_target,
-                                          config_.param_noise_adoption}),
-    obs_rms_(obs_dim_),
-    rng_(streamSeed(seed, kActStream)),
-    target_rng_(streamSeed(seed, kTargetNoiseStream))
+    action_noise_(makeActionNoise(streamSeed(seed, kActionNoiseStream)))
 {
   const Eigen::VectorXd& low = action_space.low;
   const Eigen::VectorXd& high = action_space.high;
@@ -132,7 +118,7 @@ void DdpgAgent::buildNetworks(Rng& init_rng)
   nn::InitConfig init;
   init.weights = nn::WeightInit::FanInUniform;
   init.bias = nn::BiasInit::FanInUniform;
-  for (nn::Mlp<float>* net : {&actor_, &critic_})
+  for (nn::Mlp<float>* net : {&s_.actor, &s_.critic})
   {
     net->initialize(init, init_rng);
     initDdpgFinalLayer(net->layer(net->numLayers() - 1), config_.final_layer_init, init_rng);
@@ -140,14 +126,14 @@ void DdpgAgent::buildNetworks(Rng& init_rng)
   // The twin is drawn after both, so plain DDPG's initial weights do not depend on the option.
   if (config_.twin_critics)
   {
-    critic2_.initialize(init, init_rng);
-    initDdpgFinalLayer(critic2_.layer(critic2_.numLayers() - 1), config_.final_layer_init, init_rng);
+    s_.critic2.initialize(init, init_rng);
+    initDdpgFinalLayer(s_.critic2.layer(s_.critic2.numLayers() - 1), config_.final_layer_init, init_rng);
   }
-  actor_target_.copyFrom(actor_);
-  critic_target_.copyFrom(critic_);
-  critic2_target_.copyFrom(critic2_);
-  perturbed_actor_.copyFrom(actor_);
-  adaptive_actor_.copyFrom(actor_);
+  s_.actor_target.copyFrom(s_.actor);
+  s_.critic_target.copyFrom(s_.critic);
+  s_.critic2_target.copyFrom(s_.critic2);
+  s_.perturbed_actor.copyFrom(s_.actor);
+  adaptive_actor_.copyFrom(s_.actor);
 }
 
 std::unique_ptr<ActionNoise> DdpgAgent::makeActionNoise(uint64_t seed) const
@@ -167,7 +153,7 @@ std::unique_ptr<ActionNoise> DdpgAgent::makeActionNoise(uint64_t seed) const
 
 double DdpgAgent::paramNoiseStddev() const
 {
-  return use_param_noise_ ? param_noise_.current() : 0.0;
+  return use_param_noise_ ? s_.param_noise.current() : 0.0;
 }
 
 // ---- observation normalization ----
@@ -176,8 +162,8 @@ void DdpgAgent::refreshNormalizer()
 {
   if (!config_.normalize_observations)
     return;
-  norm_mean_ = obs_rms_.mean().cast<float>();
-  norm_inv_std_ = (obs_rms_.var().array() + kNormEpsilon).rsqrt().matrix().cast<float>();
+  norm_mean_ = s_.obs_rms.mean().cast<float>();
+  norm_inv_std_ = (s_.obs_rms.var().array() + kNormEpsilon).rsqrt().matrix().cast<float>();
 }
 
 void DdpgAgent::normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eigen::MatrixXf& out) const
@@ -202,16 +188,16 @@ Eigen::VectorXd DdpgAgent::act(const Eigen::VectorXd& obs, bool explore)
   if (!obs.allFinite())
     throw InvalidArgument("DdpgAgent::act: observation is not finite");
   Eigen::VectorXd action(act_dim_);
-  if (explore && steps_observed_ < config_.random_steps)
+  if (explore && s_.steps_observed < config_.random_steps)
   {
     for (int i = 0; i < act_dim_; ++i)
-      action(i) = action_low_(i) + 2.0 * action_scale_(i) * uniform01(rng_);
+      action(i) = action_low_(i) + 2.0 * action_scale_(i) * uniform01(s_.rng);
     return action;
   }
   obs1_.col(0) = obs.cast<float>();
   normalizeInto(obs1_, obs1_n_);
   const bool perturbed = explore && use_param_noise_;
-  const auto a = (perturbed ? perturbed_actor_ : actor_).forward(obs1_n_);  // (act_dim x 1) in [-1, 1]
+  const auto a = (perturbed ? s_.perturbed_actor : s_.actor).forward(obs1_n_);  // (act_dim x 1) in [-1, 1]
   const Eigen::VectorXd* noise = explore && action_noise_ ? &action_noise_->sample() : nullptr;
   for (int i = 0; i < act_dim_; ++i)
   {
@@ -234,7 +220,7 @@ void DdpgAgent::episodeStart()
 
 void DdpgAgent::perturbActor()
 {
-  param_noise_.perturb(actor_.params(), perturbed_actor_.params());
+  s_.param_noise.perturb(s_.actor.params(), s_.perturbed_actor.params());
 }
 
 // ---- learning ----
@@ -253,26 +239,26 @@ void DdpgAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& actio
     action_f_(i) = static_cast<float>(std::clamp((action(i) - action_center_(i)) / action_scale_(i), -1.0, 1.0));
   // The buffer rejects NaN/Inf before anything here has changed.
   replay_.add(obs_f_, action_f_, static_cast<float>(reward), next_obs_f_, terminated, truncated);
-  ++steps_observed_;
+  ++s_.steps_observed;
 
   if (config_.normalize_observations)
   {
-    obs_rms_.update(obs);
+    s_.obs_rms.update(obs);
     refreshNormalizer();
   }
 
   if (use_param_noise_)
   {
     if (config_.param_noise_reperturb_every > 0 &&
-        steps_observed_ % static_cast<uint64_t>(config_.param_noise_reperturb_every) == 0)
+        s_.steps_observed % static_cast<uint64_t>(config_.param_noise_reperturb_every) == 0)
       perturbActor();
-    if (steps_observed_ % static_cast<uint64_t>(config_.param_noise_adapt_every) == 0 &&
+    if (s_.steps_observed % static_cast<uint64_t>(config_.param_noise_adapt_every) == 0 &&
         replay_.size() >= static_cast<size_t>(config_.batch_size))
       adaptParamNoise();
   }
 
-  if (steps_observed_ >= config_.learning_starts && replay_.size() >= static_cast<size_t>(config_.batch_size) &&
-      steps_observed_ % static_cast<uint64_t>(config_.train_frequency) == 0)
+  if (s_.steps_observed >= config_.learning_starts && replay_.size() >= static_cast<size_t>(config_.batch_size) &&
+      s_.steps_observed % static_cast<uint64_t>(config_.train_frequency) == 0)
   {
     for (int g = 0; g < config_.gradient_steps; ++g)
     {
@@ -292,7 +278,7 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
                      std::to_string(batch.rewards.size()) + " rewards, " + std::to_string(batch.terminated.size()) +
                      " terminated flags");
   normalizeInto(batch.next_obs, next_obs_n_);
-  next_actions_ = actor_target_.forward(next_obs_n_);  // (act_dim x B) in [-1, 1]
+  next_actions_ = s_.actor_target.forward(next_obs_n_);  // (act_dim x B) in [-1, 1]
   if (config_.target_noise > 0.0)
   {
     // TD3's target policy smoothing: the target values a small neighbourhood of mu'(s'), not one point of a
@@ -301,14 +287,16 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
     for (Eigen::Index j = 0; j < b; ++j)
       for (Eigen::Index i = 0; i < act_dim_; ++i)
       {
-        const double eps = std::clamp(config_.target_noise * normal(target_rng_), -clip, clip);
+        const double eps = std::clamp(config_.target_noise * normal(s_.target_rng), -clip, clip);
         next_actions_(i, j) = static_cast<float>(std::clamp(static_cast<double>(next_actions_(i, j)) + eps, -1.0, 1.0));
       }
   }
   // Q'_1(s', a') into q_next_ and, with twin critics, Q'_2(s', a') into q_next2_: on two threads if there are.
   forEachCritic(
-      [this](size_t k) {
-        (k == 0 ? q_next_ : q_next2_) = (k == 0 ? critic_target_ : critic2_target_).forward(next_obs_n_, next_actions_);
+      [this](size_t k)
+      {
+        (k == 0 ? q_next_ : q_next2_) =
+            (k == 0 ? s_.critic_target : s_.critic2_target).forward(next_obs_n_, next_actions_);
       });
   if (config_.twin_critics)
     q_next_ = q_next_.cwiseMin(q_next2_);  // clipped double Q
@@ -362,14 +350,14 @@ double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, cons
 double DdpgAgent::actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n)
 {
   const Eigen::Index b = obs_n.cols();
-  actor_.zeroGrad();
-  const auto mu = actor_.forward(obs_n);
-  const auto q = critic_.forward(obs_n, mu);
+  s_.actor.zeroGrad();
+  const auto mu = s_.actor.forward(obs_n);
+  const auto q = s_.critic.forward(obs_n, mu);
   const double loss = -q.cast<double>().mean();
   // d(-mean Q)/dQ_j = -1/B; the critic passes dQ/da back (its own gradients untouched), the actor takes it on.
   q_grad_.setConstant(1, b, -1.0f / static_cast<float>(b));
-  critic_.backward(q_grad_, nn::Grads::Input);
-  actor_.backward(critic_.sideInputGrad(), nn::Grads::Params);
+  s_.critic.backward(q_grad_, nn::Grads::Input);
+  s_.actor.backward(s_.critic.sideInputGrad(), nn::Grads::Params);
   return loss;
 }
 
@@ -389,33 +377,33 @@ void DdpgAgent::update(const Batch& batch)
       [this, shared](size_t k)
       {
         if (k == 0)
-          q_loss_ = criticStep(critic_, critic_adam_, *shared, &q_values_, q_grad_);
+          s_.q_loss = criticStep(s_.critic, s_.critic_adam, *shared, &s_.q_values, q_grad_);
         else
-          q2_loss_ = criticStep(critic2_, critic2_adam_, *shared, nullptr, q_grad2_);
+          s_.q2_loss = criticStep(s_.critic2, s_.critic2_adam, *shared, nullptr, q_grad2_);
       });
-  ++updates_;
-  if (updates_ % static_cast<uint64_t>(config_.policy_delay) != 0)
+  ++s_.updates;
+  if (s_.updates % static_cast<uint64_t>(config_.policy_delay) != 0)
     return;
 
   // actor: ascend Q_1(s, mu(s)) through the freshly updated critic
-  actor_loss_ = actorLossAndGrad(obs_n_);
+  s_.actor_loss = actorLossAndGrad(obs_n_);
   {
-    const auto mu = actor_.output();
-    action_abs_mean_ = mu.cwiseAbs().cast<double>().mean();
-    action_saturation_ = (mu.array().abs() > 0.99f).cast<double>().mean();
-    action_bias_ = mu.cast<double>().rowwise().mean().cwiseAbs().maxCoeff();
+    const auto mu = s_.actor.output();
+    s_.action_abs_mean = mu.cwiseAbs().cast<double>().mean();
+    s_.action_saturation = (mu.array().abs() > 0.99f).cast<double>().mean();
+    s_.action_bias = mu.cast<double>().rowwise().mean().cwiseAbs().maxCoeff();
     // sideInputGrad() is d(-mean Q)/da: -dQ/da / B per column.
-    dq_da_abs_mean_ = critic_.sideInputGrad().cwiseAbs().cast<double>().mean() * static_cast<double>(b);
+    s_.dq_da_abs_mean = s_.critic.sideInputGrad().cwiseAbs().cast<double>().mean() * static_cast<double>(b);
   }
   if (config_.max_grad_norm > 0.0)
-    nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
-  actor_adam_.step(actor_);
+    nn::clipGradNorm(s_.actor.grads(), static_cast<float>(config_.max_grad_norm));
+  s_.actor_adam.step(s_.actor);
 
   const auto tau = static_cast<float>(config_.tau);
-  actor_target_.softUpdateFrom(actor_, tau);
-  critic_target_.softUpdateFrom(critic_, tau);
+  s_.actor_target.softUpdateFrom(s_.actor, tau);
+  s_.critic_target.softUpdateFrom(s_.critic, tau);
   if (config_.twin_critics)
-    critic2_target_.softUpdateFrom(critic2_, tau);
+    s_.critic2_target.softUpdateFrom(s_.critic2, tau);
 }
 
 double DdpgAgent::actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad)
@@ -423,13 +411,13 @@ double DdpgAgent::actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad)
   if (obs.rows() != obs_dim_ || obs.cols() == 0)
     throw ShapeError("DdpgAgent::actorLoss: observations are " + std::to_string(obs.rows()) + "x" +
                      std::to_string(obs.cols()) + ", expected " + std::to_string(obs_dim_) + " rows");
-  saved_grads_ = actor_.grads();
+  saved_grads_ = s_.actor.grads();
   Eigen::MatrixXf obs_n;
   normalizeInto(obs, obs_n);
   const double loss = actorLossAndGrad(obs_n);
   if (grad != nullptr)
-    *grad = actor_.grads();
-  actor_.grads() = saved_grads_;
+    *grad = s_.actor.grads();
+  s_.actor.grads() = saved_grads_;
   return loss;
 }
 
@@ -443,86 +431,135 @@ double DdpgAgent::adaptParamNoise()
   normalizeInto(batch_.obs, obs_n_);
   // A fresh perturbation at the current stddev (baselines' adaptive actor), so the distance measures this
   // stddev and not the one the acting copy was drawn with an episode ago.
-  param_noise_.perturb(actor_.params(), adaptive_actor_.params());
-  actions_a_ = actor_.forward(obs_n_);
+  s_.param_noise.perturb(s_.actor.params(), adaptive_actor_.params());
+  actions_a_ = s_.actor.forward(obs_n_);
   const double distance = actionSpaceDistance(actions_a_, adaptive_actor_.forward(obs_n_));
-  param_noise_.adapt(distance);
-  param_noise_distance_ = distance;
-  ++adaptations_;
+  s_.param_noise.adapt(distance);
+  s_.param_noise_distance = distance;
+  ++s_.adaptations;
   return distance;
 }
 
 Metrics DdpgAgent::metrics() const
 {
   Metrics m;
-  if (updates_ > 0)
+  if (s_.updates > 0)
   {
-    m["losses/q_loss"] = q_loss_;
-    m["losses/actor_loss"] = actor_loss_;
-    m["losses/q_values"] = q_values_;
-    if (std::isfinite(action_abs_mean_))
+    m["losses/q_loss"] = s_.q_loss;
+    m["losses/actor_loss"] = s_.actor_loss;
+    m["losses/q_values"] = s_.q_values;
+    if (std::isfinite(s_.action_abs_mean))
     {
-      m["charts/action_abs_mean"] = action_abs_mean_;
-      m["charts/action_saturation"] = action_saturation_;
-      m["charts/action_bias"] = action_bias_;
-      m["charts/dq_da_abs_mean"] = dq_da_abs_mean_;
+      m["charts/action_abs_mean"] = s_.action_abs_mean;
+      m["charts/action_saturation"] = s_.action_saturation;
+      m["charts/action_bias"] = s_.action_bias;
+      m["charts/dq_da_abs_mean"] = s_.dq_da_abs_mean;
     }
     if (config_.twin_critics)
-      m["losses/q2_loss"] = q2_loss_;
+      m["losses/q2_loss"] = s_.q2_loss;
   }
-  if (use_param_noise_ && (updates_ > 0 || adaptations_ > 0))
+  if (use_param_noise_ && (s_.updates > 0 || s_.adaptations > 0))
   {
-    m["charts/param_noise_stddev"] = param_noise_.current();
-    if (adaptations_ > 0)
-      m["charts/param_noise_distance"] = param_noise_distance_;
+    m["charts/param_noise_stddev"] = s_.param_noise.current();
+    if (s_.adaptations > 0)
+      m["charts/param_noise_distance"] = s_.param_noise_distance;
   }
   return m;
 }
 
+DdpgAgent::State DdpgAgent::initialState(const DdpgConfig& config, int obs_dim, int act_dim, nn::Activation activation,
+                                         uint64_t seed)
+{
+  nn::Mlp<float> actor(ddpgActorNetwork(config, obs_dim, act_dim, activation));
+  nn::Mlp<float> critic(ddpgCriticNetwork(config, obs_dim, act_dim, activation));
+  const nn::MlpConfig actor_config = actor.config();
+  const nn::MlpConfig critic_config = critic.config();
+  nn::Adam<float> actor_adam(actor.numParams(), nn::AdamConfig{config.actor_lr});
+  nn::Adam<float> critic_adam(critic.numParams(), nn::AdamConfig{config.critic_lr});
+  nn::Adam<float> critic2_adam(critic.numParams(), nn::AdamConfig{config.critic_lr});
+  return State{std::move(actor),
+               std::move(critic),
+               nn::Mlp<float>(actor_config),
+               nn::Mlp<float>(critic_config),
+               nn::Mlp<float>(critic_config),
+               nn::Mlp<float>(critic_config),
+               nn::Mlp<float>(actor_config),
+               std::move(actor_adam),
+               std::move(critic_adam),
+               std::move(critic2_adam),
+               AdaptiveParamNoise(streamSeed(seed, kParamNoiseStream),
+                                  AdaptiveParamNoiseConfig{config.param_noise_initial_stddev, config.param_noise_target,
+                                                           config.param_noise_adoption}),
+               RunningMeanStd(obs_dim),
+               Rng(streamSeed(seed, kActStream)),
+               Rng(streamSeed(seed, kTargetNoiseStream))};
+}
+
 // ---- serialization ----
+
+template <typename S, typename Noise, typename Archive>
+void DdpgAgent::visitState(S& s, Noise* noise, Archive& a) const
+{
+  a.expect("algorithm", algorithm());
+  a.expect("obs_dim", static_cast<int32_t>(obs_dim_));
+  a.expect("act_dim", static_cast<int32_t>(act_dim_));
+  a.expect("noise", config_.noise);
+  a.expect("normalize_observations", config_.normalize_observations);
+  a(s.steps_observed);
+  a(s.updates);
+  a(s.adaptations);
+  a(s.rng);
+  a(s.actor);
+  a(s.critic);
+  a(s.actor_target);
+  a(s.critic_target);
+  a(s.perturbed_actor);
+  a(s.actor_adam);
+  a(s.critic_adam);
+  a.expect("action noise", noise != nullptr);  // ou / gaussian: an object of its own, outside State
+  if (noise)
+    a(*noise);
+  a(s.param_noise);
+  a(s.obs_rms);
+  a(s.q_loss);
+  a(s.actor_loss);
+  a(s.q_values);
+  a(s.param_noise_distance);
+  // version 2: the twin critic and the smoothing noise
+  if (a.version() >= 2)
+  {
+    a.expect("twin_critics", config_.twin_critics);
+    if (config_.twin_critics)
+    {
+      a(s.critic2);
+      a(s.critic2_target);
+      a(s.critic2_adam);
+      a(s.q2_loss);
+    }
+    a(s.target_rng);
+  }
+  // version 3: the last actor step's diagnostics, so a resumed run reports what the original did; an older
+  // checkpoint has none to report (NaN)
+  if (a.version() >= 3)
+  {
+    a(s.action_abs_mean);
+    a(s.action_saturation);
+    a(s.action_bias);
+    a(s.dq_da_abs_mean);
+  }
+  else if constexpr (Archive::kReading)
+  {
+    s.action_abs_mean = s.action_saturation = s.action_bias = s.dq_da_abs_mean =
+        std::numeric_limits<double>::quiet_NaN();
+  }
+}
 
 void DdpgAgent::save(BinaryWriter& out, const SaveOptions& options) const
 {
   out.writeTag(kTag);
   out.write<uint32_t>(kVersion);
-  out.writeString(algorithm());
-  out.write<int32_t>(obs_dim_);
-  out.write<int32_t>(act_dim_);
-  out.writeString(config_.noise);
-  out.write<uint8_t>(config_.normalize_observations ? 1 : 0);
-  out.write<uint64_t>(steps_observed_);
-  out.write<uint64_t>(updates_);
-  out.write<uint64_t>(adaptations_);
-  out.writeRng(rng_);
-  actor_.save(out);
-  critic_.save(out);
-  actor_target_.save(out);
-  critic_target_.save(out);
-  perturbed_actor_.save(out);
-  actor_adam_.save(out);
-  critic_adam_.save(out);
-  out.write<uint8_t>(action_noise_ ? 1 : 0);
-  if (action_noise_)
-    action_noise_->save(out);
-  param_noise_.save(out);
-  obs_rms_.save(out);
-  out.write<double>(q_loss_);
-  out.write<double>(actor_loss_);
-  out.write<double>(q_values_);
-  out.write<double>(param_noise_distance_);
-  // version 2: the twin critic and the smoothing noise
-  out.write<uint8_t>(config_.twin_critics ? 1 : 0);
-  if (config_.twin_critics)
-  {
-    critic2_.save(out);
-    critic2_target_.save(out);
-    critic2_adam_.save(out);
-    out.write<double>(q2_loss_);
-  }
-  out.writeRng(target_rng_);
-  // version 3: the last actor step's diagnostics, so a resumed run reports what the original did
-  for (const double d : {action_abs_mean_, action_saturation_, action_bias_, dq_da_abs_mean_})
-    out.write<double>(d);
+  StateWriter writer(out, "DdpgAgent", kVersion);
+  visitState(s_, action_noise_.get(), writer);
   // Last: the replay buffer's own load is all-or-nothing, so it can be the final step of ours.
   replay_.save(out, options.include_replay);
 }
@@ -536,108 +573,23 @@ void DdpgAgent::load(BinaryReader& in)
     in.fail("DdpgAgent format version " + std::to_string(version) + ", expected 1 to " + std::to_string(kVersion));
   if (version == 1 && (config_.twin_critics || config_.target_noise > 0.0))
     in.fail("DdpgAgent format version 1 predates twin_critics and target_noise; this agent uses them");
-  const std::string algo = in.readString();
-  if (algo != algorithm())
-    in.fail("checkpoint holds a '" + algo.substr(0, 64) + "' agent, this one is '" + algorithm() + "'");
-  detail::readExpected<int32_t>(in, "DdpgAgent obs_dim", obs_dim_);
-  detail::readExpected<int32_t>(in, "DdpgAgent act_dim", act_dim_);
-  const std::string noise = in.readString();
-  if (noise != config_.noise)
-    in.fail("DdpgAgent noise is '" + noise.substr(0, 64) + "' in the data, '" + config_.noise + "' in this agent");
-  detail::readExpected<uint8_t>(in, "DdpgAgent normalize_observations", config_.normalize_observations ? 1 : 0);
-  const auto steps = in.read<uint64_t>();
-  const auto updates = in.read<uint64_t>();
-  const auto adaptations = in.read<uint64_t>();
-  Rng rng;
-  in.readRng(rng);
 
   // Everything goes into copies first; nothing of this agent changes until all of it has been read.
-  nn::Mlp<float> actor(actor_.config()), critic(critic_.config()), actor_target(actor_.config()),
-      critic_target(critic_.config()), perturbed(actor_.config());
-  actor.load(in);
-  critic.load(in);
-  actor_target.load(in);
-  critic_target.load(in);
-  perturbed.load(in);
-  nn::Adam<float> actor_adam = actor_adam_;
-  nn::Adam<float> critic_adam = critic_adam_;
-  actor_adam.load(in);
-  critic_adam.load(in);
-  const bool has_noise = in.read<uint8_t>() != 0;
-  if (has_noise != static_cast<bool>(action_noise_))
-    in.fail(std::string("DdpgAgent action noise is ") + (has_noise ? "present" : "absent") + " in the data, " +
-            (action_noise_ ? "present" : "absent") + " in this agent");
+  State loaded = s_;
   std::unique_ptr<ActionNoise> action_noise = makeActionNoise(0);
-  if (action_noise)
-    action_noise->load(in);
-  AdaptiveParamNoise param_noise = param_noise_;
-  param_noise.load(in);
-  RunningMeanStd obs_rms = obs_rms_;
-  obs_rms.load(in);
-  const auto q_loss = in.read<double>();
-  const auto actor_loss = in.read<double>();
-  const auto q_values = in.read<double>();
-  const auto distance = in.read<double>();
-  nn::Mlp<float> critic2(critic_.config()), critic2_target(critic_.config());
-  nn::Adam<float> critic2_adam = critic2_adam_;
-  double q2_loss = 0.0;
-  Rng target_rng = target_rng_;
-  if (version >= 2)
-  {
-    detail::readExpected<uint8_t>(in, "DdpgAgent twin_critics", config_.twin_critics ? 1 : 0);
-    if (config_.twin_critics)
-    {
-      critic2.load(in);
-      critic2_target.load(in);
-      critic2_adam.load(in);
-      q2_loss = in.read<double>();
-    }
-    in.readRng(target_rng);
-  }
-  double diagnostics[4];
-  std::fill(std::begin(diagnostics), std::end(diagnostics), std::numeric_limits<double>::quiet_NaN());
-  if (version >= 3)
-    for (double& d : diagnostics)
-      d = in.read<double>();
+  StateReader reader(in, "DdpgAgent", version);
+  visitState(loaded, action_noise.get(), reader);
   replay_.load(in);
 
   // commit (nothing below throws)
-  steps_observed_ = steps;
-  updates_ = updates;
-  adaptations_ = adaptations;
-  rng_ = rng;
-  actor_.copyFrom(actor);
-  critic_.copyFrom(critic);
-  actor_target_.copyFrom(actor_target);
-  critic_target_.copyFrom(critic_target);
-  if (config_.twin_critics)
-  {
-    critic2_.copyFrom(critic2);
-    critic2_target_.copyFrom(critic2_target);
-    critic2_adam_ = std::move(critic2_adam);
-    q2_loss_ = q2_loss;
-  }
-  target_rng_ = target_rng;
-  perturbed_actor_.copyFrom(perturbed);
-  actor_adam_ = std::move(actor_adam);
-  critic_adam_ = std::move(critic_adam);
+  s_ = std::move(loaded);
   // The step sizes are this agent's config, not the checkpoint's: a resumed run may change them
   // (`--resume CKPT --set agent.actor_lr=...`). Adam's moments and step count are the checkpoint's.
-  actor_adam_.setLearningRate(config_.actor_lr);
-  critic_adam_.setLearningRate(config_.critic_lr);
-  critic2_adam_.setLearningRate(config_.critic_lr);
+  s_.actor_adam.setLearningRate(config_.actor_lr);
+  s_.critic_adam.setLearningRate(config_.critic_lr);
+  s_.critic2_adam.setLearningRate(config_.critic_lr);
   action_noise_ = std::move(action_noise);
-  param_noise_ = param_noise;
-  obs_rms_ = obs_rms;
   refreshNormalizer();
-  q_loss_ = q_loss;
-  actor_loss_ = actor_loss;
-  q_values_ = q_values;
-  param_noise_distance_ = distance;
-  action_abs_mean_ = diagnostics[0];
-  action_saturation_ = diagnostics[1];
-  action_bias_ = diagnostics[2];
-  dq_da_abs_mean_ = diagnostics[3];
 }
 
 }  // namespace rl

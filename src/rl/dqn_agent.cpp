@@ -10,6 +10,7 @@
 #include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/common/state_archive.h"
 #include "snake_rl/nn/loss.h"
 #include "snake_rl/nn/parameters.h"
 
@@ -53,16 +54,11 @@ DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space,
   : config_(validated(config)),
     obs_dim_(checkedObsDim(observation_space)),
     num_actions_(checkedActions(action_space)),
-    online_(dqnNetwork(config_, obs_dim_, num_actions_)),
-    target_(online_),
-    adam_(online_.numParams(), nn::AdamConfig{config_.learning_rate, 0.9, 0.999, config_.adam_epsilon}),
-    rng_(streamSeed(seed, 2)),
-    last_loss_(std::numeric_limits<double>::quiet_NaN()),
-    last_q_mean_(std::numeric_limits<double>::quiet_NaN())
+    s_(initialState(config_, obs_dim_, num_actions_, seed))
 {
   Rng init_rng(streamSeed(seed, 0));
-  online_.initialize(dqnInit(config_), init_rng);
-  target_.copyFrom(online_);
+  s_.online.initialize(dqnInit(config_), init_rng);
+  s_.target.copyFrom(s_.online);
 
   const uint64_t replay_seed = streamSeed(seed, 1);
   if (config_.prioritized)
@@ -102,7 +98,7 @@ Eigen::VectorXd DqnAgent::qValues(const Eigen::VectorXd& obs)
     throw ShapeError("DqnAgent: observation has " + std::to_string(obs.size()) + " entries, expected " +
                      std::to_string(obs_dim_));
   obs_f_.col(0) = obs.cast<float>();
-  return online_.forward(obs_f_).col(0).cast<double>();
+  return s_.online.forward(obs_f_).col(0).cast<double>();
 }
 
 int DqnAgent::greedyAction(const Eigen::VectorXd& obs)
@@ -111,7 +107,7 @@ int DqnAgent::greedyAction(const Eigen::VectorXd& obs)
     throw ShapeError("DqnAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
                      std::to_string(obs_dim_));
   obs_f_.col(0) = obs.cast<float>();
-  const auto q = online_.forward(obs_f_);
+  const auto q = s_.online.forward(obs_f_);
   Eigen::Index best = 0;
   q.col(0).maxCoeff(&best);  // first maximum: ties go to the lowest index
   return static_cast<int>(best);
@@ -124,8 +120,8 @@ Eigen::VectorXd DqnAgent::act(const Eigen::VectorXd& obs, bool explore)
   {
     // Always one uniform draw, plus one index draw when exploring: a fixed pattern per step, so a run with the
     // same seed draws the same numbers whatever the network says.
-    if (uniform01(rng_) < epsilon())
-      action = static_cast<int>(uniformIndex(rng_, static_cast<uint64_t>(num_actions_)));
+    if (uniform01(s_.rng) < epsilon())
+      action = static_cast<int>(uniformIndex(s_.rng, static_cast<uint64_t>(num_actions_)));
     else
       action = greedyAction(obs);
   }
@@ -150,17 +146,17 @@ void DqnAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action
   next_obs_f_ = next_obs.cast<float>();
   action_f_(0) = static_cast<float>(action(0));
   replay_->add(obs_f_.col(0), action_f_, static_cast<float>(reward), next_obs_f_, terminated, truncated);
-  ++steps_;
+  ++s_.steps;
 
-  if (steps_ >= config_.learning_starts && steps_ % static_cast<uint64_t>(config_.train_frequency) == 0)
+  if (s_.steps >= config_.learning_starts && s_.steps % static_cast<uint64_t>(config_.train_frequency) == 0)
     for (int k = 0; k < config_.gradient_steps; ++k)
       update();
-  if (steps_ >= config_.learning_starts && steps_ % config_.target_update_interval == 0)
+  if (s_.steps >= config_.learning_starts && s_.steps % config_.target_update_interval == 0)
   {
     if (config_.tau >= 1.0)
-      target_.copyFrom(online_);
+      s_.target.copyFrom(s_.online);
     else
-      target_.softUpdateFrom(online_, static_cast<float>(config_.tau));
+      s_.target.softUpdateFrom(s_.online, static_cast<float>(config_.tau));
   }
 }
 
@@ -173,12 +169,12 @@ void DqnAgent::computeTargets(const Batch& batch, Eigen::VectorXf& targets)
                      std::to_string(batch.next_obs.rows()) + "x" + std::to_string(batch.next_obs.cols()) +
                      ", expected " + std::to_string(obs_dim_) + " rows");
   targets.resize(b);
-  q_next_ = target_.forward(batch.next_obs);  // (n x B); copied: the view dies with the next forward
+  q_next_ = s_.target.forward(batch.next_obs);  // (n x B); copied: the view dies with the next forward
   const float gamma = static_cast<float>(config_.gamma);
   if (config_.double_dqn)
   {
     // The online network picks the action, the target network values it (van Hasselt et al. 2016).
-    const auto q_online = online_.forward(batch.next_obs);
+    const auto q_online = s_.online.forward(batch.next_obs);
     for (Eigen::Index j = 0; j < b; ++j)
     {
       Eigen::Index best = 0;
@@ -197,12 +193,12 @@ void DqnAgent::update()
 {
   const auto b = static_cast<Eigen::Index>(config_.batch_size);
   if (prioritized_ != nullptr)
-    prioritized_->setBeta(prioritized_->betaAt(steps_));
+    prioritized_->setBeta(prioritized_->betaAt(s_.steps));
   replay_->sample(static_cast<size_t>(config_.batch_size), batch_);
   computeTargets(batch_, targets_);
 
   // Q(s, a) of the actions taken; only those entries get a gradient.
-  const auto q = online_.forward(batch_.obs);
+  const auto q = s_.online.forward(batch_.obs);
   q_taken_.resize(1, b);
   target_row_.resize(1, b);
   grad_q_.setZero(num_actions_, b);
@@ -218,29 +214,29 @@ void DqnAgent::update()
   for (Eigen::Index j = 0; j < b; ++j)
     grad_q_(static_cast<Eigen::Index>(batch_.actions(0, j)), j) = loss_grad_(0, j);
 
-  online_.zeroGrad();
-  online_.backward(grad_q_, nn::Grads::Params);
+  s_.online.zeroGrad();
+  s_.online.backward(grad_q_, nn::Grads::Params);
   if (config_.max_grad_norm > 0.0)
-    nn::clipGradNorm(online_.grads(), static_cast<float>(config_.max_grad_norm));
-  adam_.step(online_);
-  ++updates_;
+    nn::clipGradNorm(s_.online.grads(), static_cast<float>(config_.max_grad_norm));
+  s_.adam.step(s_.online);
+  ++s_.updates;
 
   td_errors_ = q_taken_.row(0).transpose() - targets_;
   if (prioritized_ != nullptr)
     prioritized_->updatePriorities(batch_.indices, td_errors_);
-  last_loss_ = loss;
-  last_q_mean_ = static_cast<double>(q_taken_.mean());
+  s_.last_loss = loss;
+  s_.last_q_mean = static_cast<double>(q_taken_.mean());
 }
 
 Metrics DqnAgent::metrics() const
 {
   Metrics m;
-  if (updates_ == 0)
+  if (s_.updates == 0)
     return m;
-  m["losses/q_loss"] = last_loss_;
-  m["losses/q_values"] = last_q_mean_;
+  m["losses/q_loss"] = s_.last_loss;
+  m["losses/q_values"] = s_.last_q_mean;
   m["charts/epsilon"] = epsilon();
-  m["charts/updates"] = static_cast<double>(updates_);
+  m["charts/updates"] = static_cast<double>(s_.updates);
   if (prioritized_ != nullptr)
     m["charts/beta"] = prioritized_->beta();
   return m;
@@ -248,24 +244,39 @@ Metrics DqnAgent::metrics() const
 
 // ---- checkpoints ----
 
+DqnAgent::State DqnAgent::initialState(const DqnConfig& config, int obs_dim, int num_actions, uint64_t seed)
+{
+  nn::Mlp<float> online(dqnNetwork(config, obs_dim, num_actions));
+  nn::Mlp<float> target(online);
+  nn::Adam<float> adam(online.numParams(), nn::AdamConfig{config.learning_rate, 0.9, 0.999, config.adam_epsilon});
+  return State{std::move(online), std::move(target), std::move(adam), Rng(streamSeed(seed, 2))};
+}
+
+template <typename S, typename Archive>
+void DqnAgent::visitState(S& s, Archive& a) const
+{
+  a.expect("obs_dim", static_cast<int32_t>(obs_dim_));
+  a.expect("num_actions", static_cast<int32_t>(num_actions_));
+  a.expect("prioritized", config_.prioritized);
+  a.tag("networks");
+  a(s.online);
+  a(s.target);
+  a.tag("optimizer");
+  a(s.adam);
+  a.tag("state");
+  a(s.rng);
+  a(s.steps);
+  a(s.updates);
+  a(s.last_loss);
+  a(s.last_q_mean);
+}
+
 void DqnAgent::save(BinaryWriter& out, const SaveOptions& options) const
 {
   out.writeTag(kTag);
   out.write<uint32_t>(kVersion);
-  out.write<int32_t>(obs_dim_);
-  out.write<int32_t>(num_actions_);
-  out.write<uint8_t>(config_.prioritized);
-  out.writeTag("networks");
-  online_.save(out);
-  target_.save(out);
-  out.writeTag("optimizer");
-  adam_.save(out);
-  out.writeTag("state");
-  out.writeRng(rng_);
-  out.write<uint64_t>(steps_);
-  out.write<uint64_t>(updates_);
-  out.write<double>(last_loss_);
-  out.write<double>(last_q_mean_);
+  StateWriter writer(out, "dqn agent", kVersion);
+  visitState(s_, writer);
   out.writeTag("replay");
   replay_->save(out, options.include_replay);
 }
@@ -276,46 +287,16 @@ void DqnAgent::load(BinaryReader& in)
   const auto version = in.read<uint32_t>();
   if (version != kVersion)
     in.fail("dqn checkpoint version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
-  const auto obs_dim = in.read<int32_t>();
-  const auto num_actions = in.read<int32_t>();
-  const bool prioritized = in.read<uint8_t>() != 0;
-  if (obs_dim != obs_dim_ || num_actions != num_actions_)
-    in.fail("dqn checkpoint is for " + std::to_string(obs_dim) + " observations and " + std::to_string(num_actions) +
-            " actions, this agent has " + std::to_string(obs_dim_) + " and " + std::to_string(num_actions_));
-  if (prioritized != config_.prioritized)
-    in.fail(std::string("dqn checkpoint has ") + (prioritized ? "prioritized" : "uniform") + " replay, this agent " +
-            (config_.prioritized ? "prioritized" : "uniform"));
-
-  // Everything goes into copies first; the replay buffer (itself all-or-nothing) comes last, so a failure at
-  // any point leaves this agent as it was.
-  in.expectTag("networks");
-  nn::Mlp<float> online = online_;
-  nn::Mlp<float> target = target_;
-  online.load(in);
-  target.load(in);
-  in.expectTag("optimizer");
-  nn::Adam<float> adam = adam_;
-  adam.load(in);
-  in.expectTag("state");
-  Rng rng;
-  in.readRng(rng);
-  const auto steps = in.read<uint64_t>();
-  const auto updates = in.read<uint64_t>();
-  const auto last_loss = in.read<double>();
-  const auto last_q_mean = in.read<double>();
+  // Into a copy first; the replay buffer (itself all-or-nothing) comes last, so a failure at any point leaves
+  // this agent as it was.
+  State loaded = s_;
+  StateReader reader(in, "dqn agent", version);
+  visitState(loaded, reader);
   in.expectTag("replay");
   replay_->load(in);
-
-  online_ = std::move(online);
-  target_ = std::move(target);
-  adam_ = std::move(adam);
+  s_ = std::move(loaded);
   // The step size is this agent's config, not the checkpoint's: a resumed run may change it.
-  adam_.setLearningRate(config_.learning_rate);
-  rng_ = rng;
-  steps_ = steps;
-  updates_ = updates;
-  last_loss_ = last_loss;
-  last_q_mean_ = last_q_mean;
+  s_.adam.setLearningRate(config_.learning_rate);
 }
 
 }  // namespace snake_rl::rl

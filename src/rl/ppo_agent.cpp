@@ -13,6 +13,7 @@
 #include "checks.h"
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/common/state_archive.h"
 #include "snake_rl/nn/gaussian_head.h"
 #include "snake_rl/nn/normal_uniform_mixture.h"
 #include "snake_rl/nn/parameters.h"
@@ -107,17 +108,7 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
     act_dim_(checkedActDim(action_space)),
     act_low_(action_space.low),
     act_high_(action_space.high),
-    actor_(makePpoNetwork(ppoNetwork(config_, config_.actor_hidden_sizes, obs_dim_, act_dim_, nn::Head::Gaussian),
-                          ppoInit(config_, 0.01, initialLogStd(config_, std_mode_)), streamSeed(seed, 0))),
-    critic_(makePpoNetwork(ppoNetwork(config_, config_.critic_hidden_sizes, obs_dim_, 1, nn::Head::Plain),
-                           ppoInit(config_, 1.0, 0.0), streamSeed(seed, 1))),
-    actor_adam_(actor_.numParams(), nn::AdamConfig{config_.lr_actor, 0.9, 0.999, config_.adam_epsilon}),
-    critic_adam_(critic_.numParams(), nn::AdamConfig{config_.lr_critic, 0.9, 0.999, config_.adam_epsilon}),
-    buffer_(static_cast<size_t>(config_.n_steps), obs_dim_, act_dim_, streamSeed(seed, 2)),
-    sample_log_std_(Eigen::MatrixXf::Zero(act_dim_, config_.n_steps)),
-    rng_(streamSeed(seed, 3)),
-    obs_stats_(obs_dim_, kStatsPrior),
-    ret_stats_(1, kStatsPrior),
+    s_(initialState(config_, std_mode_, obs_dim_, act_dim_, seed)),
     buffer_seed_(streamSeed(seed, 2))
 {
   if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
@@ -131,7 +122,7 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
                                        detail::num(act_high_[i]) + "]");
     box_low_ = act_low_.cast<float>();
     box_high_ = act_high_.cast<float>();
-    morph_weight_ = config_.morph_weight_init;
+    s_.morph_weight = config_.morph_weight_init;
   }
   resizeEnvState();
   obs_col_.setZero(obs_dim_, 1);
@@ -150,16 +141,16 @@ void PpoAgent::resizeEnvState()
     centre = static_cast<float>(std::log(0.5 * (config_.uniform_std_low + config_.uniform_std_high)));
   else if (std_mode_ == StdMode::Normal)
     centre = static_cast<float>(std::log(std::max(config_.normal_std_mean, config_.normal_std_min)));
-  traj_log_std_.setConstant(n, centre);
-  ret_.setZero(n);
-  pending_obs_.setZero(obs_dim_, n);
-  pending_norm_.setZero(obs_dim_, n);
-  pending_sample_.setZero(act_dim_, n);
-  pending_log_std_.setZero(act_dim_, n);
-  pending_value_.setZero(n);
-  pending_log_prob_.setZero(n);
-  last_next_obs_.setZero(obs_dim_, n);
-  last_done_.assign(static_cast<size_t>(n), 1);
+  s_.traj_log_std.setConstant(n, centre);
+  s_.ret.setZero(n);
+  s_.pending_obs.setZero(obs_dim_, n);
+  s_.pending_norm.setZero(obs_dim_, n);
+  s_.pending_sample.setZero(act_dim_, n);
+  s_.pending_log_std.setZero(act_dim_, n);
+  s_.pending_value.setZero(n);
+  s_.pending_log_prob.setZero(n);
+  s_.last_next_obs.setZero(obs_dim_, n);
+  s_.last_done.assign(static_cast<size_t>(n), 1);
   for (auto& v : step_vectors_)
     v.setZero(n);
   last_values_.setZero(n);
@@ -170,13 +161,13 @@ void PpoAgent::setParallelEnvs(int n)
 {
   if (n == parallel_envs_)
     return;
-  if (pending_ || steps_ > 0 || buffer_.steps() > 0)
+  if (s_.pending || s_.steps > 0 || s_.buffer.steps() > 0)
     throw ConfigError("trainer.num_envs: the ppo agent's number of envs is fixed once it has seen a transition");
   if (n >= 1 && config_.n_steps % n != 0)
     detail::badKey("n_steps", "must be a multiple of trainer.num_envs (" + std::to_string(n) + "), got " +
                                   std::to_string(config_.n_steps));
   Agent::setParallelEnvs(n);
-  buffer_ =
+  s_.buffer =
       RolloutBuffer(static_cast<size_t>(config_.n_steps / n), obs_dim_, act_dim_, buffer_seed_, static_cast<size_t>(n));
   resizeEnvState();
 }
@@ -198,25 +189,25 @@ void PpoAgent::normalizeColumn(const Eigen::Ref<const Eigen::VectorXd>& obs, Eig
   }
   for (int i = 0; i < obs_dim_; ++i)
   {
-    const double z = (obs[i] - obs_stats_.mean()[i]) / std::sqrt(obs_stats_.var()[i] + kNormEpsilon);
+    const double z = (obs[i] - s_.obs_stats.mean()[i]) / std::sqrt(s_.obs_stats.var()[i] + kNormEpsilon);
     out(i) = static_cast<float>(std::clamp(z, -config_.obs_clip, config_.obs_clip));
   }
 }
 
 void PpoAgent::updateObsStats(const Eigen::Ref<const Eigen::VectorXd>& obs)
 {
-  obs_stats_.update(obs);
+  s_.obs_stats.update(obs);
 }
 
 float PpoAgent::scaleReward(int env, double reward, bool done)
 {
   // VecNormalize(norm_reward): divide by the std of the running discounted return (one per env, one shared
   // statistic), which resets at episode ends.
-  double& ret = ret_[env];
+  double& ret = s_.ret[env];
   ret = ret * config_.gamma + reward;
-  ret_stats_.update(Eigen::Map<const Eigen::VectorXd>(&ret, 1));
+  s_.ret_stats.update(Eigen::Map<const Eigen::VectorXd>(&ret, 1));
   const double scaled =
-      std::clamp(reward / std::sqrt(ret_stats_.var()[0] + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
+      std::clamp(reward / std::sqrt(s_.ret_stats.var()[0] + kNormEpsilon), -config_.reward_clip, config_.reward_clip);
   if (done)
     ret = 0.0;
   return static_cast<float>(scaled);
@@ -224,7 +215,7 @@ float PpoAgent::scaleReward(int env, double reward, bool done)
 
 double PpoAgent::criticValue(const Eigen::MatrixXf& obs_col)
 {
-  return static_cast<double>(critic_.forward(obs_col)(0, 0));
+  return static_cast<double>(s_.critic.forward(obs_col)(0, 0));
 }
 
 Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
@@ -238,7 +229,7 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
   if (!explore)
   {
     normalizeInto(obs, eval_col_);
-    const auto mean = actor_.forward(eval_col_);
+    const auto mean = s_.actor.forward(eval_col_);
     for (int i = 0; i < act_dim_; ++i)
       action[i] = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
     return action;
@@ -249,25 +240,25 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
     // current policy (the per-trajectory std modes: training env 0's std), clipped; the training envs' pending
     // state is left alone.
     normalizeInto(obs, eval_col_);
-    const auto mean = actor_.forward(eval_col_);
+    const auto mean = s_.actor.forward(eval_col_);
     if (std_mode_ == StdMode::Morph)
     {
       Eigen::MatrixXf sample;
-      Mixture::sample(mean, actor_.gaussianHead().logStd(), static_cast<float>(morph_weight_), box_low_, box_high_,
-                      rng_, sample);
+      Mixture::sample(mean, s_.actor.gaussianHead().logStd(), static_cast<float>(s_.morph_weight), box_low_, box_high_,
+                      s_.rng, sample);
       for (int i = 0; i < act_dim_; ++i)
         action[i] = std::clamp(static_cast<double>(sample(i, 0)), act_low_[i], act_high_[i]);
       return action;
     }
     for (int i = 0; i < act_dim_; ++i)
     {
-      const float log_std = sampledMode(std_mode_) ? traj_log_std_[0] : actor_.gaussianHead().logStd()(i);
-      const double sample = static_cast<double>(mean(i, 0) + std::exp(log_std) * static_cast<float>(normal(rng_)));
+      const float log_std = sampledMode(std_mode_) ? s_.traj_log_std[0] : s_.actor.gaussianHead().logStd()(i);
+      const double sample = static_cast<double>(mean(i, 0) + std::exp(log_std) * static_cast<float>(normal(s_.rng)));
       action[i] = std::clamp(sample, act_low_[i], act_high_[i]);
     }
     return action;
   }
-  pending_obs_.col(0) = obs;
+  s_.pending_obs.col(0) = obs;
   actPending();
   action = action_out_.col(0);
   return action;
@@ -281,7 +272,7 @@ Eigen::MatrixXd PpoAgent::actParallel(const Eigen::MatrixXd& obs)
                      std::to_string(parallel_envs_));
   if (!obs.allFinite())
     throw InvalidArgument("PpoAgent::actParallel: an observation is not finite");
-  pending_obs_ = obs;
+  s_.pending_obs = obs;
   actPending();
   return action_out_;
 }
@@ -291,33 +282,33 @@ void PpoAgent::actPending()
   const int n = parallel_envs_;
   for (int e = 0; e < n; ++e)
   {
-    normalizeColumn(pending_obs_.col(e), pending_norm_.col(e));
+    normalizeColumn(s_.pending_obs.col(e), s_.pending_norm.col(e));
     if (sampledMode(std_mode_))
-      pending_log_std_.col(e).setConstant(traj_log_std_[e]);
+      s_.pending_log_std.col(e).setConstant(s_.traj_log_std[e]);
     else
-      pending_log_std_.col(e) = actor_.gaussianHead().logStd();
+      s_.pending_log_std.col(e) = s_.actor.gaussianHead().logStd();
   }
-  const auto mean = actor_.forward(pending_norm_);
+  const auto mean = s_.actor.forward(s_.pending_norm);
   if (std_mode_ == StdMode::Morph)
   {
-    const auto w = static_cast<float>(morph_weight_);
-    Mixture::sample(mean, pending_log_std_, w, box_low_, box_high_, rng_, pending_sample_);
-    Mixture::logProb(mean, pending_log_std_, w, box_low_, box_high_, pending_sample_, log_prob1_);
+    const auto w = static_cast<float>(s_.morph_weight);
+    Mixture::sample(mean, s_.pending_log_std, w, box_low_, box_high_, s_.rng, s_.pending_sample);
+    Mixture::logProb(mean, s_.pending_log_std, w, box_low_, box_high_, s_.pending_sample, log_prob1_);
   }
   else
   {
     // The same draws as GaussianHead::sample, with the std of the current mode; env by env.
     for (int e = 0; e < n; ++e)
       for (int i = 0; i < act_dim_; ++i)
-        pending_sample_(i, e) = mean(i, e) + std::exp(pending_log_std_(i, e)) * static_cast<float>(normal(rng_));
-    nn::GaussianHead<float>::logProb(mean, pending_log_std_, pending_sample_, log_prob1_);
+        s_.pending_sample(i, e) = mean(i, e) + std::exp(s_.pending_log_std(i, e)) * static_cast<float>(normal(s_.rng));
+    nn::GaussianHead<float>::logProb(mean, s_.pending_log_std, s_.pending_sample, log_prob1_);
   }
-  pending_log_prob_ = log_prob1_.transpose();
-  pending_value_ = critic_.forward(pending_norm_).row(0).transpose();
-  pending_ = true;
+  s_.pending_log_prob = log_prob1_.transpose();
+  s_.pending_value = s_.critic.forward(s_.pending_norm).row(0).transpose();
+  s_.pending = true;
   for (int e = 0; e < n; ++e)
     for (int i = 0; i < act_dim_; ++i)
-      action_out_(i, e) = std::clamp(static_cast<double>(pending_sample_(i, e)), act_low_[i], act_high_[i]);
+      action_out_(i, e) = std::clamp(static_cast<double>(s_.pending_sample(i, e)), act_low_[i], act_high_[i]);
 }
 
 void PpoAgent::episodeStart()
@@ -337,12 +328,13 @@ void PpoAgent::sampleTrajectoryStd(int env)
 {
   if (std_mode_ == StdMode::Uniform)
   {
-    traj_log_std_[env] = static_cast<float>(std::log(uniform(rng_, config_.uniform_std_low, config_.uniform_std_high)));
+    s_.traj_log_std[env] =
+        static_cast<float>(std::log(uniform(s_.rng, config_.uniform_std_low, config_.uniform_std_high)));
   }
   else if (std_mode_ == StdMode::Normal)
   {
-    const double s = normal(rng_, config_.normal_std_mean, config_.normal_std_stddev);
-    traj_log_std_[env] = static_cast<float>(std::log(std::max(s, config_.normal_std_min)));
+    const double s = normal(s_.rng, config_.normal_std_mean, config_.normal_std_stddev);
+    s_.traj_log_std[env] = static_cast<float>(std::log(std::max(s, config_.normal_std_min)));
   }
 }
 
@@ -352,9 +344,9 @@ void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action
   if (parallel_envs_ != 1)
     throw InvalidArgument("PpoAgent::observe: the agent runs " + std::to_string(parallel_envs_) +
                           " envs; use observeParallel");
-  if (!pending_)
+  if (!s_.pending)
     throw InvalidArgument("PpoAgent::observe: no act(obs, explore=true) preceded this transition");
-  if (obs.size() != obs_dim_ || obs != pending_obs_.col(0))
+  if (obs.size() != obs_dim_ || obs != s_.pending_obs.col(0))
     throw InvalidArgument("PpoAgent::observe: obs is not the observation of the last act(obs, explore=true)");
   if (action.size() != act_dim_)
     throw ShapeError("PpoAgent::observe: action has " + std::to_string(action.size()) + " entries, expected " +
@@ -373,9 +365,9 @@ void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action
 void PpoAgent::observeParallel(const ParallelStep& step)
 {
   const int n = parallel_envs_;
-  if (!pending_)
+  if (!s_.pending)
     throw InvalidArgument("PpoAgent::observeParallel: no actParallel preceded this step");
-  if (step.obs.rows() != obs_dim_ || step.obs.cols() != n || step.obs != pending_obs_)
+  if (step.obs.rows() != obs_dim_ || step.obs.cols() != n || step.obs != s_.pending_obs)
     throw InvalidArgument("PpoAgent::observeParallel: obs are not the observations of the last actParallel");
   if (step.actions.rows() != act_dim_ || step.actions.cols() != n || step.rewards.size() != n ||
       step.next_obs.rows() != obs_dim_ || step.next_obs.cols() != n || static_cast<int>(step.terminated.size()) != n ||
@@ -405,46 +397,46 @@ void PpoAgent::recordEnv(int env, double reward, const Eigen::Ref<const Eigen::V
     // The env broke: end its trajectory at the last real state, worth what the critic says it is.
     terminated = false;
     truncated = true;
-    truncation_value = pending_value_[env];
-    ret_[env] = 0.0;
-    last_next_obs_.col(env) = pending_obs_.col(env);
+    truncation_value = s_.pending_value[env];
+    s_.ret[env] = 0.0;
+    s_.last_next_obs.col(env) = s_.pending_obs.col(env);
   }
   else
   {
     const bool done = terminated || truncated;
     if (config_.normalize_observations)
-      updateObsStats(pending_obs_.col(env));
+      updateObsStats(s_.pending_obs.col(env));
     r = config_.normalize_reward ? scaleReward(env, reward, done) : static_cast<float>(reward);
     if (truncated && !terminated)
     {
       // The cut episode's future still counts: bootstrap with V of its final observation.
       normalizeColumn(next_obs, obs_col_.col(0));
       truncation_value = static_cast<float>(criticValue(obs_col_));
-      last_truncation_value_ = truncation_value;
+      s_.last_truncation_value = truncation_value;
     }
-    last_next_obs_.col(env) = next_obs;
-    ++steps_;
+    s_.last_next_obs.col(env) = next_obs;
+    ++s_.steps;
     if (done)
-      ++rollout_episodes_done_;
+      ++s_.rollout_episodes_done;
   }
   step_vectors_[0][env] = r;
-  step_vectors_[1][env] = pending_value_[env];
-  step_vectors_[2][env] = pending_log_prob_[env];
+  step_vectors_[1][env] = s_.pending_value[env];
+  step_vectors_[2][env] = s_.pending_log_prob[env];
   step_vectors_[3][env] = terminated ? 1.0f : 0.0f;
   step_vectors_[4][env] = truncated ? 1.0f : 0.0f;
   step_vectors_[5][env] = truncation_value;
-  last_done_[static_cast<size_t>(env)] = (terminated || truncated) ? 1 : 0;
+  s_.last_done[static_cast<size_t>(env)] = (terminated || truncated) ? 1 : 0;
 }
 
 void PpoAgent::commitStep()
 {
-  pending_ = false;
+  s_.pending = false;
   // The unclipped samples are stored: their log-probs are what the ratio compares against.
-  buffer_.add(pending_norm_, pending_sample_, step_vectors_[0], step_vectors_[1], step_vectors_[2], step_vectors_[3],
-              step_vectors_[4], step_vectors_[5]);
+  s_.buffer.add(s_.pending_norm, s_.pending_sample, step_vectors_[0], step_vectors_[1], step_vectors_[2],
+                step_vectors_[3], step_vectors_[4], step_vectors_[5]);
   const auto n = static_cast<Eigen::Index>(parallel_envs_);
-  sample_log_std_.middleCols((static_cast<Eigen::Index>(buffer_.steps()) - 1) * n, n) = pending_log_std_;
-  if (buffer_.full() || (config_.rollout_episodes > 0 && rollout_episodes_done_ >= config_.rollout_episodes))
+  s_.sample_log_std.middleCols((static_cast<Eigen::Index>(s_.buffer.steps()) - 1) * n, n) = s_.pending_log_std;
+  if (s_.buffer.full() || (config_.rollout_episodes > 0 && s_.rollout_episodes_done >= config_.rollout_episodes))
     update();
 }
 
@@ -454,9 +446,9 @@ void PpoAgent::applyLearningRate()
 {
   double frac = 1.0;
   if (config_.anneal_lr)
-    frac = std::max(0.0, 1.0 - static_cast<double>(steps_) / static_cast<double>(config_.anneal_steps));
-  actor_adam_.setLearningRate(config_.lr_actor * frac);
-  critic_adam_.setLearningRate(config_.lr_critic * frac);
+    frac = std::max(0.0, 1.0 - static_cast<double>(s_.steps) / static_cast<double>(config_.anneal_steps));
+  s_.actor_adam.setLearningRate(config_.lr_actor * frac);
+  s_.critic_adam.setLearningRate(config_.lr_critic * frac);
 }
 
 PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool backward)
@@ -476,23 +468,23 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
       adv_(j) = static_cast<float>((adv_(j) - mean) * scale);
   }
 
-  const auto mean = actor_.forward(batch.obs);
+  const auto mean = s_.actor.forward(batch.obs);
   if (sampledMode(std_mode_))
   {
     mb_log_std_.resize(act_dim_, m);
     for (Eigen::Index j = 0; j < m; ++j)
     {
       const size_t k = batch.indices[static_cast<size_t>(j)];
-      if (k >= static_cast<size_t>(sample_log_std_.cols()))
+      if (k >= static_cast<size_t>(s_.sample_log_std.cols()))
         throw InvalidArgument("PpoAgent::policyLoss: sample index " + std::to_string(k) + " out of range");
-      mb_log_std_.col(j) = sample_log_std_.col(static_cast<Eigen::Index>(k));
+      mb_log_std_.col(j) = s_.sample_log_std.col(static_cast<Eigen::Index>(k));
     }
   }
   else
   {
-    mb_log_std_ = actor_.gaussianHead().logStd();
+    mb_log_std_ = s_.actor.gaussianHead().logStd();
   }
-  const auto w = static_cast<float>(morph_weight_);
+  const auto w = static_cast<float>(s_.morph_weight);
   if (std_mode_ == StdMode::Morph)
     Mixture::logProb(mean, mb_log_std_, w, box_low_, box_high_, batch.actions, new_log_probs_);
   else
@@ -509,17 +501,17 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
     // (drawn from the policy before this update).
     stats.entropy = -static_cast<double>(new_log_probs_.cast<double>().mean());
   else
-    stats.entropy = static_cast<double>(actor_.gaussianHead().entropy());
+    stats.entropy = static_cast<double>(s_.actor.gaussianHead().entropy());
   // Only the learned std depends on the parameters; the other modes' entropy is a constant.
   stats.total = stats.surrogate.loss - (std_mode_ == StdMode::Learned ? config_.ent_coef * stats.entropy : 0.0);
 
   if (backward)
   {
-    actor_.zeroGrad();
+    s_.actor.zeroGrad();
     if (std_mode_ == StdMode::Learned)
     {
-      actor_.gaussianHead().logProbBackward(mean, batch.actions, grad_log_probs_, grad_mean_);
-      actor_.gaussianHead().entropyBackward(static_cast<float>(-config_.ent_coef));
+      s_.actor.gaussianHead().logProbBackward(mean, batch.actions, grad_log_probs_, grad_mean_);
+      s_.actor.gaussianHead().entropyBackward(static_cast<float>(-config_.ent_coef));
     }
     else if (std_mode_ == StdMode::Morph)
     {
@@ -531,7 +523,7 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
       // Nothing reaches the log-std parameters: only the mean is trained.
       nn::GaussianHead<float>::logProbGradMean(mean, mb_log_std_, batch.actions, grad_log_probs_, grad_mean_);
     }
-    actor_.backward(grad_mean_, nn::Grads::Params);
+    s_.actor.backward(grad_mean_, nn::Grads::Params);
   }
   return stats;
 }
@@ -539,7 +531,7 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
 double PpoAgent::valueLoss(const RolloutBatch& batch, bool backward)
 {
   const auto m = static_cast<Eigen::Index>(batch.size());
-  const auto v = critic_.forward(batch.obs);
+  const auto v = s_.critic.forward(batch.obs);
   grad_value_.resize(1, m);
   const double c = config_.clip_range_vf;
   const double inv_m = 1.0 / static_cast<double>(m);
@@ -567,30 +559,30 @@ double PpoAgent::valueLoss(const RolloutBatch& batch, bool backward)
   }
   if (backward)
   {
-    critic_.zeroGrad();
-    critic_.backward(grad_value_, nn::Grads::Params);
+    s_.critic.zeroGrad();
+    s_.critic.backward(grad_value_, nn::Grads::Params);
   }
   return sum * inv_m;
 }
 
 void PpoAgent::update()
 {
-  if (buffer_.steps() == 0)
+  if (s_.buffer.steps() == 0)
     return;
   for (int e = 0; e < parallel_envs_; ++e)
   {
     last_values_[e] = 0.0f;
-    if (!last_done_[static_cast<size_t>(e)])
+    if (!s_.last_done[static_cast<size_t>(e)])
     {
-      normalizeColumn(last_next_obs_.col(e), obs_col_.col(0));
+      normalizeColumn(s_.last_next_obs.col(e), obs_col_.col(0));
       last_values_[e] = static_cast<float>(criticValue(obs_col_));
     }
   }
-  last_bootstrap_value_ = last_values_[0];
-  buffer_.computeReturnsAndAdvantage(last_values_, config_.gamma, config_.gae_lambda);
+  s_.last_bootstrap_value = last_values_[0];
+  s_.buffer.computeReturnsAndAdvantage(last_values_, config_.gamma, config_.gae_lambda);
   applyLearningRate();
 
-  const size_t n = buffer_.size();
+  const size_t n = s_.buffer.size();
   const size_t mb = std::min(static_cast<size_t>(config_.minibatch_size), n);
   if (measuresMove(std_mode_, config_))
   {
@@ -598,8 +590,8 @@ void PpoAgent::update()
     all_indices_.resize(n);
     for (size_t k = 0; k < n; ++k)
       all_indices_[k] = k;
-    buffer_.getBatch(all_indices_, move_batch_);
-    mean_before_ = actor_.forward(move_batch_.obs);
+    s_.buffer.getBatch(all_indices_, move_batch_);
+    mean_before_ = s_.actor.forward(move_batch_.obs);
   }
   double policy_sum = 0.0;
   double value_sum = 0.0;
@@ -611,13 +603,13 @@ void PpoAgent::update()
   bool stop = false;
   for (int epoch = 0; epoch < config_.n_epochs && !stop; ++epoch)
   {
-    buffer_.permutation(perm_);
+    s_.buffer.permutation(perm_);
     for (size_t start = 0; start < n; start += mb)
     {
       const size_t end = std::min(start + mb, n);
       mb_indices_.assign(perm_.begin() + static_cast<std::ptrdiff_t>(start),
                          perm_.begin() + static_cast<std::ptrdiff_t>(end));
-      buffer_.getBatch(mb_indices_, batch_);
+      s_.buffer.getBatch(mb_indices_, batch_);
 
       const PolicyLossStats p = policyLoss(batch_, true);
       kl_sum += p.surrogate.approx_kl;
@@ -632,14 +624,14 @@ void PpoAgent::update()
         break;
       }
       if (config_.max_grad_norm > 0.0)
-        nn::clipGradNorm(actor_.grads(), static_cast<float>(config_.max_grad_norm));
-      actor_adam_.step(actor_);
+        nn::clipGradNorm(s_.actor.grads(), static_cast<float>(config_.max_grad_norm));
+      s_.actor_adam.step(s_.actor);
 
       value_sum += valueLoss(batch_, true);
       ++value_batches;
       if (config_.max_grad_norm > 0.0)
-        nn::clipGradNorm(critic_.grads(), static_cast<float>(config_.max_grad_norm));
-      critic_adam_.step(critic_);
+        nn::clipGradNorm(s_.critic.grads(), static_cast<float>(config_.max_grad_norm));
+      s_.critic_adam.step(s_.critic);
     }
   }
 
@@ -648,35 +640,35 @@ void PpoAgent::update()
   if (std_mode_ == StdMode::Morph)
     driveMorph(measuresMove(std_mode_, config_) ? policyMove() : 0.0);
 
-  const double var_returns = variance(buffer_.returns());
+  const double var_returns = variance(s_.buffer.returns());
   const double explained = var_returns == 0.0 ? std::numeric_limits<double>::quiet_NaN()
-                                              : 1.0 - variance(buffer_.returns() - buffer_.values()) / var_returns;
+                                              : 1.0 - variance(s_.buffer.returns() - s_.buffer.values()) / var_returns;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const auto mean_of = [&](double sum, size_t count) { return count ? sum / static_cast<double>(count) : nan; };
-  metrics_["losses/policy_loss"] = mean_of(policy_sum, batches);
-  metrics_["losses/value_loss"] = mean_of(value_sum, value_batches);
-  metrics_["losses/entropy"] = mean_of(entropy_sum, batches);
-  metrics_["losses/approx_kl"] = mean_of(kl_sum, batches);
-  metrics_["losses/clip_fraction"] = mean_of(clip_sum, batches);
-  metrics_["losses/explained_variance"] = explained;
-  metrics_["charts/learning_rate"] = actor_adam_.learningRate();
-  metrics_["charts/learning_rate_critic"] = critic_adam_.learningRate();
-  metrics_["charts/std"] = stdSummary();
+  s_.metrics["losses/policy_loss"] = mean_of(policy_sum, batches);
+  s_.metrics["losses/value_loss"] = mean_of(value_sum, value_batches);
+  s_.metrics["losses/entropy"] = mean_of(entropy_sum, batches);
+  s_.metrics["losses/approx_kl"] = mean_of(kl_sum, batches);
+  s_.metrics["losses/clip_fraction"] = mean_of(clip_sum, batches);
+  s_.metrics["losses/explained_variance"] = explained;
+  s_.metrics["charts/learning_rate"] = s_.actor_adam.learningRate();
+  s_.metrics["charts/learning_rate_critic"] = s_.critic_adam.learningRate();
+  s_.metrics["charts/std"] = stdSummary();
   if (std_mode_ == StdMode::Morph)
-    metrics_["charts/morph_weight"] = morph_weight_;
-  metrics_["charts/updates"] = static_cast<double>(updates_ + 1);
-  metrics_["charts/rollout_steps"] = static_cast<double>(n);
+    s_.metrics["charts/morph_weight"] = s_.morph_weight;
+  s_.metrics["charts/updates"] = static_cast<double>(s_.updates + 1);
+  s_.metrics["charts/rollout_steps"] = static_cast<double>(n);
 
-  buffer_.reset();
-  rollout_episodes_done_ = 0;
-  ++updates_;
+  s_.buffer.reset();
+  s_.rollout_episodes_done = 0;
+  ++s_.updates;
 }
 
 double PpoAgent::policyMove()
 {
-  const auto after = actor_.forward(move_batch_.obs);
+  const auto after = s_.actor.forward(move_batch_.obs);
   const double move = std::sqrt((after.cast<double>() - mean_before_.cast<double>()).array().square().mean());
-  metrics_["charts/policy_move"] = move;
+  s_.metrics["charts/policy_move"] = move;
   return move;
 }
 
@@ -685,15 +677,15 @@ void PpoAgent::driveMorph(double move)
   if (morphAdaptive(config_))
   {
     // The rule of adaptStd on the odds w / (1 - w), so that w approaches neither 0 nor 1 in a fixed step.
-    const double log_odds = std::log(morph_weight_) - std::log1p(-morph_weight_);
+    const double log_odds = std::log(s_.morph_weight) - std::log1p(-s_.morph_weight);
     const double step = std::log(config_.morph_rate) * (move < config_.morph_move_target ? 1.0 : -1.0);
     const double w = 1.0 / (1.0 + std::exp(-(log_odds + step)));
-    morph_weight_ = std::clamp(w, config_.morph_weight_min, config_.morph_weight_max);
+    s_.morph_weight = std::clamp(w, config_.morph_weight_min, config_.morph_weight_max);
   }
   else
   {
-    const double frac = std::min(1.0, static_cast<double>(steps_) / static_cast<double>(config_.anneal_steps));
-    morph_weight_ = config_.morph_weight_init + (config_.morph_weight_final - config_.morph_weight_init) * frac;
+    const double frac = std::min(1.0, static_cast<double>(s_.steps) / static_cast<double>(config_.anneal_steps));
+    s_.morph_weight = config_.morph_weight_init + (config_.morph_weight_final - config_.morph_weight_init) * frac;
   }
 }
 
@@ -701,7 +693,7 @@ void PpoAgent::adaptStd(double move)
 {
   const double factor =
       move < config_.adaptive_move_target ? config_.adaptive_std_rate : 1.0 / config_.adaptive_std_rate;
-  auto log_std = actor_.gaussianHead().logStd();
+  auto log_std = s_.actor.gaussianHead().logStd();
   const double lo = std::log(config_.adaptive_std_min);
   const double hi = std::log(config_.adaptive_std_max);
   for (Eigen::Index i = 0; i < log_std.size(); ++i)
@@ -712,17 +704,17 @@ double PpoAgent::stdSummary() const
 {
   if (sampledMode(std_mode_))
   {
-    const auto n = static_cast<Eigen::Index>(buffer_.size());
+    const auto n = static_cast<Eigen::Index>(s_.buffer.size());
     if (n == 0)
-      return traj_log_std_.cast<double>().array().exp().mean();
-    return sample_log_std_.leftCols(n).cast<double>().array().exp().mean();
+      return s_.traj_log_std.cast<double>().array().exp().mean();
+    return s_.sample_log_std.leftCols(n).cast<double>().array().exp().mean();
   }
   return currentStd().mean();
 }
 
 Metrics PpoAgent::metrics() const
 {
-  return metrics_;
+  return s_.metrics;
 }
 
 // ---- inspection ----
@@ -742,79 +734,153 @@ Eigen::VectorXd PpoAgent::policyMean(const Eigen::VectorXd& obs)
     throw ShapeError("PpoAgent::policyMean: observation has " + std::to_string(obs.size()) + " entries, expected " +
                      std::to_string(obs_dim_));
   normalizeInto(obs, eval_col_);
-  return actor_.forward(eval_col_).col(0).cast<double>();
+  return s_.actor.forward(eval_col_).col(0).cast<double>();
 }
 
 Eigen::VectorXd PpoAgent::currentStd() const
 {
   if (sampledMode(std_mode_))
-    return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(traj_log_std_[0])));
+    return Eigen::VectorXd::Constant(act_dim_, std::exp(static_cast<double>(s_.traj_log_std[0])));
   if (std_mode_ == StdMode::Morph)
   {
     Eigen::VectorXd out(act_dim_);
     for (int i = 0; i < act_dim_; ++i)
-      out[i] = nn::NormalUniformMixture<double>::stddev(static_cast<double>(actor_.gaussianHead().logStd()(i)),
-                                                        morph_weight_, act_low_[i], act_high_[i]);
+      out[i] = nn::NormalUniformMixture<double>::stddev(static_cast<double>(s_.actor.gaussianHead().logStd()(i)),
+                                                        s_.morph_weight, act_low_[i], act_high_[i]);
     return out;
   }
-  return actor_.gaussianHead().logStd().cast<double>().array().exp().matrix();
+  return s_.actor.gaussianHead().logStd().cast<double>().array().exp().matrix();
 }
 
 Eigen::Ref<const Eigen::MatrixXf> PpoAgent::sampleLogStd() const
 {
-  return sample_log_std_.leftCols(static_cast<Eigen::Index>(buffer_.size()));
+  return s_.sample_log_std.leftCols(static_cast<Eigen::Index>(s_.buffer.size()));
+}
+
+PpoAgent::State PpoAgent::initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int act_dim,
+                                       uint64_t seed)
+{
+  nn::Mlp<float> actor(
+      makePpoNetwork(ppoNetwork(config, config.actor_hidden_sizes, obs_dim, act_dim, nn::Head::Gaussian),
+                     ppoInit(config, 0.01, initialLogStd(config, std_mode)), streamSeed(seed, 0)));
+  nn::Mlp<float> critic(makePpoNetwork(ppoNetwork(config, config.critic_hidden_sizes, obs_dim, 1, nn::Head::Plain),
+                                       ppoInit(config, 1.0, 0.0), streamSeed(seed, 1)));
+  nn::Adam<float> actor_adam(actor.numParams(), nn::AdamConfig{config.lr_actor, 0.9, 0.999, config.adam_epsilon});
+  nn::Adam<float> critic_adam(critic.numParams(), nn::AdamConfig{config.lr_critic, 0.9, 0.999, config.adam_epsilon});
+  return State{std::move(actor),
+               std::move(critic),
+               std::move(actor_adam),
+               std::move(critic_adam),
+               RolloutBuffer(static_cast<size_t>(config.n_steps), obs_dim, act_dim, streamSeed(seed, 2)),
+               Eigen::MatrixXf::Zero(act_dim, config.n_steps),
+               Rng(streamSeed(seed, 3)),
+               RunningMeanStd(obs_dim, kStatsPrior),
+               RunningMeanStd(1, kStatsPrior)};
 }
 
 // ---- checkpoints ----
+
+namespace
+{
+/// A normalizer as this format holds it: mean and variance as vectors, or as two scalars (`scalar`: the
+/// return's), then the count. Read back through assign(), which refuses statistics that are not.
+template <typename Stats, typename Archive>
+void visitStats(Stats& stats, Archive& a, bool scalar)
+{
+  Eigen::VectorXd mean = stats.mean();
+  Eigen::VectorXd var = stats.var();
+  double count = stats.count();
+  if (scalar)
+  {
+    a(mean[0]);
+    a(var[0]);
+  }
+  else
+  {
+    a(mean);
+    a(var);
+  }
+  a(count);
+  if constexpr (Archive::kReading)
+  {
+    try
+    {
+      stats.assign(mean, var, count);
+    }
+    catch (const InvalidArgument&)
+    {
+      a.fail("normalizer statistics are invalid");
+    }
+  }
+}
+}  // namespace
+
+template <typename S, typename Archive>
+void PpoAgent::visitState(S& s, Archive& a) const
+{
+  // The sizes and modes this agent was built with: a checkpoint of another shape is refused, naming the key.
+  a.expect("obs_dim", static_cast<int32_t>(obs_dim_));
+  a.expect("act_dim", static_cast<int32_t>(act_dim_));
+  a.expect("std_mode", static_cast<int32_t>(std_mode_));
+  a.expect("n_steps", static_cast<int32_t>(config_.n_steps));
+  a.expect("n_envs", static_cast<int32_t>(parallel_envs_));
+  a.expect("normalize_observations", config_.normalize_observations);
+  a.expect("normalize_reward", config_.normalize_reward);
+  a(s.actor);
+  a(s.critic);
+  a(s.actor_adam);
+  a(s.critic_adam);
+  a(s.buffer);
+  // The log std of the stored samples only (the rest of the rollout's columns are free).
+  const auto stored = static_cast<Eigen::Index>(s.buffer.size());
+  if constexpr (Archive::kReading)
+  {
+    Eigen::MatrixXf log_std;
+    a.reader().readMatrix(log_std, true);
+    if (log_std.rows() != act_dim_ || log_std.cols() != stored)
+      a.fail("per-sample log std is " + std::to_string(log_std.rows()) + "x" + std::to_string(log_std.cols()) +
+             ", expected " + std::to_string(act_dim_) + "x" + std::to_string(stored));
+    s.sample_log_std.leftCols(stored) = log_std;
+  }
+  else
+  {
+    a.writer().writeMatrix(s.sample_log_std.leftCols(stored));
+  }
+  a(s.rng);
+  visitStats(s.obs_stats, a, false);
+  a(s.ret);
+  visitStats(s.ret_stats, a, true);
+  a(s.traj_log_std);
+  a(s.pending);
+  a(s.pending_obs);
+  a(s.pending_norm);
+  a(s.pending_sample);
+  a(s.pending_log_std);
+  a(s.pending_value);
+  a(s.pending_log_prob);
+  a(s.last_next_obs);
+  a(s.last_done);
+  a(s.steps);
+  a(s.updates);
+  a(s.rollout_episodes_done);
+  a(s.last_truncation_value);
+  a(s.last_bootstrap_value);
+  // Version 2 predates the morph mode, which it cannot hold: the weight stays this agent's.
+  if (a.version() >= 3)
+    a(s.morph_weight);
+  if constexpr (Archive::kReading)
+    if (std_mode_ == StdMode::Morph && !(s.morph_weight >= 0.0 && s.morph_weight < 1.0))
+      a.fail("morph weight " + detail::num(s.morph_weight) + " lies outside [0, 1)");
+  a(s.metrics);
+}
 
 void PpoAgent::save(BinaryWriter& out, const SaveOptions& /*options*/) const
 {
   // The rollout buffer is always written: it is at most one rollout, and an exact resume mid-rollout needs it.
   out.writeTag(kTag);
   out.write<uint32_t>(kVersion);
-  out.write<int32_t>(obs_dim_);
-  out.write<int32_t>(act_dim_);
-  out.write<int32_t>(static_cast<int32_t>(std_mode_));
-  out.write<int32_t>(config_.n_steps);
-  out.write<int32_t>(parallel_envs_);
-  out.write<uint8_t>(config_.normalize_observations ? 1 : 0);
-  out.write<uint8_t>(config_.normalize_reward ? 1 : 0);
-  actor_.save(out);
-  critic_.save(out);
-  actor_adam_.save(out);
-  critic_adam_.save(out);
-  buffer_.save(out);
-  out.writeMatrix(sample_log_std_.leftCols(static_cast<Eigen::Index>(buffer_.size())));
-  out.writeRng(rng_);
-  out.writeMatrix(obs_stats_.mean());
-  out.writeMatrix(obs_stats_.var());
-  out.write<double>(obs_stats_.count());
-  out.writeMatrix(ret_);
-  out.write<double>(ret_stats_.mean()[0]);
-  out.write<double>(ret_stats_.var()[0]);
-  out.write<double>(ret_stats_.count());
-  out.writeMatrix(traj_log_std_);
-  out.write<uint8_t>(pending_ ? 1 : 0);
-  out.writeMatrix(pending_obs_);
-  out.writeMatrix(pending_norm_);
-  out.writeMatrix(pending_sample_);
-  out.writeMatrix(pending_log_std_);
-  out.writeMatrix(pending_value_);
-  out.writeMatrix(pending_log_prob_);
-  out.writeMatrix(last_next_obs_);
-  out.writeVector(last_done_);
-  out.write<uint64_t>(steps_);
-  out.write<uint64_t>(updates_);
-  out.write<int32_t>(rollout_episodes_done_);
-  out.write<float>(last_truncation_value_);
-  out.write<float>(last_bootstrap_value_);
-  out.write<double>(morph_weight_);
-  out.write<uint64_t>(metrics_.size());
-  for (const auto& [name, value] : metrics_)
-  {
-    out.writeString(name);
-    out.write<double>(value);
-  }
+  StateWriter writer(out, "ppo agent", kVersion);
+  visitState(s_, writer);
 }
 
 void PpoAgent::load(BinaryReader& in)
@@ -823,122 +889,12 @@ void PpoAgent::load(BinaryReader& in)
   const auto version = in.read<uint32_t>();
   if (version != kVersion && version != 2)
     in.fail("ppo agent format version " + std::to_string(version) + ", expected 2 or " + std::to_string(kVersion));
-  const auto expect = [&in](const char* what, int64_t got, int64_t mine)
-  {
-    if (got != mine)
-      in.fail(std::string("ppo agent ") + what + " is " + std::to_string(got) + " in the data, " +
-              std::to_string(mine) + " in this agent");
-  };
-  expect("obs_dim", in.read<int32_t>(), obs_dim_);
-  expect("act_dim", in.read<int32_t>(), act_dim_);
-  expect("std_mode", in.read<int32_t>(), static_cast<int32_t>(std_mode_));
-  expect("n_steps", in.read<int32_t>(), config_.n_steps);
-  expect("n_envs", in.read<int32_t>(), parallel_envs_);
-  const int n = parallel_envs_;
-  expect("normalize_observations", in.read<uint8_t>(), config_.normalize_observations ? 1 : 0);
-  expect("normalize_reward", in.read<uint8_t>(), config_.normalize_reward ? 1 : 0);
-
-  // Everything is read into copies and committed at the end: a failed load leaves the agent untouched.
-  nn::Mlp<float> actor(actor_);
-  actor.load(in);
-  nn::Mlp<float> critic(critic_);
-  critic.load(in);
-  nn::Adam<float> actor_adam(actor_adam_);
-  actor_adam.load(in);
-  nn::Adam<float> critic_adam(critic_adam_);
-  critic_adam.load(in);
-  RolloutBuffer buffer(buffer_);
-  buffer.load(in);
-  Eigen::MatrixXf log_std;
-  in.readMatrix(log_std, true);
-  if (log_std.rows() != act_dim_ || log_std.cols() != static_cast<Eigen::Index>(buffer.size()))
-    in.fail("ppo agent per-sample log std is " + std::to_string(log_std.rows()) + "x" + std::to_string(log_std.cols()) +
-            ", expected " + std::to_string(act_dim_) + "x" + std::to_string(buffer.size()));
-  Rng rng;
-  in.readRng(rng);
-  Eigen::VectorXd obs_mean(obs_dim_), obs_var(obs_dim_);
-  in.readMatrix(obs_mean);
-  in.readMatrix(obs_var);
-  const auto obs_count = in.read<double>();
-  Eigen::VectorXd ret(n);
-  in.readMatrix(ret);
-  const auto ret_mean = in.read<double>();
-  const auto ret_var = in.read<double>();
-  const auto ret_count = in.read<double>();
-  Eigen::VectorXf traj_log_std(n);
-  in.readMatrix(traj_log_std);
-  const bool pending = in.read<uint8_t>() != 0;
-  Eigen::MatrixXd pending_obs(obs_dim_, n);
-  Eigen::MatrixXf pending_norm(obs_dim_, n), pending_sample(act_dim_, n), pending_log_std(act_dim_, n);
-  Eigen::VectorXf pending_value(n), pending_log_prob(n);
-  in.readMatrix(pending_obs);
-  in.readMatrix(pending_norm);
-  in.readMatrix(pending_sample);
-  in.readMatrix(pending_log_std);
-  in.readMatrix(pending_value);
-  in.readMatrix(pending_log_prob);
-  Eigen::MatrixXd last_next_obs(obs_dim_, n);
-  in.readMatrix(last_next_obs);
-  const std::vector<uint8_t> last_done = in.readVector<uint8_t>();
-  if (static_cast<int>(last_done.size()) != n)
-    in.fail("ppo agent has " + std::to_string(last_done.size()) + " episode-end flags, expected " + std::to_string(n));
-  const auto steps = in.read<uint64_t>();
-  const auto updates = in.read<uint64_t>();
-  const auto rollout_episodes_done = in.read<int32_t>();
-  const auto last_truncation_value = in.read<float>();
-  const auto last_bootstrap_value = in.read<float>();
-  // Format 2 predates the morph mode, which it cannot hold.
-  const double morph_weight = version >= 3 ? in.read<double>() : morph_weight_;
-  if (std_mode_ == StdMode::Morph && !(morph_weight >= 0.0 && morph_weight < 1.0))
-    in.fail("ppo agent morph weight " + detail::num(morph_weight) + " lies outside [0, 1)");
-  const auto n_metrics = in.read<uint64_t>();
-  if (n_metrics > in.remaining())
-    in.fail("ppo agent metrics count " + std::to_string(n_metrics) + " exceeds the data");
-  Metrics metrics;
-  for (uint64_t k = 0; k < n_metrics; ++k)
-  {
-    std::string name = in.readString();
-    metrics[name] = in.read<double>();
-  }
-  RunningMeanStd obs_stats(obs_dim_, kStatsPrior);
-  RunningMeanStd ret_stats(1, kStatsPrior);
-  try
-  {
-    obs_stats.assign(obs_mean, obs_var, obs_count);
-    ret_stats.assign(Eigen::VectorXd::Constant(1, ret_mean), Eigen::VectorXd::Constant(1, ret_var), ret_count);
-  }
-  catch (const InvalidArgument&)
-  {
-    in.fail("ppo agent normalizer statistics are invalid");
-  }
-
-  actor_ = std::move(actor);
-  critic_ = std::move(critic);
-  actor_adam_ = std::move(actor_adam);
-  critic_adam_ = std::move(critic_adam);
-  buffer_ = std::move(buffer);
-  sample_log_std_.leftCols(log_std.cols()) = log_std;
-  rng_ = rng;
-  obs_stats_ = std::move(obs_stats);
-  ret_ = ret;
-  ret_stats_ = std::move(ret_stats);
-  traj_log_std_ = traj_log_std;
-  pending_ = pending;
-  pending_obs_ = pending_obs;
-  pending_norm_ = pending_norm;
-  pending_sample_ = pending_sample;
-  pending_log_std_ = pending_log_std;
-  pending_value_ = pending_value;
-  pending_log_prob_ = pending_log_prob;
-  last_next_obs_ = last_next_obs;
-  last_done_ = last_done;
-  steps_ = steps;
-  updates_ = updates;
-  rollout_episodes_done_ = rollout_episodes_done;
-  last_truncation_value_ = last_truncation_value;
-  last_bootstrap_value_ = last_bootstrap_value;
-  morph_weight_ = morph_weight;
-  metrics_ = std::move(metrics);
+  // Read into a copy (which has every shape this agent expects) and committed whole: a failed load leaves the
+  // agent untouched.
+  State loaded = s_;
+  StateReader reader(in, "ppo agent", version);
+  visitState(loaded, reader);
+  s_ = std::move(loaded);
 }
 
 }  // namespace snake_rl::rl

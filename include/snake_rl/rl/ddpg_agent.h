@@ -53,7 +53,7 @@ public:
   /// Resets OU noise; re-perturbs the parameter-noise actor.
   void episodeStart() override;
   Metrics metrics() const override;
-  uint64_t stepsObserved() const override { return steps_observed_; }
+  uint64_t stepsObserved() const override { return s_.steps_observed; }
   /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
   int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   /// With twin_critics and a pool of two or more threads, the two critics (their target values and their
@@ -66,21 +66,21 @@ public:
 
   // ---- inspection (tests, tools) ----
   const DdpgConfig& config() const { return config_; }
-  const nn::Mlp<float>& actor() const { return actor_; }
-  const nn::Mlp<float>& critic() const { return critic_; }
-  const nn::Mlp<float>& actorTarget() const { return actor_target_; }
-  const nn::Mlp<float>& criticTarget() const { return critic_target_; }
+  const nn::Mlp<float>& actor() const { return s_.actor; }
+  const nn::Mlp<float>& critic() const { return s_.critic; }
+  const nn::Mlp<float>& actorTarget() const { return s_.actor_target; }
+  const nn::Mlp<float>& criticTarget() const { return s_.critic_target; }
   /// The second critic and its target (twin_critics); untrained copies of the first's shape otherwise.
-  const nn::Mlp<float>& critic2() const { return critic2_; }
-  const nn::Mlp<float>& critic2Target() const { return critic2_target_; }
-  const nn::Mlp<float>& perturbedActor() const { return perturbed_actor_; }
+  const nn::Mlp<float>& critic2() const { return s_.critic2; }
+  const nn::Mlp<float>& critic2Target() const { return s_.critic2_target; }
+  const nn::Mlp<float>& perturbedActor() const { return s_.perturbed_actor; }
   const ReplayBuffer& replay() const { return replay_; }
   /// The OU or Gaussian process; null for param and none.
   const ActionNoise* actionNoise() const { return action_noise_.get(); }
   /// Current parameter-noise stddev (0 unless noise is param).
   double paramNoiseStddev() const;
   /// Gradient steps taken so far.
-  uint64_t updates() const { return updates_; }
+  uint64_t updates() const { return s_.updates; }
 
   // ---- the update's pieces, exposed so tests can check each against hand-made data ----
   /// One gradient step on `batch` (raw observations, actions in [-1, 1]): the critic (both with
@@ -96,7 +96,7 @@ public:
   /// the actor's accumulated gradients are left unchanged.
   double actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad = nullptr);
   /// The actor's parameters, writable (finite-difference checks).
-  nn::VectorMap<float> actorParams() { return actor_.params(); }
+  nn::VectorMap<float> actorParams() { return s_.actor.params(); }
   /// One parameter-noise adaptation on a replay batch (what observe() does every param_noise_adapt_every
   /// steps): perturbs a scratch copy of the actor with the current stddev, measures the action-space distance
   /// to the actor and adapts. Returns the distance. Throws InvalidArgument unless noise is param and the
@@ -126,43 +126,56 @@ private:
   nn::Activation activation_;
   bool use_param_noise_ = false;  // noise == "param", decided once
 
-  nn::Mlp<float> actor_;   // obs -> [-1, 1]^act_dim
-  nn::Mlp<float> critic_;  // (obs; action at layer 1) -> Q
-  nn::Mlp<float> actor_target_;
-  nn::Mlp<float> critic_target_;
-  nn::Mlp<float> critic2_;  // twin_critics: the second critic (trained, never acts)
-  nn::Mlp<float> critic2_target_;
-  nn::Mlp<float> perturbed_actor_;  // parameter noise: acts while exploring
-  nn::Mlp<float> adaptive_actor_;   // parameter noise: scratch copy for measuring the distance (not state)
-  nn::Adam<float> actor_adam_;
-  nn::Adam<float> critic_adam_;
-  nn::Adam<float> critic2_adam_;
+  // Everything a checkpoint holds but the action noise and the replay buffer: one field list (visitState) for
+  // save and load; load reads into a copy and commits it once the replay buffer has loaded too.
+  struct State
+  {
+    nn::Mlp<float> actor;   // obs -> [-1, 1]^act_dim
+    nn::Mlp<float> critic;  // (obs; action at layer 1) -> Q
+    nn::Mlp<float> actor_target;
+    nn::Mlp<float> critic_target;
+    nn::Mlp<float> critic2;  // twin_critics: the second critic (trained, never acts)
+    nn::Mlp<float> critic2_target;
+    nn::Mlp<float> perturbed_actor;  // parameter noise: acts while exploring
+    nn::Adam<float> actor_adam;
+    nn::Adam<float> critic_adam;
+    nn::Adam<float> critic2_adam;
+    AdaptiveParamNoise param_noise;  // used when noise == param
+    RunningMeanStd obs_rms;
+    Rng rng;         // random actions of the warm-up phase
+    Rng target_rng;  // target policy smoothing noise
 
+    uint64_t steps_observed = 0;
+    uint64_t updates = 0;
+    uint64_t adaptations = 0;
+    // latest metrics
+    double q_loss = 0.0;
+    double actor_loss = 0.0;
+    double q_values = 0.0;
+    // The last actor step's batch: mean |a|, the share of |a| > 0.99 (tanh saturation), the largest |mean a_i|
+    // over the joints (a bias, such as one that turns a swimmer in circles) and mean |dQ/da|.
+    // Checkpointed (format 3) so a resumed run reports what the original would; NaN (not reported) before the
+    // first actor step and after loading an older format.
+    double action_abs_mean = std::numeric_limits<double>::quiet_NaN();
+    double action_saturation = std::numeric_limits<double>::quiet_NaN();
+    double action_bias = std::numeric_limits<double>::quiet_NaN();
+    double dq_da_abs_mean = std::numeric_limits<double>::quiet_NaN();
+    double q2_loss = 0.0;
+    double param_noise_distance = 0.0;
+  };
+  static State initialState(const DdpgConfig& config, int obs_dim, int act_dim, nn::Activation activation,
+                            uint64_t seed);
+  /// The checkpoint's field list, in order: the sizes and modes this agent expects, then `s` and the action
+  /// noise (this agent's when saving, copies when loading), for StateWriter and StateReader
+  /// (common/state_archive.h).
+  template <typename S, typename Noise, typename Archive>
+  void visitState(S& s, Noise* noise, Archive& a) const;
+
+  State s_;
+  nn::Mlp<float> adaptive_actor_;  // parameter noise: scratch copy for measuring the distance (not state)
   ReplayBuffer replay_;
   std::unique_ptr<ActionNoise> action_noise_;  // ou / gaussian
-  AdaptiveParamNoise param_noise_;             // used when noise == param
-  RunningMeanStd obs_rms_;
-  Rng rng_;                     // random actions of the warm-up phase
-  Rng target_rng_;              // target policy smoothing noise
-  WorkerPool* pool_ = nullptr;  // the trainer's, for the twin critics (not owned, not state)
-
-  uint64_t steps_observed_ = 0;
-  uint64_t updates_ = 0;
-  uint64_t adaptations_ = 0;
-  // latest metrics
-  double q_loss_ = 0.0;
-  double actor_loss_ = 0.0;
-  double q_values_ = 0.0;
-  // The last actor step's batch: mean |a|, the share of |a| > 0.99 (tanh saturation), the largest |mean a_i|
-  // over the joints (a bias, such as one that turns a swimmer in circles) and mean |dQ/da|.
-  // Checkpointed (format 3) so a resumed run reports what the original would; NaN (not reported) before the
-  // first actor step and after loading an older format.
-  double action_abs_mean_ = std::numeric_limits<double>::quiet_NaN();
-  double action_saturation_ = std::numeric_limits<double>::quiet_NaN();
-  double action_bias_ = std::numeric_limits<double>::quiet_NaN();
-  double dq_da_abs_mean_ = std::numeric_limits<double>::quiet_NaN();
-  double q2_loss_ = 0.0;
-  double param_noise_distance_ = 0.0;
+  WorkerPool* pool_ = nullptr;                 // the trainer's, for the twin critics (not owned, not state)
 
   // ---- workspaces, sized once and reused (no allocation per step after warm-up) ----
   Eigen::VectorXf norm_mean_;     // (obs_dim) float copy of the normalizer's mean

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,7 +41,7 @@ public:
                const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
   /// "losses/q_loss", "losses/q_values", "charts/epsilon", "charts/beta" (prioritized), "charts/updates".
   Metrics metrics() const override;
-  uint64_t stepsObserved() const override { return steps_; }
+  uint64_t stepsObserved() const override { return s_.steps; }
   /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
   int maxParallelEnvs() const override { return kMaxParallelEnvs; }
 
@@ -51,7 +52,7 @@ public:
 
   /// The schedule: epsilon_start + min(step / epsilon_decay_steps, 1) (epsilon_end - epsilon_start).
   double epsilonAt(uint64_t step) const;
-  double epsilon() const { return epsilonAt(steps_); }
+  double epsilon() const { return epsilonAt(s_.steps); }
   /// Q(obs, .) of the online network (num_actions).
   Eigen::VectorXd qValues(const Eigen::VectorXd& obs);
   /// TD targets of a batch: r + gamma (1 - terminated) Q_target(s', a*), with a* = argmax Q_online(s', .)
@@ -62,12 +63,12 @@ public:
 
   const DqnConfig& config() const { return config_; }
   int numActions() const { return num_actions_; }
-  uint64_t updates() const { return updates_; }
-  nn::Mlp<float>& onlineNetwork() { return online_; }
-  const nn::Mlp<float>& onlineNetwork() const { return online_; }
-  nn::Mlp<float>& targetNetwork() { return target_; }
-  const nn::Mlp<float>& targetNetwork() const { return target_; }
-  const nn::Adam<float>& optimizer() const { return adam_; }
+  uint64_t updates() const { return s_.updates; }
+  nn::Mlp<float>& onlineNetwork() { return s_.online; }
+  const nn::Mlp<float>& onlineNetwork() const { return s_.online; }
+  nn::Mlp<float>& targetNetwork() { return s_.target; }
+  const nn::Mlp<float>& targetNetwork() const { return s_.target; }
+  const nn::Adam<float>& optimizer() const { return s_.adam; }
   ReplayBuffer& replay() { return *replay_; }
   const ReplayBuffer& replay() const { return *replay_; }
   /// The replay buffer as prioritized, or nullptr when `prioritized` is off.
@@ -82,18 +83,30 @@ private:
   DqnConfig config_;
   int obs_dim_;
   int num_actions_;
-  nn::Mlp<float> online_;
-  nn::Mlp<float> target_;
-  nn::Adam<float> adam_;
+  // Everything a checkpoint holds but the replay buffer: one field list (visitState) for save and load; load
+  // reads into a copy and commits it once the replay buffer has loaded too.
+  struct State
+  {
+    nn::Mlp<float> online;
+    nn::Mlp<float> target;
+    nn::Adam<float> adam;
+    Rng rng;  // exploration draws only
+
+    uint64_t steps = 0;    // training transitions observed
+    uint64_t updates = 0;  // gradient steps taken
+    // Metrics of the last update; NaN before the first.
+    double last_loss = std::numeric_limits<double>::quiet_NaN();
+    double last_q_mean = std::numeric_limits<double>::quiet_NaN();
+  };
+  static State initialState(const DqnConfig& config, int obs_dim, int num_actions, uint64_t seed);
+  /// The checkpoint's field list, in order: the sizes this agent expects, then `s` (this agent's state when
+  /// saving, a copy of it when loading), for StateWriter and StateReader (common/state_archive.h).
+  template <typename S, typename Archive>
+  void visitState(S& s, Archive& a) const;
+
+  State s_;
   std::unique_ptr<ReplayBuffer> replay_;
   PrioritizedReplayBuffer* prioritized_ = nullptr;  // replay_ viewed as prioritized, when it is
-  Rng rng_;                                         // exploration draws only
-
-  uint64_t steps_ = 0;    // training transitions observed
-  uint64_t updates_ = 0;  // gradient steps taken
-  // Metrics of the last update; NaN before the first.
-  double last_loss_;
-  double last_q_mean_;
 
   // Reused buffers: nothing on the per-step path allocates after the first update.
   Eigen::MatrixXf obs_f_;       // (obs_dim x 1) act() input

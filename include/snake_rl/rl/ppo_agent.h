@@ -72,7 +72,7 @@ public:
   void envEpisodeStart(int env) override;
   /// The required losses and charts of the last update (see agent.h), plus "charts/updates".
   Metrics metrics() const override;
-  uint64_t stepsObserved() const override { return steps_; }
+  uint64_t stepsObserved() const override { return s_.steps; }
 
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;
@@ -96,30 +96,30 @@ public:
   /// mixture's (NormalUniformMixture::stddev).
   Eigen::VectorXd currentStd() const;
   /// Morph mode: the uniform weight w of the action distribution now.
-  double morphWeight() const { return morph_weight_; }
+  double morphWeight() const { return s_.morph_weight; }
 
   const PpoConfig& config() const { return config_; }
   StdMode stdMode() const { return std_mode_; }
-  uint64_t updates() const { return updates_; }
-  nn::Mlp<float>& actor() { return actor_; }
-  const nn::Mlp<float>& actor() const { return actor_; }
-  nn::Mlp<float>& critic() { return critic_; }
-  const nn::Mlp<float>& critic() const { return critic_; }
-  const nn::Adam<float>& actorOptimizer() const { return actor_adam_; }
-  const nn::Adam<float>& criticOptimizer() const { return critic_adam_; }
-  const RolloutBuffer& rolloutBuffer() const { return buffer_; }
+  uint64_t updates() const { return s_.updates; }
+  nn::Mlp<float>& actor() { return s_.actor; }
+  const nn::Mlp<float>& actor() const { return s_.actor; }
+  nn::Mlp<float>& critic() { return s_.critic; }
+  const nn::Mlp<float>& critic() const { return s_.critic; }
+  const nn::Adam<float>& actorOptimizer() const { return s_.actor_adam; }
+  const nn::Adam<float>& criticOptimizer() const { return s_.critic_adam; }
+  const RolloutBuffer& rolloutBuffer() const { return s_.buffer; }
   /// Per-sample log std of the stored actions (act_dim x buffer size), used by the sampled modes.
   Eigen::Ref<const Eigen::MatrixXf> sampleLogStd() const;
   /// The truncation value stored with the last truncated transition, and the last-step bootstrap of the
   /// last update (0 when the rollout ended an episode).
-  float lastTruncationValue() const { return last_truncation_value_; }
-  float lastBootstrapValue() const { return last_bootstrap_value_; }
+  float lastTruncationValue() const { return s_.last_truncation_value; }
+  float lastBootstrapValue() const { return s_.last_bootstrap_value; }
   /// Finished episodes in the current rollout.
-  int rolloutEpisodes() const { return rollout_episodes_done_; }
+  int rolloutEpisodes() const { return s_.rollout_episodes_done; }
   /// Observation statistics (normalize_observations): mean, var and count.
-  const Eigen::VectorXd& obsMean() const { return obs_stats_.mean(); }
-  const Eigen::VectorXd& obsVar() const { return obs_stats_.var(); }
-  double obsCount() const { return obs_stats_.count(); }
+  const Eigen::VectorXd& obsMean() const { return s_.obs_stats.mean(); }
+  const Eigen::VectorXd& obsVar() const { return s_.obs_stats.var(); }
+  double obsCount() const { return s_.obs_stats.count(); }
 
 private:
   /// obs (raw) -> normalized float column, with the current statistics.
@@ -155,41 +155,53 @@ private:
   Eigen::VectorXf box_low_;   // (act_dim) morph mode: the uniform part's box, the action bounds in float
   Eigen::VectorXf box_high_;  // (act_dim)
 
-  nn::Mlp<float> actor_;  // Gaussian head: mean, then act_dim log-std parameters
-  nn::Mlp<float> critic_;
-  nn::Adam<float> actor_adam_;
-  nn::Adam<float> critic_adam_;
-  RolloutBuffer buffer_;
-  Eigen::MatrixXf sample_log_std_;  // (act_dim x n_steps) log std each stored action was drawn with
-  Rng rng_;                         // action and per-trajectory std draws
+  // Everything a checkpoint holds beyond the config and the sizes: one field list (visitState in the .cpp) for
+  // save and load; load reads into a copy and commits it whole.
+  struct State
+  {
+    nn::Mlp<float> actor;  // Gaussian head: mean, then act_dim log-std parameters
+    nn::Mlp<float> critic;
+    nn::Adam<float> actor_adam;
+    nn::Adam<float> critic_adam;
+    RolloutBuffer buffer;
+    Eigen::MatrixXf sample_log_std;  // (act_dim x n_steps) log std each stored action was drawn with
+    Rng rng;                         // action and per-trajectory std draws
 
-  // Normalizers (SB3's VecNormalize): observations, and the discounted return the rewards are scaled by.
-  RunningMeanStd obs_stats_;  // (obs_dim)
-  RunningMeanStd ret_stats_;  // (1)
+    // Normalizers (SB3's VecNormalize): observations, and the discounted return the rewards are scaled by.
+    RunningMeanStd obs_stats;  // (obs_dim)
+    RunningMeanStd ret_stats;  // (1)
 
-  Eigen::VectorXf traj_log_std_;  // (n_envs) sampled modes: log std of each env's current trajectory
-  double morph_weight_ = 0.0;     // morph mode: the uniform weight, constant between updates
-  Eigen::VectorXd ret_;           // (n_envs) running discounted return of the reward scaler, per env
-  uint64_t buffer_seed_ = 0;      // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
+    Eigen::VectorXf traj_log_std;  // (n_envs) sampled modes: log std of each env's current trajectory
+    double morph_weight = 0.0;     // morph mode: the uniform weight, constant between updates
+    Eigen::VectorXd ret;           // (n_envs) running discounted return of the reward scaler, per env
 
-  // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
-  bool pending_ = false;
-  Eigen::MatrixXd pending_obs_;       // (obs_dim x n_envs) raw
-  Eigen::MatrixXf pending_norm_;      // (obs_dim x n_envs) what the networks saw
-  Eigen::MatrixXf pending_sample_;    // (act_dim x n_envs) unclipped samples
-  Eigen::MatrixXf pending_log_std_;   // (act_dim x n_envs)
-  Eigen::VectorXf pending_value_;     // (n_envs)
-  Eigen::VectorXf pending_log_prob_;  // (n_envs)
+    // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
+    bool pending = false;
+    Eigen::MatrixXd pending_obs;       // (obs_dim x n_envs) raw
+    Eigen::MatrixXf pending_norm;      // (obs_dim x n_envs) what the networks saw
+    Eigen::MatrixXf pending_sample;    // (act_dim x n_envs) unclipped samples
+    Eigen::MatrixXf pending_log_std;   // (act_dim x n_envs)
+    Eigen::VectorXf pending_value;     // (n_envs)
+    Eigen::VectorXf pending_log_prob;  // (n_envs)
 
-  Eigen::MatrixXd last_next_obs_;   // (obs_dim x n_envs) raw next_obs of each env's last stored transition
-  std::vector<uint8_t> last_done_;  // (n_envs) it ended an episode: no bootstrap at the update
+    Eigen::MatrixXd last_next_obs;   // (obs_dim x n_envs) raw next_obs of each env's last stored transition
+    std::vector<uint8_t> last_done;  // (n_envs) it ended an episode: no bootstrap at the update
 
-  uint64_t steps_ = 0;
-  uint64_t updates_ = 0;
-  int rollout_episodes_done_ = 0;
-  float last_truncation_value_ = 0.0f;
-  float last_bootstrap_value_ = 0.0f;
-  Metrics metrics_;
+    uint64_t steps = 0;
+    uint64_t updates = 0;
+    int32_t rollout_episodes_done = 0;
+    float last_truncation_value = 0.0f;
+    float last_bootstrap_value = 0.0f;
+    Metrics metrics;
+  };
+  static State initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int act_dim, uint64_t seed);
+  /// The checkpoint's field list, in order: the sizes this agent expects, then `s` (this agent's state when
+  /// saving, a copy of it when loading), for StateWriter and StateReader (common/state_archive.h).
+  template <typename S, typename Archive>
+  void visitState(S& s, Archive& a) const;
+
+  State s_;
+  uint64_t buffer_seed_ = 0;  // the rollout buffer's shuffling stream (rebuilt by setParallelEnvs)
 
   // Reused workspaces.
   Eigen::MatrixXf obs_col_;       // (obs_dim x 1)

@@ -9,6 +9,7 @@
 #include "snake_rl/common/error.h"
 #include "snake_rl/common/file_io.h"
 #include "snake_rl/common/serialization.h"
+#include "snake_rl/common/state_archive.h"
 
 using namespace snake_rl;
 
@@ -129,6 +130,114 @@ TEST(BinarySerialization, ZeroBytesReadIntoAnEmptyBuffer)
   char c = 0;
   r.readBytes(&c, 1);
   EXPECT_EQ(c, 'a');
+}
+
+namespace
+{
+// A state with one field of each kind the archives take, and a field added in format 2.
+struct Sample
+{
+  bool flag = false;
+  int32_t count = 0;
+  Eigen::MatrixXf weights = Eigen::MatrixXf::Zero(2, 3);
+  std::vector<uint8_t> done = std::vector<uint8_t>(2, 0);
+  std::vector<double> free;
+  std::string name;
+  snake_rl::Rng rng{7};
+  std::map<std::string, double> metrics;
+  double late = -1.0;  // format 2
+};
+
+template <typename S, typename Archive>
+void visitSample(S& s, Archive& a, int32_t dim)
+{
+  a.expect("dim", dim);
+  a(s.flag);
+  a(s.count);
+  a(s.weights);
+  a(s.done);
+  if constexpr (Archive::kReading)
+    a(resizable(s.free));
+  else
+    a(s.free);
+  a(s.name);
+  a(s.rng);
+  a(s.metrics);
+  if (a.version() >= 2)
+    a(s.late);
+}
+}  // namespace
+
+TEST(StateArchive, OneFieldListRoundTripsEveryKindAndReadsAnOlderFormat)
+{
+  Sample in;
+  in.flag = true;
+  in.count = -5;
+  in.weights.setRandom();
+  in.done = {1, 0};
+  in.free = {1.5, 2.5, 3.5};
+  in.name = "swimmer";
+  in.rng.discard(11);
+  in.metrics = {{"loss", 0.25}, {"std", 0.5}};
+  in.late = 9.0;
+  for (const uint32_t version : {2u, 1u})
+  {
+    BinaryWriter w;
+    StateWriter writer(w, "sample", version);
+    visitSample(in, writer, 4);
+    BinaryReader r(w.buffer(), "test");
+    Sample out;
+    StateReader reader(r, "sample", version);
+    visitSample(out, reader, 4);
+    EXPECT_TRUE(r.atEnd());
+    EXPECT_EQ(out.flag, in.flag);
+    EXPECT_EQ(out.count, in.count);
+    EXPECT_EQ(out.weights, in.weights);
+    EXPECT_EQ(out.done, in.done);
+    EXPECT_EQ(out.free, in.free);
+    EXPECT_EQ(out.name, in.name);
+    EXPECT_EQ(out.rng(), in.rng());
+    EXPECT_EQ(out.metrics, in.metrics);
+    EXPECT_EQ(out.late, version >= 2 ? 9.0 : -1.0);  // format 1 has no such field: the reader's stays
+  }
+}
+
+TEST(StateArchive, AReaderRefusesAnotherShapeOrSizeNamingTheOwnerAndTheKey)
+{
+  Sample in;
+  const auto written = [&](int32_t dim)
+  {
+    BinaryWriter w;
+    StateWriter writer(w, "sample", 2);
+    visitSample(in, writer, dim);
+    return w.buffer();
+  };
+  const auto read_error = [](const std::string& bytes, Sample& out) -> std::string
+  {
+    BinaryReader r(bytes, "test");
+    StateReader reader(r, "sample", 2);
+    try
+    {
+      visitSample(out, reader, 4);
+    }
+    catch (const SerializationError& e)
+    {
+      return e.what();
+    }
+    return "";
+  };
+  Sample out;
+  EXPECT_NE(read_error(written(5), out).find("sample dim is 5 in the data, 4 in this agent"), std::string::npos);
+  in.done = {1, 1, 1};
+  EXPECT_NE(read_error(written(4), out).find("sample has 3 elements where 2 belong"), std::string::npos);
+  in.done = {1, 1};
+  in.weights = Eigen::MatrixXf::Ones(3, 3);
+  EXPECT_NE(read_error(written(4), out).find("matrix is 3x3, expected 2x3"), std::string::npos);
+  in.weights = Eigen::MatrixXf::Ones(2, 3);
+  // A flag byte other than 0 or 1 (the byte after dim) is refused rather than read as true.
+  std::string flagged = written(4);
+  flagged[sizeof(int32_t)] = 2;
+  EXPECT_NE(read_error(flagged, out).find("sample has a flag of 2"), std::string::npos);
 }
 
 TEST(Container, RejectsBadMagicVersionKindTruncationAndCorruption)
