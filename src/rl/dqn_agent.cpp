@@ -162,57 +162,16 @@ void DqnAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action
 
 void DqnAgent::computeTargets(const Batch& batch, Eigen::VectorXf& targets)
 {
-  const Eigen::Index b = static_cast<Eigen::Index>(batch.size());
-  if (batch.next_obs.rows() != obs_dim_ || batch.next_obs.cols() != b || batch.rewards.size() != b ||
-      batch.terminated.size() != b)
-    throw ShapeError("DqnAgent::computeTargets: batch of " + std::to_string(b) + " with next_obs " +
-                     std::to_string(batch.next_obs.rows()) + "x" + std::to_string(batch.next_obs.cols()) +
-                     ", expected " + std::to_string(obs_dim_) + " rows");
-  targets.resize(b);
-  q_next_ = s_.target.forward(batch.next_obs);  // (n x B); copied: the view dies with the next forward
-  const float gamma = static_cast<float>(config_.gamma);
-  if (config_.double_dqn)
-  {
-    // The online network picks the action, the target network values it (van Hasselt et al. 2016).
-    const auto q_online = s_.online.forward(batch.next_obs);
-    for (Eigen::Index j = 0; j < b; ++j)
-    {
-      Eigen::Index best = 0;
-      q_online.col(j).maxCoeff(&best);
-      targets(j) = batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(best, j);
-    }
-  }
-  else
-  {
-    for (Eigen::Index j = 0; j < b; ++j)
-      targets(j) = batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_.col(j).maxCoeff();
-  }
+  dqnTargets(s_.online, s_.target, batch, static_cast<float>(config_.gamma), config_.double_dqn, q_next_, targets);
 }
 
 void DqnAgent::update()
 {
-  const auto b = static_cast<Eigen::Index>(config_.batch_size);
   if (prioritized_ != nullptr)
     prioritized_->setBeta(prioritized_->betaAt(s_.steps));
   replay_->sample(static_cast<size_t>(config_.batch_size), batch_);
   computeTargets(batch_, targets_);
-
-  // Q(s, a) of the actions taken; only those entries get a gradient.
-  const auto q = s_.online.forward(batch_.obs);
-  q_taken_.resize(1, b);
-  target_row_.resize(1, b);
-  grad_q_.setZero(num_actions_, b);
-  for (Eigen::Index j = 0; j < b; ++j)
-  {
-    q_taken_(0, j) = q(static_cast<Eigen::Index>(batch_.actions(0, j)), j);
-    target_row_(0, j) = targets_(j);
-  }
-  const float loss = config_.loss == "huber"
-                         ? nn::huberLoss<float>(q_taken_, target_row_, static_cast<float>(config_.huber_delta),
-                                                batch_.weights, loss_grad_)
-                         : nn::mseLoss<float>(q_taken_, target_row_, batch_.weights, loss_grad_);
-  for (Eigen::Index j = 0; j < b; ++j)
-    grad_q_(static_cast<Eigen::Index>(batch_.actions(0, j)), j) = loss_grad_(0, j);
+  const float loss = dqnLoss(config_, s_.online.forward(batch_.obs), batch_, targets_, loss_work_, grad_q_);
 
   s_.online.zeroGrad();
   s_.online.backward(grad_q_, nn::Grads::Params);
@@ -221,11 +180,11 @@ void DqnAgent::update()
   s_.adam.step(s_.online);
   ++s_.updates;
 
-  td_errors_ = q_taken_.row(0).transpose() - targets_;
+  td_errors_ = loss_work_.q_taken.row(0).transpose() - targets_;
   if (prioritized_ != nullptr)
     prioritized_->updatePriorities(batch_.indices, td_errors_);
   s_.last_loss = loss;
-  s_.last_q_mean = static_cast<double>(q_taken_.mean());
+  s_.last_q_mean = static_cast<double>(loss_work_.q_taken.mean());
 }
 
 Metrics DqnAgent::metrics() const

@@ -115,9 +115,7 @@ private:
   Batch batch_;                 // sampled minibatch
   Eigen::MatrixXf q_next_;      // (num_actions x B) Q_target(s', .)
   Eigen::VectorXf targets_;     // (B)
-  Eigen::MatrixXf q_taken_;     // (1 x B) Q_online(s, a)
-  Eigen::MatrixXf target_row_;  // (1 x B) targets as a row for the loss
-  Eigen::MatrixXf loss_grad_;   // (1 x B) dL/dQ(s, a)
+  DqnLossWork loss_work_;       // Q(s, a) of the batch (q_taken), the targets as a row, dL/dQ(s, a)
   Eigen::MatrixXf grad_q_;      // (num_actions x B) dL/dQ(s, .)
   Eigen::VectorXf td_errors_;   // (B)
 };

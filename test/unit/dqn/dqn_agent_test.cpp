@@ -97,6 +97,48 @@ TEST(DqnTargets, PlainDqnUsesTargetMax)
   EXPECT_FLOAT_EQ(t(2), 0.5f + 0.5f * 5.0f * 2.0f);
 }
 
+TEST(DqnLoss, GradientIsTheLossDerivativeAtTheTakenActionsAndZeroElsewhere)
+{
+  // Three transitions over three actions; the loss's gradient against central differences in Q(s, a).
+  Batch batch;
+  batch.actions.resize(1, 3);
+  batch.actions << 2.0f, 0.0f, 1.0f;
+  batch.weights = Eigen::Vector3f(1.0f, 0.5f, 2.0f);
+  Eigen::MatrixXf q(3, 3);
+  q << 0.1f, -2.0f, 0.3f,  //
+      0.4f, 0.5f, 4.0f,    //
+      -1.5f, 0.2f, 0.9f;
+  const Eigen::VectorXf targets = Eigen::Vector3f(0.5f, 0.4f, 1.2f);
+  for (const char* loss : {"huber", "mse"})
+  {
+    DqnConfig c = tinyConfig();
+    c.loss = loss;
+    c.huber_delta = 1.0;
+    DqnLossWork work;
+    Eigen::MatrixXf grad;
+    dqnLoss(c, q, batch, targets, work, grad);
+    ASSERT_EQ(grad.rows(), 3);
+    ASSERT_EQ(grad.cols(), 3);
+    for (Eigen::Index j = 0; j < 3; ++j)
+      for (Eigen::Index a = 0; a < 3; ++a)
+      {
+        if (a != static_cast<Eigen::Index>(batch.actions(0, j)))
+        {
+          EXPECT_EQ(grad(a, j), 0.0f) << loss << ": an action not taken got a gradient";
+          continue;
+        }
+        EXPECT_FLOAT_EQ(work.q_taken(0, j), q(a, j));
+        const float h = 1e-2f;
+        Eigen::MatrixXf up = q, down = q, g;
+        up(a, j) += h;
+        down(a, j) -= h;
+        DqnLossWork w;
+        const float numeric = (dqnLoss(c, up, batch, targets, w, g) - dqnLoss(c, down, batch, targets, w, g)) / (2 * h);
+        EXPECT_NEAR(grad(a, j), numeric, 1e-3f) << loss << " transition " << j;
+      }
+  }
+}
+
 TEST(DqnTargets, UpdateMovesQOfTheTakenActionTowardsTheTarget)
 {
   // A batch of one transition repeated: only Q(s, a) of the taken action may change.
