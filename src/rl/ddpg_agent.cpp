@@ -279,18 +279,10 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
                      " terminated flags");
   normalizeInto(batch.next_obs, next_obs_n_);
   next_actions_ = s_.actor_target.forward(next_obs_n_);  // (act_dim x B) in [-1, 1]
+  // TD3's target policy smoothing: the target values a small neighbourhood of mu'(s'), not one point of a
+  // critic the actor may have learned to exploit.
   if (config_.target_noise > 0.0)
-  {
-    // TD3's target policy smoothing: the target values a small neighbourhood of mu'(s'), not one point of a
-    // critic the actor may have learned to exploit.
-    const double clip = config_.target_noise_clip;
-    for (Eigen::Index j = 0; j < b; ++j)
-      for (Eigen::Index i = 0; i < act_dim_; ++i)
-      {
-        const double eps = std::clamp(config_.target_noise * normal(s_.target_rng), -clip, clip);
-        next_actions_(i, j) = static_cast<float>(std::clamp(static_cast<double>(next_actions_(i, j)) + eps, -1.0, 1.0));
-      }
-  }
+    smoothTargetActions(next_actions_, config_.target_noise, config_.target_noise_clip, s_.target_rng);
   // Q'_1(s', a') into q_next_ and, with twin critics, Q'_2(s', a') into q_next2_: on two threads if there are.
   forEachCritic(
       [this](size_t k)
@@ -300,12 +292,7 @@ void DdpgAgent::criticTargets(const Batch& batch, Eigen::MatrixXf& targets)
       });
   if (config_.twin_critics)
     q_next_ = q_next_.cwiseMin(q_next2_);  // clipped double Q
-  targets.resize(1, b);
-  const auto scale = static_cast<float>(config_.reward_scale);
-  const auto gamma = static_cast<float>(config_.gamma);
-  // Truncation still bootstraps: only a terminal state has no future value.
-  for (Eigen::Index j = 0; j < b; ++j)
-    targets(0, j) = scale * batch.rewards(j) + gamma * (1.0f - batch.terminated(j)) * q_next_(0, j);
+  ddpgCriticTargets(batch.rewards, batch.terminated, q_next_, config_.reward_scale, config_.gamma, targets);
 }
 
 void DdpgAgent::forEachCritic(const std::function<void(size_t)>& fn)
@@ -320,45 +307,6 @@ void DdpgAgent::forEachCritic(const std::function<void(size_t)>& fn)
     fn(0);
     fn(1);
   }
-}
-
-double DdpgAgent::criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
-                             Eigen::MatrixXf& q_grad)
-{
-  // MSE to the targets, plus L2 on the weights
-  critic.zeroGrad();
-  const auto q = critic.forward(obs_n_, batch.actions);
-  if (mean_q != nullptr)
-    *mean_q = q.cast<double>().mean();
-  const double loss = nn::mseLoss<float>(q, targets_, q_grad);
-  critic.backward(q_grad, nn::Grads::Params);
-  if (config_.critic_weight_decay > 0.0)
-  {
-    const auto wd = static_cast<float>(config_.critic_weight_decay);
-    for (nn::Index k = 0; k < critic.numLayers(); ++k)
-    {
-      nn::Dense<float>& layer = critic.layer(k);
-      layer.weightGrad() += wd * layer.weight();
-    }
-  }
-  if (config_.max_grad_norm > 0.0)
-    nn::clipGradNorm(critic.grads(), static_cast<float>(config_.max_grad_norm));
-  adam.step(critic);
-  return loss;
-}
-
-double DdpgAgent::actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n)
-{
-  const Eigen::Index b = obs_n.cols();
-  s_.actor.zeroGrad();
-  const auto mu = s_.actor.forward(obs_n);
-  const auto q = s_.critic.forward(obs_n, mu);
-  const double loss = -q.cast<double>().mean();
-  // d(-mean Q)/dQ_j = -1/B; the critic passes dQ/da back (its own gradients untouched), the actor takes it on.
-  q_grad_.setConstant(1, b, -1.0f / static_cast<float>(b));
-  s_.critic.backward(q_grad_, nn::Grads::Input);
-  s_.actor.backward(s_.critic.sideInputGrad(), nn::Grads::Params);
-  return loss;
 }
 
 void DdpgAgent::update(const Batch& batch)
@@ -377,16 +325,18 @@ void DdpgAgent::update(const Batch& batch)
       [this, shared](size_t k)
       {
         if (k == 0)
-          s_.q_loss = criticStep(s_.critic, s_.critic_adam, *shared, &s_.q_values, q_grad_);
+          s_.q_loss = ddpgCriticStep(config_, s_.critic, s_.critic_adam, obs_n_, shared->actions, targets_,
+                                     &s_.q_values, q_grad_);
         else
-          s_.q2_loss = criticStep(s_.critic2, s_.critic2_adam, *shared, nullptr, q_grad2_);
+          s_.q2_loss = ddpgCriticStep(config_, s_.critic2, s_.critic2_adam, obs_n_, shared->actions, targets_, nullptr,
+                                      q_grad2_);
       });
   ++s_.updates;
   if (s_.updates % static_cast<uint64_t>(config_.policy_delay) != 0)
     return;
 
   // actor: ascend Q_1(s, mu(s)) through the freshly updated critic
-  s_.actor_loss = actorLossAndGrad(obs_n_);
+  s_.actor_loss = ddpgActorLossAndGrad(s_.actor, s_.critic, obs_n_, q_grad_);
   {
     const auto mu = s_.actor.output();
     s_.action_abs_mean = mu.cwiseAbs().cast<double>().mean();
@@ -414,7 +364,7 @@ double DdpgAgent::actorLoss(const Eigen::MatrixXf& obs, Eigen::VectorXf* grad)
   saved_grads_ = s_.actor.grads();
   Eigen::MatrixXf obs_n;
   normalizeInto(obs, obs_n);
-  const double loss = actorLossAndGrad(obs_n);
+  const double loss = ddpgActorLossAndGrad(s_.actor, s_.critic, obs_n, q_grad_);
   if (grad != nullptr)
     *grad = s_.actor.grads();
   s_.actor.grads() = saved_grads_;

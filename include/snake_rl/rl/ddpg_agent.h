@@ -109,10 +109,6 @@ private:
   // Writes the normalized observations of `raw` (obs_dim x B) into `out` (identity when normalization is off).
   void normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eigen::MatrixXf& out) const;
   void refreshNormalizer();
-  double actorLossAndGrad(const Eigen::Ref<const Eigen::MatrixXf>& obs_n);
-  // One critic's gradient step toward targets_ on obs_n_ and the batch's actions; returns its loss.
-  double criticStep(nn::Mlp<float>& critic, nn::Adam<float>& adam, const Batch& batch, double* mean_q,
-                    Eigen::MatrixXf& q_grad);
   // fn(0) for the critic and, with twin critics, fn(1) for the second: on two threads of the pool if it has them.
   void forEachCritic(const std::function<void(size_t)>& fn);
   std::unique_ptr<ActionNoise> makeActionNoise(uint64_t seed) const;

@@ -14,6 +14,7 @@
 #include "snake_rl/common/worker_pool.h"
 #include "snake_rl/env/pendulum.h"
 #include "snake_rl/rl/ddpg_agent.h"
+#include "snake_rl/rl/ddpg_model.h"
 
 using namespace snake_rl;
 using namespace snake_rl::rl;
@@ -66,6 +67,31 @@ std::string configErrorOf(const std::function<void(DdpgConfig&)>& mutate)
   return "<no error>";
 }
 }  // namespace
+
+TEST(DdpgLosses, CriticTargetsBootstrapUnlessTerminatedAndSmoothingStaysInTheClipAndTheBox)
+{
+  const Eigen::VectorXf rewards = Eigen::Vector3f(1.0f, -2.0f, 0.5f);
+  const Eigen::VectorXf terminated = Eigen::Vector3f(0.0f, 1.0f, 0.0f);
+  Eigen::MatrixXf q_next(1, 3);
+  q_next << 4.0f, 100.0f, -1.0f;
+  Eigen::MatrixXf targets;
+  rl::ddpgCriticTargets(rewards, terminated, q_next, 0.1, 0.5, targets);
+  EXPECT_FLOAT_EQ(targets(0, 0), 0.1f + 0.5f * 4.0f);
+  EXPECT_FLOAT_EQ(targets(0, 1), -0.2f);  // terminal: no future value
+  EXPECT_FLOAT_EQ(targets(0, 2), 0.05f - 0.5f);
+  EXPECT_THROW(rl::ddpgCriticTargets(rewards, terminated, Eigen::MatrixXf::Zero(1, 2), 1.0, 0.9, targets), ShapeError);
+
+  Eigen::MatrixXf actions(2, 500);
+  actions.row(0).setConstant(0.0f);
+  actions.row(1).setConstant(0.95f);
+  const Eigen::MatrixXf before = actions;
+  Rng rng(3);
+  rl::smoothTargetActions(actions, 0.5, 0.2, rng);
+  EXPECT_LE((actions - before).cwiseAbs().maxCoeff(), 0.2f + 1e-6f);
+  EXPECT_LE(actions.maxCoeff(), 1.0f);
+  EXPECT_GT((actions.row(0) - before.row(0)).cwiseAbs().maxCoeff(), 0.15f);  // sigma 0.5: the clip is reached
+  EXPECT_FLOAT_EQ(actions.row(1).maxCoeff(), 1.0f);                          // 0.95 + up to 0.2, clamped
+}
 
 TEST(DdpgAgent, CriticTakesTheActionAtItsSecondLayer)
 {
