@@ -36,7 +36,7 @@ agent:
   gae_lambda: 0.99       # long credit assignment: with 0.95 every seed stalls at the 150 gait
   clip_range: 0.2
   clip_range_vf: 0.0
-  ent_coef: 0.0
+  ent_coef: 0.003        # as config/ppo_swimmer.yaml (docs/RESULTS.md, "A policy for changing water")
   max_grad_norm: 0.5
   target_kl: 0.0
   normalize_advantage: true

@@ -38,5 +38,6 @@ agent:
   obs_clip: 10.0
   normalize_reward: true
   reward_clip: 10.0
-  ent_coef: 0.0          # as measured in docs/RESULTS.md (the swimmer's default is 0.003)
+  ent_coef: 0.003        # as in the fluid: with 0, 2 of 4 swimmer3 seeds settled on a slow stroke (0.38 m/s);
+                         # with 0.003 all 5 reach 1.07-1.16 m/s (docs/RESULTS.md)
   std_mode: learned

@@ -42,5 +42,5 @@ agent:
   obs_clip: 10.0
   normalize_reward: true
   reward_clip: 10.0
-  ent_coef: 0.0          # as measured in docs/RESULTS.md (the swimmer's default is 0.003)
+  ent_coef: 0.003        # as config/ppo_swimmer_ground.yaml (docs/RESULTS.md, "On the ground, and with servos")
   std_mode: learned
