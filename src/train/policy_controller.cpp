@@ -128,7 +128,7 @@ ControlResult PolicyController::applyPendingRequest()
     return {true, ""};
   if (r == Request::Stop)
   {
-    const ControlResult result = stop();
+    ControlResult result = stop();
     Request expected = Request::Stop;
     request_.compare_exchange_strong(expected, Request::None);  // a refused stop's request too
     return result;
