@@ -171,28 +171,28 @@ private:
     RunningMeanStd obs_stats;  // (obs_dim)
     RunningMeanStd ret_stats;  // (1)
 
-    Eigen::VectorXf traj_log_std;  // (n_envs) sampled modes: log std of each env's current trajectory
-    double morph_weight = 0.0;     // morph mode: the uniform weight, constant between updates
-    Eigen::VectorXd ret;           // (n_envs) running discounted return of the reward scaler, per env
+    Eigen::VectorXf traj_log_std{};  // (n_envs) sampled modes: log std of each env's current trajectory
+    double morph_weight = 0.0;       // morph mode: the uniform weight, constant between updates
+    Eigen::VectorXd ret{};           // (n_envs) running discounted return of the reward scaler, per env
 
     // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
     bool pending = false;
-    Eigen::MatrixXd pending_obs;       // (obs_dim x n_envs) raw
-    Eigen::MatrixXf pending_norm;      // (obs_dim x n_envs) what the networks saw
-    Eigen::MatrixXf pending_sample;    // (act_dim x n_envs) unclipped samples
-    Eigen::MatrixXf pending_log_std;   // (act_dim x n_envs)
-    Eigen::VectorXf pending_value;     // (n_envs)
-    Eigen::VectorXf pending_log_prob;  // (n_envs)
+    Eigen::MatrixXd pending_obs{};       // (obs_dim x n_envs) raw
+    Eigen::MatrixXf pending_norm{};      // (obs_dim x n_envs) what the networks saw
+    Eigen::MatrixXf pending_sample{};    // (act_dim x n_envs) unclipped samples
+    Eigen::MatrixXf pending_log_std{};   // (act_dim x n_envs)
+    Eigen::VectorXf pending_value{};     // (n_envs)
+    Eigen::VectorXf pending_log_prob{};  // (n_envs)
 
-    Eigen::MatrixXd last_next_obs;   // (obs_dim x n_envs) raw next_obs of each env's last stored transition
-    std::vector<uint8_t> last_done;  // (n_envs) it ended an episode: no bootstrap at the update
+    Eigen::MatrixXd last_next_obs{};   // (obs_dim x n_envs) raw next_obs of each env's last stored transition
+    std::vector<uint8_t> last_done{};  // (n_envs) it ended an episode: no bootstrap at the update
 
     uint64_t steps = 0;
     uint64_t updates = 0;
     int32_t rollout_episodes_done = 0;
     float last_truncation_value = 0.0f;
     float last_bootstrap_value = 0.0f;
-    Metrics metrics;
+    Metrics metrics{};
   };
   static State initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int act_dim, uint64_t seed);
   /// The checkpoint's field list, in order: the sizes this agent expects, then `s` (this agent's state when
