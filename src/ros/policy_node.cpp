@@ -274,9 +274,9 @@ train::ControlResult PolicyNode::carryOutRequest(const std::string& what)
   }
   if (request == train::PolicyController::Request::Stop)
     return handStopToWorker(lock);
-  allowSimWait(config_.sim_step_timeout);
+  // A pause: it sets the state only, no sim is asked.
   train::ControlResult result = controller_.applyPendingRequest();
-  logResult(request == train::PolicyController::Request::Stop ? "stop" : "pause", result);
+  logResult("pause", result);
   return result;
 }
 
