@@ -60,6 +60,16 @@ int checkedObsDim(const env::Space& observation_space)
   return observation_space.dim();
 }
 
+/// The observation rows the actor reads: all but a privileged tail, which only the critic sees.
+int checkedActorInput(const env::Space& observation_space)
+{
+  const int p = observation_space.privileged;
+  if (p < 0 || p >= observation_space.dim())
+    throw InvalidArgument("PpoAgent: a privileged tail of " + std::to_string(p) + " in an observation of " +
+                          std::to_string(observation_space.dim()) + " leaves the actor nothing to observe");
+  return observation_space.dim() - p;
+}
+
 int checkedActDim(const env::Space& action_space)
 {
   if (action_space.isDiscrete())
@@ -105,10 +115,11 @@ PpoAgent::PpoAgent(const PpoConfig& config, const env::Space& observation_space,
   : config_(validated(config)),
     std_mode_(ppoStdMode(config_.std_mode)),
     obs_dim_(checkedObsDim(observation_space)),
+    actor_in_(checkedActorInput(observation_space)),
     act_dim_(checkedActDim(action_space)),
     act_low_(action_space.low),
     act_high_(action_space.high),
-    s_(initialState(config_, std_mode_, obs_dim_, act_dim_, seed)),
+    s_(initialState(config_, std_mode_, obs_dim_, actor_in_, act_dim_, seed)),
     buffer_seed_(streamSeed(seed, 2))
 {
   if (action_space.low.size() != act_dim_ || action_space.high.size() != act_dim_)
@@ -229,7 +240,7 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
   if (!explore)
   {
     normalizeInto(obs, eval_col_);
-    const auto mean = s_.actor.forward(eval_col_);
+    const auto mean = s_.actor.forward(actorRows(eval_col_));
     for (int i = 0; i < act_dim_; ++i)
       action[i] = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
     return action;
@@ -240,7 +251,7 @@ Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
     // current policy (the per-trajectory std modes: training env 0's std), clipped; the training envs' pending
     // state is left alone.
     normalizeInto(obs, eval_col_);
-    const auto mean = s_.actor.forward(eval_col_);
+    const auto mean = s_.actor.forward(actorRows(eval_col_));
     if (std_mode_ == StdMode::Morph)
     {
       Eigen::MatrixXf sample;
@@ -288,7 +299,7 @@ void PpoAgent::actPending()
     else
       s_.pending_log_std.col(e) = s_.actor.gaussianHead().logStd();
   }
-  const auto mean = s_.actor.forward(s_.pending_norm);
+  const auto mean = s_.actor.forward(actorRows(s_.pending_norm));
   if (std_mode_ == StdMode::Morph)
   {
     const auto w = static_cast<float>(s_.morph_weight);
@@ -468,7 +479,7 @@ PpoAgent::PolicyLossStats PpoAgent::policyLoss(const RolloutBatch& batch, bool b
       adv_(j) = static_cast<float>((adv_(j) - mean) * scale);
   }
 
-  const auto mean = s_.actor.forward(batch.obs);
+  const auto mean = s_.actor.forward(actorRows(batch.obs));
   if (sampledMode(std_mode_))
   {
     mb_log_std_.resize(act_dim_, m);
@@ -591,7 +602,7 @@ void PpoAgent::update()
     for (size_t k = 0; k < n; ++k)
       all_indices_[k] = k;
     s_.buffer.getBatch(all_indices_, move_batch_);
-    mean_before_ = s_.actor.forward(move_batch_.obs);
+    mean_before_ = s_.actor.forward(actorRows(move_batch_.obs));
   }
   double policy_sum = 0.0;
   double value_sum = 0.0;
@@ -666,7 +677,7 @@ void PpoAgent::update()
 
 double PpoAgent::policyMove()
 {
-  const auto after = s_.actor.forward(move_batch_.obs);
+  const auto after = s_.actor.forward(actorRows(move_batch_.obs));
   const double move = std::sqrt((after.cast<double>() - mean_before_.cast<double>()).array().square().mean());
   s_.metrics["charts/policy_move"] = move;
   return move;
@@ -734,7 +745,7 @@ Eigen::VectorXd PpoAgent::policyMean(const Eigen::VectorXd& obs)
     throw ShapeError("PpoAgent::policyMean: observation has " + std::to_string(obs.size()) + " entries, expected " +
                      std::to_string(obs_dim_));
   normalizeInto(obs, eval_col_);
-  return s_.actor.forward(eval_col_).col(0).cast<double>();
+  return s_.actor.forward(actorRows(eval_col_)).col(0).cast<double>();
 }
 
 Eigen::VectorXd PpoAgent::currentStd() const
@@ -757,11 +768,11 @@ Eigen::Ref<const Eigen::MatrixXf> PpoAgent::sampleLogStd() const
   return s_.sample_log_std.leftCols(static_cast<Eigen::Index>(s_.buffer.size()));
 }
 
-PpoAgent::State PpoAgent::initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int act_dim,
-                                       uint64_t seed)
+PpoAgent::State PpoAgent::initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int actor_in,
+                                       int act_dim, uint64_t seed)
 {
   nn::Mlp<float> actor(
-      makePpoNetwork(ppoNetwork(config, config.actor_hidden_sizes, obs_dim, act_dim, nn::Head::Gaussian),
+      makePpoNetwork(ppoNetwork(config, config.actor_hidden_sizes, actor_in, act_dim, nn::Head::Gaussian),
                      ppoInit(config, 0.01, initialLogStd(config, std_mode)), streamSeed(seed, 0)));
   nn::Mlp<float> critic(makePpoNetwork(ppoNetwork(config, config.critic_hidden_sizes, obs_dim, 1, nn::Head::Plain),
                                        ppoInit(config, 1.0, 0.0), streamSeed(seed, 1)));

@@ -36,6 +36,10 @@ Cfg readAgentConfig(const RunConfig& config, std::string* effective_yaml)
 rl::AgentPtr makeAgent(const RunConfig& config, const env::Space& observation_space, const env::Space& action_space,
                        uint64_t seed, std::string* effective_yaml)
 {
+  // Only PPO keeps its critic's input apart from its actor's; any other agent would act on the privileged tail.
+  if (observation_space.privileged > 0 && config.algorithm != "ppo")
+    throw ConfigError("env_options.privileged_fluid: only ppo's critic can use a privileged observation (" +
+                      config.algorithm + " would act on it)");
   if (config.algorithm == "dqn")
   {
     const auto cfg = readAgentConfig<rl::DqnConfig>(config, effective_yaml);

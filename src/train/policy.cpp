@@ -33,11 +33,15 @@ Policy::Policy(const std::string& checkpoint, int num_joints) : num_joints_(num_
   if (run_.env_options.history > 0)
     history_ =
         std::make_unique<env::ObservationHistory>(run_.env_options.history, task_->observationSize(), num_joints);
-  if (observationSize() != spec_.observation_dim)
+  // A privileged tail (env_options.privileged_fluid) was the critic's alone: the deployed actor does not read it,
+  // so it gets zeros.
+  privileged_ = probe->observationSpace().privileged;
+  if (observationSize() + privileged_ != spec_.observation_dim)
     throw ConfigError(
         checkpoint + "'s " + task_->name() + " task on this robot observes " + std::to_string(observationSize()) +
         " values" + (history_ ? " (with its history of " + std::to_string(history_->length()) + ")" : "") +
-        ", its policy " + std::to_string(spec_.observation_dim) + ": another robot than it was trained on");
+        (privileged_ > 0 ? " and " + std::to_string(privileged_) + " privileged ones" : "") + ", its policy " +
+        std::to_string(spec_.observation_dim) + ": another robot than it was trained on");
   last_action_ = Eigen::VectorXd::Zero(num_joints);
 }
 
@@ -82,6 +86,12 @@ const Eigen::VectorXd& Policy::step(const Eigen::VectorXd& qpos, const Eigen::Ve
     else
       history_->push(last_action_, observation_);
     observation_ = history_->stacked();
+  }
+  if (privileged_ > 0)
+  {
+    const Eigen::Index n_actor = observation_.size();
+    observation_.conservativeResize(n_actor + privileged_);
+    observation_.tail(privileged_).setZero();
   }
   started_ = true;
   if (drive)

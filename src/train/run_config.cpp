@@ -9,6 +9,7 @@
 #include "snake_rl/env/discretize_action.h"
 #include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/pendulum.h"
+#include "snake_rl/env/privileged_fluid.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/env/time_limit.h"
 #include "snake_rl/train/config.h"
@@ -173,16 +174,29 @@ env::EnvPtr makeEnv(const RunConfig& config, uint64_t seed)
 
 env::EnvPtr wrapForPolicy(const RunConfig& config, env::EnvPtr env)
 {
-  if (config.env_options.history == 0)
-    return env;
-  try
+  if (config.env_options.history > 0)
   {
-    return std::make_unique<env::HistoryObservation>(std::move(env), config.env_options.history);
+    try
+    {
+      env = std::make_unique<env::HistoryObservation>(std::move(env), config.env_options.history);
+    }
+    catch (const InvalidArgument& e)
+    {
+      throw ConfigError(std::string("env_options.history: ") + e.what());
+    }
   }
-  catch (const InvalidArgument& e)
+  if (config.env_options.privileged_fluid)
   {
-    throw ConfigError(std::string("env_options.history: ") + e.what());
+    try
+    {
+      env = std::make_unique<env::PrivilegedFluid>(std::move(env));
+    }
+    catch (const InvalidArgument& e)
+    {
+      throw ConfigError(std::string("env_options.privileged_fluid: ") + e.what());
+    }
   }
+  return env;
 }
 
 }  // namespace snake_rl::train

@@ -122,6 +122,9 @@ public:
   double obsCount() const { return s_.obs_stats.count(); }
 
 private:
+  /// The actor's rows of normalized observations (obs_dim x n): all but the privileged tail, which only the
+  /// critic reads. A view, no copy.
+  Eigen::Block<const Eigen::MatrixXf> actorRows(const Eigen::MatrixXf& obs) const { return obs.topRows(actor_in_); }
   /// obs (raw) -> normalized float column, with the current statistics.
   void normalizeInto(const Eigen::VectorXd& obs, Eigen::MatrixXf& out) const;
   void normalizeColumn(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out) const;
@@ -149,6 +152,7 @@ private:
   PpoConfig config_;
   StdMode std_mode_;
   int obs_dim_;
+  int actor_in_;  // the rows of an observation the actor reads: obs_dim minus the space's privileged tail
   int act_dim_;
   Eigen::VectorXd act_low_;   // (act_dim)
   Eigen::VectorXd act_high_;  // (act_dim)
@@ -194,7 +198,8 @@ private:
     float last_bootstrap_value = 0.0f;
     Metrics metrics{};
   };
-  static State initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int act_dim, uint64_t seed);
+  static State initialState(const PpoConfig& config, StdMode std_mode, int obs_dim, int actor_in, int act_dim,
+                            uint64_t seed);
   /// The checkpoint's field list, in order: the sizes this agent expects, then `s` (this agent's state when
   /// saving, a copy of it when loading), for StateWriter and StateReader (common/state_archive.h).
   template <typename S, typename Archive>

@@ -41,7 +41,8 @@ public:
   /// The checkpoint's task: its name, and for the command tasks setCommand() (the operator's command).
   env::Task& task() { return *task_; }
   const env::Task& task() const { return *task_; }
-  /// Observations per step the policy takes (the task's, or the history's stack).
+  /// Observations per step the policy takes (the task's, or the history's stack), without the zeros that stand in
+  /// for a privileged tail (env_options.privileged_fluid: the critic's alone).
   int observationSize() const;
 
   /// One control step at the robot's state: qpos (3 + n: x, y, yaw, the joints) and qvel (3 + n), the planar
@@ -53,7 +54,7 @@ public:
   const Eigen::VectorXd& step(const Eigen::VectorXd& qpos, const Eigen::VectorXd& qvel, bool episode_start, bool drive);
   /// The action of the last step (zeros before the first).
   const Eigen::VectorXd& lastAction() const { return last_action_; }
-  /// The observation of the last step, as the policy saw it.
+  /// The observation of the last step, as the policy saw it (a privileged tail as zeros, which the actor ignores).
   const Eigen::VectorXd& lastObservation() const { return observation_; }
 
 private:
@@ -63,6 +64,7 @@ private:
   rl::AgentPtr agent_;
   env::TaskPtr task_;
   std::unique_ptr<env::ObservationHistory> history_;
+  int privileged_ = 0;  // trailing zeros the observation gets for a privileged tail
   bool started_ = false;
   Eigen::VectorXd previous_qpos_;
   Eigen::VectorXd last_action_;

@@ -103,7 +103,8 @@ TEST(DqnLoss, GradientIsTheLossDerivativeAtTheTakenActionsAndZeroElsewhere)
   Batch batch;
   batch.actions.resize(1, 3);
   batch.actions << 2.0f, 0.0f, 1.0f;
-  batch.weights = Eigen::Vector3f(1.0f, 0.5f, 2.0f);
+  batch.weights.resize(3);
+  batch.weights << 1.0f, 0.5f, 2.0f;
   Eigen::MatrixXf q(3, 3);
   q << 0.1f, -2.0f, 0.3f,  //
       0.4f, 0.5f, 4.0f,    //

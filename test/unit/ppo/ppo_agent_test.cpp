@@ -225,6 +225,55 @@ TEST(PpoAgent, RejectsDiscreteActionsAndNonBoxObservations)
   EXPECT_THROW(PpoAgent(PpoConfig(), env::Space::discrete(4), env.actionSpace(), 0), InvalidArgument);
 }
 
+TEST(PpoAgent, APrivilegedTailFeedsTheCriticOnly)
+{
+  // The toy's step fraction as a privileged entry (what env::PrivilegedFluid marks): the critic reads it, the
+  // actor does not, so two agents whose observations differ only there act identically until their first update
+  // (their values, so their advantages, differ).
+  ToyEnv env_a, env_b;
+  env::Space privileged = env_a.observationSpace();
+  privileged.privileged = 1;
+  PpoConfig c = smallConfig();
+  PpoAgent a(c, privileged, env_a.actionSpace(), 4);
+  PpoAgent b(c, privileged, env_b.actionSpace(), 4);
+  EXPECT_EQ(a.actor().inputDim(), 2);
+  EXPECT_EQ(a.critic().inputDim(), 3);
+  Eigen::VectorXd obs_a = env_a.reset(2), obs_b = env_b.reset(2);
+  Eigen::VectorXd other = obs_a;
+  other[2] = -7.0;
+  EXPECT_EQ(a.act(obs_a, false), a.act(other, false));
+  EXPECT_EQ(a.policyMean(obs_a), a.policyMean(other));
+  EXPECT_NE(a.value(obs_a), a.value(other));
+  for (int t = 0; t + 1 < c.n_steps; ++t)
+  {
+    Eigen::VectorXd shifted = obs_b;
+    shifted[2] = 10.0 * obs_b[2] - 3.0;
+    const Eigen::VectorXd act_a = a.act(obs_a, true);
+    const Eigen::VectorXd act_b = b.act(shifted, true);
+    ASSERT_EQ(act_a, act_b) << "step " << t;
+    env::StepResult ra = env_a.step(act_a), rb = env_b.step(act_b);
+    Eigen::VectorXd next_shifted = rb.observation;
+    next_shifted[2] = 10.0 * rb.observation[2] - 3.0;
+    a.observe(obs_a, act_a, ra.reward, ra.observation, ra.terminated, ra.truncated);
+    b.observe(shifted, act_b, rb.reward, next_shifted, rb.terminated, rb.truncated);
+    obs_a = ra.observation;
+    obs_b = rb.observation;
+    if (ra.truncated)
+    {
+      obs_a = env_a.reset();
+      obs_b = env_b.reset();
+      a.episodeStart();
+      b.episodeStart();
+    }
+  }
+  EXPECT_EQ(a.updates(), 0u);
+
+  // A tail that leaves the actor nothing is refused.
+  env::Space all = env_a.observationSpace();
+  all.privileged = 3;
+  EXPECT_THROW(PpoAgent(c, all, env_a.actionSpace(), 0), InvalidArgument);
+}
+
 // ---- acting ----
 
 TEST(PpoAgent, DeterministicActIsTheClippedMeanAndDrawsNothing)

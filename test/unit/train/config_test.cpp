@@ -200,6 +200,40 @@ TEST(RunConfig, AnObservationHistoryOutOfRangeOrOnDiscreteActionsIsAConfigError)
   EXPECT_EQ(makeEnv(pendulum, 0)->observationSpace().dim(), 3 * 3 + 2);
 }
 
+TEST(RunConfig, APrivilegedFluidIsForPposCriticOnAnInProcessSwimmerInTheFluid)
+{
+  const auto messageOf = [](const std::string& yaml)
+  {
+    try
+    {
+      const RunConfig run = parseRunConfig(YAML::Load(yaml), "t");
+      const env::EnvPtr e = makeEnv(run, 0);
+      makeAgent(run, e->observationSpace(), e->actionSpace(), 0);
+    }
+    catch (const ConfigError& e)
+    {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(messageOf("{algorithm: ppo, env: pendulum, env_options: {privileged_fluid: true}}")
+                .find("env_options.privileged_fluid: "),
+            std::string::npos);
+  EXPECT_NE(messageOf("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, medium: ground, "
+                      "timestep: 0.001, frame_skip: 40}}")
+                .find("ground"),
+            std::string::npos);
+  EXPECT_NE(
+      messageOf("{algorithm: ddpg, env: swimmer, env_options: {privileged_fluid: true}}").find("only ppo's critic"),
+      std::string::npos);
+  EXPECT_EQ(messageOf("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, history: 1}}"), "no error");
+  const RunConfig run = parseRunConfig(
+      YAML::Load("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, history: 1}}"), "t");
+  const env::EnvPtr e = makeEnv(run, 0);
+  EXPECT_EQ(e->observationSpace().dim(), 8 * 2 + 2 + 2);
+  EXPECT_EQ(e->observationSpace().privileged, 2);
+}
+
 namespace
 {
 std::string readFile(const std::string& path)

@@ -47,14 +47,26 @@ Eigen::VectorXd stateOf(const double* x, int n)
 
 TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
 {
-  // PPO without and with a history; the open-loop wave, whose action is a function of the time since the episode
-  // started, not of the observation.
-  for (const auto& [algorithm, history] : {std::pair<std::string, int>{"ppo", 0}, {"ppo", 2}, {"wave", 0}})
+  // PPO without and with a history, and with a critic that saw the (randomized) fluid; the open-loop wave, whose
+  // action is a function of the time since the episode started, not of the observation.
+  struct Case
   {
-    SCOPED_TRACE(algorithm + ", history " + std::to_string(history));
+    std::string algorithm;
+    int history;
+    bool privileged;
+  };
+  for (const auto& [algorithm, history, privileged] :
+       {Case{"ppo", 0, false}, Case{"ppo", 2, false}, Case{"ppo", 1, true}, Case{"wave", 0, false}})
+  {
+    SCOPED_TRACE(algorithm + ", history " + std::to_string(history) + (privileged ? ", privileged fluid" : ""));
+    std::vector<std::string> sets = {"env_options.history=" + std::to_string(history),
+                                     "env_options.max_episode_steps=40"};
+    if (privileged)
+      sets.insert(sets.end(),
+                  {"env_options.privileged_fluid=true", "env_options.dr_viscosity_min=0.25",
+                   "env_options.dr_viscosity_max=4", "env_options.dr_density_min=0.5", "env_options.dr_density_max=2"});
     const std::string ckpt =
-        trainShort(algorithm + "_h" + std::to_string(history), "swimmer",
-                   {"env_options.history=" + std::to_string(history), "env_options.max_episode_steps=40"}, algorithm);
+        trainShort(algorithm + "_h" + std::to_string(history) + (privileged ? "_p" : ""), "swimmer", sets, algorithm);
     Policy policy(ckpt, 2);
     EXPECT_EQ(policy.spec().algorithm, algorithm);
     EXPECT_EQ(policy.task().name(), "forward");
@@ -62,9 +74,11 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
     const auto trainer = loadTrainerForEvaluation(ckpt, "", 0);
     const RunConfig& run = policy.runConfig();
     const env::EnvPtr reference = makeEnv(run, 11);
-    // The robot: the same swimmer without the history wrapper, whose state alone the policy sees.
+    // The robot: the same swimmer (the same fluid draws) without the policy's wrappers, whose state alone the
+    // policy sees.
     RunConfig bare = run;
     bare.env_options.history = 0;
+    bare.env_options.privileged_fluid = false;
     const env::EnvPtr robot_env = makeEnv(bare, 11);
     auto* robot = dynamic_cast<env::Swimmer*>(robot_env.get());
     ASSERT_NE(robot, nullptr);
@@ -83,7 +97,15 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
       const Eigen::VectorXd expected = drive ? trainer->agent().act(obs, false) : Eigen::VectorXd::Zero(2).eval();
       const Eigen::VectorXd& got =
           policy.step(stateOf(robot->data()->qpos, nq), stateOf(robot->data()->qvel, nq), episode_start, drive);
-      ASSERT_EQ(policy.lastObservation(), obs) << "step " << t;
+      // The privileged tail is the critic's: the env's holds the fluid, the deployed policy's zeros.
+      const Eigen::Index tail = privileged ? 2 : 0;
+      ASSERT_EQ(policy.lastObservation().size(), obs.size());
+      ASSERT_EQ(policy.lastObservation().head(obs.size() - tail), obs.head(obs.size() - tail)) << "step " << t;
+      ASSERT_TRUE(policy.lastObservation().tail(tail).isZero(0.0));
+      if (privileged && t == 0)
+      {
+        ASSERT_FALSE(obs.tail(tail).isZero(0.0));  // a drawn fluid, not the nominal one
+      }
       ASSERT_EQ(got, expected) << "step " << t;
       const env::StepResult r = reference->step(expected);
       const env::StepResult rr = robot->step(expected);
