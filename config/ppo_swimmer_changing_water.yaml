@@ -1,6 +1,8 @@
 # PPO on the 3-link swimmer in changing water: each episode draws its fluid (viscosity 0.25x to 4x, density
 # 0.5x to 2x the nominal 0.1 and 4000, log-uniform), and the policy sees its last 2 observations and actions, so
-# it can tell the water from how the body answers. Otherwise config/ppo_swimmer.yaml. docs/TASKS.md has the keys.
+# it can tell the water from how the body answers. The critic also sees the fluid itself (privileged_fluid: an
+# asymmetric actor-critic; the actor never does, so the deployed policy needs no fluid sensor). Otherwise
+# config/ppo_swimmer.yaml. docs/TASKS.md has the keys; docs/RESULTS.md, "A policy for changing water", the results.
 # Keys of `agent` are PpoConfig's (include/snake_rl/rl/ppo_agent.h), one for one.
 algorithm: ppo
 env: swimmer
@@ -17,6 +19,7 @@ env_options:
   dr_density_min: 0.5
   dr_density_max: 2.0
   history: 2
+  privileged_fluid: true # the critic sees the fluid, the actor does not (docs/TASKS.md)
 agent:
   actor_hidden_sizes: [64, 64]
   critic_hidden_sizes: [64, 64]

@@ -19,5 +19,6 @@ bool truncated                # the episode was cut: time limit (~max_episode_st
 bool diverged                 # the physics blew up in this step (then truncated too)
 bool reset                    # the node started a new episode after this step (terminated or truncated):
                               # joint_states, odom and `observation` show the new episode's first state
-float64[] observation         # observation of the published state: qpos[2:] then qvel (SwimmerTask)
+float64[] observation         # observation of the published state: the task's (forward: qpos[2:] then qvel),
+                              # then with ~privileged_fluid the fluid's two features
 float64[] final_observation   # terminated or truncated: the observation the episode ended in; else empty

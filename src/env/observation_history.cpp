@@ -91,23 +91,30 @@ void ObservationHistory::load(BinaryReader& in)
 
 namespace
 {
+/// The stack's space: the inner observation's non-privileged entries k + 1 times, the actions k times, then the
+/// inner privileged tail once (the current one).
 Space stackedSpace(const Space& obs, const Space& act, int k)
 {
-  const Eigen::Index n = obs.dim();
+  const Eigen::Index p = obs.privileged;
+  const Eigen::Index n = obs.dim() - p;
   const Eigen::Index m = act.dim();
-  Eigen::VectorXd low((k + 1) * n + k * m);
+  Eigen::VectorXd low((k + 1) * n + k * m + p);
   Eigen::VectorXd high(low.size());
   for (int i = 0; i <= k; ++i)
   {
-    low.segment(i * n, n) = obs.low;
-    high.segment(i * n, n) = obs.high;
+    low.segment(i * n, n) = obs.low.head(n);
+    high.segment(i * n, n) = obs.high.head(n);
   }
   for (int i = 0; i < k; ++i)
   {
     low.segment((k + 1) * n + i * m, m) = act.low;
     high.segment((k + 1) * n + i * m, m) = act.high;
   }
-  return Space::box(low, high);
+  low.tail(p) = obs.low.tail(p);
+  high.tail(p) = obs.high.tail(p);
+  Space s = Space::box(low, high);
+  s.privileged = static_cast<int>(p);
+  return s;
 }
 
 const Space& requireBoxes(const Env& env)
@@ -120,24 +127,36 @@ const Space& requireBoxes(const Env& env)
 
 HistoryObservation::HistoryObservation(EnvPtr inner, int k)
   : Wrapper(std::move(inner)),
-    history_(k, requireBoxes(*inner_).dim(), inner_->actionSpace().dim()),
+    privileged_(requireBoxes(*inner_).privileged),
+    history_(k, inner_->observationSpace().dim() - privileged_, inner_->actionSpace().dim()),
     observation_space_(stackedSpace(inner_->observationSpace(), inner_->actionSpace(), k))
 {
 }
 
+Eigen::VectorXd HistoryObservation::withTail(const Eigen::VectorXd& inner_observation) const
+{
+  if (privileged_ == 0)
+    return history_.stacked();
+  Eigen::VectorXd out(observation_space_.dim());
+  out << history_.stacked(), inner_observation.tail(privileged_);
+  return out;
+}
+
 Eigen::VectorXd HistoryObservation::reset(std::optional<uint64_t> seed)
 {
-  history_.reset(inner_->reset(seed));
-  return history_.stacked();
+  const Eigen::VectorXd obs = inner_->reset(seed);
+  history_.reset(obs.head(obs.size() - privileged_));
+  return withTail(obs);
 }
 
 StepResult HistoryObservation::stack(StepResult result, const Eigen::VectorXd& action)
 {
+  const Eigen::Index n = result.observation.size() - privileged_;
   if (result.interrupted)
-    history_.reset(result.observation);  // a new episode's first state (a sim that came back)
+    history_.reset(result.observation.head(n));  // a new episode's first state (a sim that came back)
   else
-    history_.push(action, result.observation);
-  result.observation = history_.stacked();
+    history_.push(action, result.observation.head(n));
+  result.observation = withTail(result.observation);
   return result;
 }
 

@@ -92,6 +92,19 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
                      std::to_string(task_->nq() + extra) + ", " + std::to_string(task_->nv() + extra) + ", " +
                      std::to_string(task_->numJoints()));
   observation_space_ = task_->observationSpace();
+  if (params_.privileged_fluid)
+  {
+    // The fluid's features after the task's entries, for a critic only; unbounded like the task's own.
+    const Eigen::Index n = observation_space_.low.size();
+    Eigen::VectorXd low(n + kPrivilegedFluidSize);
+    Eigen::VectorXd high(n + kPrivilegedFluidSize);
+    low << observation_space_.low, Eigen::VectorXd::Constant(kPrivilegedFluidSize, -kPrivilegedFluidClip);
+    high << observation_space_.high, Eigen::VectorXd::Constant(kPrivilegedFluidSize, kPrivilegedFluidClip);
+    observation_space_ = Space::box(std::move(low), std::move(high));
+    observation_space_.privileged = kPrivilegedFluidSize;
+    nominal_viscosity_ = params_.viscosity;
+    nominal_density_ = params_.density;
+  }
   action_space_ = task_->actionSpace();
   qpos_before_.assign(static_cast<size_t>(task_->nq()), 0.0);
   task_qpos_.assign(static_cast<size_t>(task_->nq()), 0.0);
@@ -150,9 +163,10 @@ Eigen::VectorXd Swimmer::reset(std::optional<uint64_t> seed)
   mj_forward(m, d);
   steps_ = 0;
   task_->reset(taskQpos(), taskQvel());
-  Eigen::VectorXd obs(task_->observationSize());
+  Eigen::VectorXd obs(observation_space_.dim());
   task_->observe(taskQpos(), taskQvel(), obs.data());
-  randomizer_.addNoise(obs.data(), static_cast<int>(obs.size()));
+  randomizer_.addNoise(obs.data(), task_->observationSize());
+  writePrivileged(obs);
   return obs;
 }
 
@@ -177,7 +191,7 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   countUp(steps_);
 
   StepResult result;
-  result.observation.resize(task_->observationSize());
+  result.observation.resize(observation_space_.dim());
   // MuJoCo resets the data itself on a bad qpos/qvel/qacc and only counts a warning, so the warnings are
   // the primary signal; the finiteness check catches what slipped through within the last step.
   if (badStateWarnings() != warnings_before || !allFinite(d->qpos, m->nq) || !allFinite(d->qvel, m->nv))
@@ -186,7 +200,8 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
     mj_resetData(m, d);
     mj_forward(m, d);
     task_->observe(taskQpos(), taskQvel(), result.observation.data());
-    randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
+    randomizer_.addNoise(result.observation.data(), task_->observationSize());
+    writePrivileged(result.observation);
     result.reward = 0.0;
     result.truncated = true;
     return result;
@@ -196,7 +211,8 @@ StepResult Swimmer::step(const Eigen::VectorXd& action)
   const mjtNum* qvel = taskQvel();
   result.reward = task_->advance(qpos_before_.data(), qpos, qvel, action);
   task_->observe(qpos, qvel, result.observation.data());
-  randomizer_.addNoise(result.observation.data(), static_cast<int>(result.observation.size()));
+  randomizer_.addNoise(result.observation.data(), task_->observationSize());
+  writePrivileged(result.observation);
   result.terminated = task_->terminated();
   result.truncated = task_->truncated(steps_);
   return result;
@@ -380,11 +396,27 @@ double Swimmer::simTime() const
 
 Eigen::VectorXd Swimmer::observation() const
 {
-  Eigen::VectorXd obs(task_->observationSize());
+  Eigen::VectorXd obs(observation_space_.dim());
   task_->observe(taskQpos(), taskQvel(), obs.data());
-  if (randomizer_.lastNoise().size() == obs.size())
-    obs += randomizer_.lastNoise();
+  const Eigen::Index n = task_->observationSize();
+  if (randomizer_.lastNoise().size() == n)
+    obs.head(n) += randomizer_.lastNoise();
+  writePrivileged(obs);
   return obs;
+}
+
+Eigen::Vector2d Swimmer::fluidFeatures() const
+{
+  // A fluid set to 0 at run time (setFluid allows it) gives the clip, not -inf.
+  const auto feature = [](double value, double nominal)
+  { return std::clamp(std::log(value / nominal), -kPrivilegedFluidClip, kPrivilegedFluidClip); };
+  return {feature(model_->opt.viscosity, nominal_viscosity_), feature(model_->opt.density, nominal_density_)};
+}
+
+void Swimmer::writePrivileged(Eigen::VectorXd& obs) const
+{
+  if (params_.privileged_fluid)
+    obs.tail<kPrivilegedFluidSize>() = fluidFeatures();
 }
 
 void Swimmer::setFluid(double viscosity, double density)

@@ -84,6 +84,9 @@ void validate(const SwimmerParams& p)
   require(p.medium == "fluid" || (p.dr_viscosity_min == 1.0 && p.dr_viscosity_max == 1.0 && p.dr_density_min == 1.0 &&
                                   p.dr_density_max == 1.0),
           "dr_viscosity_min", "and dr_density_*: the ground has no fluid to randomize (medium: ground)");
+  require(!p.privileged_fluid || (p.medium == "fluid" && p.viscosity > 0 && p.density > 0), "privileged_fluid",
+          "needs the fluid with a positive viscosity and density (its features are log factors on them); medium is " +
+              p.medium);
   factor_range(p.dr_gear_min, p.dr_gear_max, "dr_gear_min");
   factor_range(p.dr_mass_min, p.dr_mass_max, "dr_mass_min");
   require(std::isfinite(p.dr_observation_noise) && p.dr_observation_noise >= 0, "dr_observation_noise",

@@ -272,6 +272,10 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   // So is the goal task's clock (unset: off).
   double goal_phase_hz = 0.0;
   nh.param(node + "/goal_phase_hz", goal_phase_hz, goal_phase_hz);
+  // And whether its observations end in the fluid's privileged features (unset: no).
+  bool privileged_fluid = false;
+  nh.param(node + "/privileged_fluid", privileged_fluid, privileged_fluid);
+  const int tail = privileged_fluid ? env::kPrivilegedFluidSize : 0;
   int task_obs = -1;
   try
   {
@@ -281,14 +285,14 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   {
     throw ModelError(name + ": " + node + " runs a task this env does not know: " + e.what());
   }
-  if (n < 1 || info.action_dim != n || static_cast<int>(info.observation_dim) != task_obs ||
+  if (n < 1 || info.action_dim != n || static_cast<int>(info.observation_dim) != task_obs + tail ||
       info.lower_limits.size() != n || info.upper_limits.size() != n)
-    throw ModelError(name + ": " + node + " reports " + std::to_string(n) + " joint names, action dim " +
-                     std::to_string(info.action_dim) + ", observation dim " + std::to_string(info.observation_dim) +
-                     ", " + std::to_string(info.lower_limits.size()) + " and " +
-                     std::to_string(info.upper_limits.size()) +
-                     " joint limits; expected n >= 1 joints, action dim n, observation dim " +
-                     std::to_string(task_obs) + " (the " + task_name + " task's), n limits");
+    throw ModelError(
+        name + ": " + node + " reports " + std::to_string(n) + " joint names, action dim " +
+        std::to_string(info.action_dim) + ", observation dim " + std::to_string(info.observation_dim) + ", " +
+        std::to_string(info.lower_limits.size()) + " and " + std::to_string(info.upper_limits.size()) +
+        " joint limits; expected n >= 1 joints, action dim n, observation dim " + std::to_string(task_obs + tail) +
+        " (the " + task_name + " task's" + (tail > 0 ? ", and the privileged fluid's 2" : "") + "), n limits");
   SimDescription& d = description;
   d.joint_names = info.joint_names;
   d.lower_limits = view(info.lower_limits);
@@ -322,8 +326,19 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
     throw ModelError(name + ": " + node + " describes a task this env cannot rebuild: " + e.what());
   }
   observation_space = task->observationSpace();
+  if (tail > 0)
+  {
+    // As env::Swimmer lays it out: the task's entries, then the fluid's features, marked as the critic's.
+    const Eigen::Index k = observation_space.low.size();
+    Eigen::VectorXd low(k + tail);
+    Eigen::VectorXd high(k + tail);
+    low << observation_space.low, Eigen::VectorXd::Constant(tail, -env::kPrivilegedFluidClip);
+    high << observation_space.high, Eigen::VectorXd::Constant(tail, env::kPrivilegedFluidClip);
+    observation_space = env::Space::box(std::move(low), std::move(high));
+    observation_space.privileged = tail;
+  }
   action_space = task->actionSpace();
-  obs_dim = task->observationSize();
+  obs_dim = observation_space.dim();
   command.effort.assign(n, 0.0);
   pending_obs.resize(obs_dim);
 }

@@ -9,7 +9,6 @@
 #include "snake_rl/env/discretize_action.h"
 #include "snake_rl/env/observation_history.h"
 #include "snake_rl/env/pendulum.h"
-#include "snake_rl/env/privileged_fluid.h"
 #include "snake_rl/env/swimmer.h"
 #include "snake_rl/env/time_limit.h"
 #include "snake_rl/train/config.h"
@@ -149,6 +148,8 @@ env::EnvPtr makeEnv(const RunConfig& config, uint64_t seed)
 {
   env::EnvPtr e;
   int default_limit = 200;
+  if ((config.env == "cartpole" || config.env == "pendulum") && config.env_options.swimmer.privileged_fluid)
+    throw ConfigError("env_options.privileged_fluid: " + config.env + " has no fluid (a swimmer's option)");
   if (config.env == "cartpole")
     e = std::make_unique<env::CartPole>(seed);
   else if (config.env == "pendulum")
@@ -174,29 +175,16 @@ env::EnvPtr makeEnv(const RunConfig& config, uint64_t seed)
 
 env::EnvPtr wrapForPolicy(const RunConfig& config, env::EnvPtr env)
 {
-  if (config.env_options.history > 0)
+  if (config.env_options.history == 0)
+    return env;
+  try
   {
-    try
-    {
-      env = std::make_unique<env::HistoryObservation>(std::move(env), config.env_options.history);
-    }
-    catch (const InvalidArgument& e)
-    {
-      throw ConfigError(std::string("env_options.history: ") + e.what());
-    }
+    return std::make_unique<env::HistoryObservation>(std::move(env), config.env_options.history);
   }
-  if (config.env_options.privileged_fluid)
+  catch (const InvalidArgument& e)
   {
-    try
-    {
-      env = std::make_unique<env::PrivilegedFluid>(std::move(env));
-    }
-    catch (const InvalidArgument& e)
-    {
-      throw ConfigError(std::string("env_options.privileged_fluid: ") + e.what());
-    }
+    throw ConfigError(std::string("env_options.history: ") + e.what());
   }
-  return env;
 }
 
 }  // namespace snake_rl::train

@@ -165,10 +165,16 @@ TEST(RosEnv, TheTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
   config.env = "swimmer";
   config.env_options.max_episode_steps = kMaxEpisodeSteps;
   snake_rl::env::SwimmerParams& p = config.env_options.swimmer;
-  for (const std::string variant : {"velocity", "goal", "sincos"})
+  for (const std::string variant : {"velocity", "goal", "sincos", "privileged"})
   {
-    const std::string task = variant == "sincos" ? "forward" : variant;
+    const std::string task = variant == "sincos" || variant == "privileged" ? "forward" : variant;
     p.task = task;
+    const bool privileged = variant == "privileged";
+    p.privileged_fluid = privileged;
+    p.dr_viscosity_min = privileged ? 0.25 : 1.0;
+    p.dr_viscosity_max = privileged ? 4.0 : 1.0;
+    p.dr_density_min = privileged ? 0.5 : 1.0;
+    p.dr_density_max = privileged ? 2.0 : 1.0;
     p.heading_observation = variant == "sincos" ? "sincos" : "raw";
     p.cmd_resample_min = 0.2;
     p.cmd_resample_max = 0.5;
@@ -183,6 +189,8 @@ TEST(RosEnv, TheTasksGiveBitIdenticalEpisodesThroughTheSimAndInProcess)
     }
     const snake_rl::env::EnvPtr local = snake_rl::train::makeEnv(config, 0);
     ASSERT_EQ(env.observationSpace().dim(), local->observationSpace().dim()) << variant;
+    ASSERT_EQ(env.observationSpace().privileged, privileged ? 2 : 0) << variant;
+    ASSERT_EQ(env.observationSpace().low, local->observationSpace().low) << variant;
     const int n = 3 * kMaxEpisodeSteps + 4;
     const Trace remote = run(env, 21, n);
     const Trace inprocess = run(*local, 21, n);

@@ -33,8 +33,8 @@ struct Space
   Eigen::VectorXd low;   // (dim x 1), box only; -inf allowed
   Eigen::VectorXd high;  // (dim x 1), box only; +inf allowed
   int n = 0;             // discrete only: number of choices
-  /// Box observations: the last `privileged` entries are for a critic only (PrivilegedFluid): an actor must not
-  /// read them, since a deployed robot cannot measure them. 0 for every other space.
+  /// Box observations: the last `privileged` entries are for a critic only (SwimmerParams::privileged_fluid): an actor
+  /// must not read them, since a deployed robot cannot measure them. 0 for every other space.
   int privileged = 0;
 
   static Space box(Eigen::VectorXd low, Eigen::VectorXd high);

@@ -43,8 +43,9 @@ private:
 };
 
 /// Presents an env with a Box action space through ObservationHistory. Its observation space stacks the inner
-/// observation bounds k + 1 times and the action bounds k times. Forwards split-phase steps (beginStep/endStep),
-/// so a ROS env keeps its overlapping steps.
+/// observation bounds k + 1 times and the action bounds k times. An inner privileged tail (Space::privileged,
+/// the critic's) is not stacked: the current one follows the stack, and stays the space's privileged tail.
+/// Forwards split-phase steps (beginStep/endStep), so a ROS env keeps its overlapping steps.
 class HistoryObservation : public Wrapper
 {
 public:
@@ -62,7 +63,10 @@ public:
 
 private:
   StepResult stack(StepResult result, const Eigen::VectorXd& action);
+  /// The stack, then the privileged tail of `inner_observation` if the inner space has one.
+  Eigen::VectorXd withTail(const Eigen::VectorXd& inner_observation) const;
 
+  int privileged_;  // the inner observation's privileged tail
   ObservationHistory history_;
   Space observation_space_;
   Eigen::VectorXd begun_action_;  // between beginStep and endStep

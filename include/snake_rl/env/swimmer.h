@@ -34,6 +34,9 @@ namespace snake_rl::env
 /// Domain randomization (params.dr_*, DomainRandomizer): at each reset the episode's fluid, motor strengths
 /// and link masses are drawn and written into the model, and its action delay; every step's observation gets
 /// its noise. The control cost counts the action the policy gave, not the delayed one the motors get.
+///
+/// params.privileged_fluid: each observation ends in the fluid's features (fluidFeatures, no noise), marked as the
+/// observation space's privileged tail, for a critic only.
 class Swimmer : public Env
 {
 public:
@@ -110,6 +113,11 @@ public:
   /// What domain randomization drew for this episode (all factors 1, no delay, when it is off).
   const DomainSample& domainSample() const { return randomizer_.sample(); }
 
+  /// params.privileged_fluid: the observation's privileged tail, log(viscosity / nominal) and log(density /
+  /// nominal) of the fluid now (the model's opt: a randomized episode's draw, a setFluid), each clipped to
+  /// +-kPrivilegedFluidClip. The nominal fluid is the params' at construction (setFluid does not move it).
+  Eigen::Vector2d fluidFeatures() const;
+
 private:
   /// MuJoCo's bad qpos/qvel/qacc warnings in the data (mj_resetData zeroes them).
   int badStateWarnings() const;
@@ -117,6 +125,8 @@ private:
   /// copy without the vertical slide (in a scratch buffer: valid until the next call, not thread-safe).
   const mjtNum* taskQpos() const;
   const mjtNum* taskQvel() const;
+  /// With params.privileged_fluid: the fluid's features into the last entries of a full observation.
+  void writePrivileged(Eigen::VectorXd& obs) const;
   /// One physics step's servo set points: each moves toward its target by at most the joint's velocity limit.
   void slewServos(const Eigen::VectorXd& action);
 
@@ -133,8 +143,10 @@ private:
   mutable std::vector<double> task_qvel_;  // (task nv)
   bool servo_ = false;                     // actuation position
   Eigen::VectorXd servo_slew_;             // (nu) rad per physics step: velocity limit * timestep
-  Space observation_space_;
+  Space observation_space_;                // the task's, then the privileged tail (params.privileged_fluid)
   Space action_space_;
+  double nominal_viscosity_ = 0.0;  // privileged_fluid: the features' reference
+  double nominal_density_ = 0.0;
   std::vector<std::string> joint_names_;
   Eigen::VectorXd joint_lower_;
   Eigen::VectorXd joint_upper_;

@@ -93,10 +93,20 @@ struct SwimmerParams
   double dr_observation_noise = 0.0;  // std of Gaussian noise on every observation entry, every step; 0: off
   int dr_action_delay_max = 0;        // the actions reach the motors d periods late, d uniform in {0..max}
 
+  // ---- privileged observations (an asymmetric actor-critic) ----
+  // true: every observation ends in log(viscosity / viscosity) and log(density / density) of the fluid the robot
+  // moves in now against this params' nominal fluid (each clipped to +-10), marked as the observation space's
+  // privileged tail (Space::privileged = 2): PPO's critic reads it, its actor never. Fluid only.
+  bool privileged_fluid = false;
+
   // ---- episodes ----
   double reset_noise_scale = 0.1;  // qpos and qvel each + uniform(-scale, scale) at reset
   uint64_t seed = 0;               // the env's RNG seed until reset(seed) reseeds it
 };
+
+/// privileged_fluid: the entries it adds after the task's observation, and the clip of each.
+constexpr int kPrivilegedFluidSize = 2;
+constexpr double kPrivilegedFluidClip = 10.0;
 
 /// The fields the learner and a ROS sim must agree on, with their keys (env_options.<key> in a run config, ~<key> on
 /// the sim node): the task's, the medium and actuation, and domain randomization. One list for both sides.
@@ -145,6 +155,8 @@ void visitTaskFields(SwimmerParams& p, V& v)
   v("dr_mass_max", p.dr_mass_max, "randomization: mass factor per link and episode, log-uniform in [min, max]");
   v("dr_observation_noise", p.dr_observation_noise, "randomization: observation noise std per entry and step");
   v("dr_action_delay_max", p.dr_action_delay_max, "randomization: action delay per episode, 0 to this many periods");
+  v("privileged_fluid", p.privileged_fluid,
+    "fluid: end every observation in the log fluid factors, for PPO's critic only (the actor never reads them)");
 }
 
 /// The fields of visitTaskFields as text (17 significant digits), key by key: for comparing a learner's with a

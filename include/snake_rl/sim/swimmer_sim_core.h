@@ -112,7 +112,7 @@ public:
   const SimConfig& config() const { return config_; }
   const env::Swimmer& swimmer() const { return swimmer_; }
   int actionDim() const { return swimmer_.numJoints(); }
-  int observationDim() const { return swimmer_.task().observationSize(); }
+  int observationDim() const { return swimmer_.observationSpace().dim(); }
   double controlPeriod() const { return swimmer_.controlPeriod(); }
   /// The tf frame of the head pose (odom, tf): frame_prefix + the URDF's root link (base_link, or the head).
   std::string headFrame() const;

@@ -25,11 +25,10 @@ namespace snake_rl::train
 /// Env options shared by every env kind; the swimmer's physics is SwimmerParams.
 struct EnvConfig
 {
-  int discretize_bins = 11;       // bins per action dimension when a discrete agent (DQN) meets a box env
-  int max_episode_steps = -1;     // -1: the env's own limit (200 CartPole/Pendulum, 1000 swimmer); 0: none
-  int history = 0;                // > 0: the policy also sees the last `history` observations and actions
-  bool privileged_fluid = false;  // PPO's critic (not its actor) also sees the episode's fluid
-  env::SwimmerParams swimmer;     // used for `swimmer` and URDF envs
+  int discretize_bins = 11;    // bins per action dimension when a discrete agent (DQN) meets a box env
+  int max_episode_steps = -1;  // -1: the env's own limit (200 CartPole/Pendulum, 1000 swimmer); 0: none
+  int history = 0;             // > 0: the policy also sees the last `history` observations and actions
+  env::SwimmerParams swimmer;  // used for `swimmer` and URDF envs
 
   template <class V>
   void visit(V& v)
@@ -37,9 +36,6 @@ struct EnvConfig
     v("discretize_bins", discretize_bins, "bins per action dimension for DQN on a continuous env");
     v("max_episode_steps", max_episode_steps, "-1: the env's own limit; 0: none");
     v("history", history, "k > 0: observe the last k observations and actions too (env/observation_history.h)");
-    v("privileged_fluid", privileged_fluid,
-      "ppo, in-process swimmer in the fluid: the critic also sees the episode's log fluid factors, the actor never "
-      "(env/privileged_fluid.h)");
     v("timestep", swimmer.timestep, "swimmer: MuJoCo timestep (s)");
     v("integrator", swimmer.integrator, "swimmer: RK4 | Euler | implicit");
     v("viscosity", swimmer.viscosity, "swimmer: fluid viscosity");
@@ -87,9 +83,7 @@ std::string resolveUrdf(const std::string& env);
 /// Builds the env of `config` for `algorithm` (discretized for DQN on box actions) with the given seed.
 env::EnvPtr makeEnv(const RunConfig& config, uint64_t seed);
 /// `env` as the policy sees it: with env_options.history > 0, inside a HistoryObservation (ConfigError for an
-/// env with discrete actions); with env_options.privileged_fluid, then inside a PrivilegedFluid (ConfigError
-/// for anything but an in-process swimmer in the fluid: a ROS env cannot have it). makeEnv applies it; an env
-/// from a factory (the ROS env) gets it here.
+/// env with discrete actions). makeEnv applies it; an env from a factory (the ROS env) gets it here.
 env::EnvPtr wrapForPolicy(const RunConfig& config, env::EnvPtr env);
 
 /// Builds the agent; writes its effective config section (YAML map text) to `effective_yaml` if given.

@@ -227,9 +227,9 @@ TEST(PpoAgent, RejectsDiscreteActionsAndNonBoxObservations)
 
 TEST(PpoAgent, APrivilegedTailFeedsTheCriticOnly)
 {
-  // The toy's step fraction as a privileged entry (what env::PrivilegedFluid marks): the critic reads it, the
-  // actor does not, so two agents whose observations differ only there act identically until their first update
-  // (their values, so their advantages, differ).
+  // The toy's step fraction as a privileged entry (as SwimmerParams::privileged_fluid marks the fluid): the critic
+  // reads it, the actor does not, so two agents whose observations differ only there act identically until their first
+  // update (their values, so their advantages, differ).
   ToyEnv env_a, env_b;
   env::Space privileged = env_a.observationSpace();
   privileged.privileged = 1;

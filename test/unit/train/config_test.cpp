@@ -200,7 +200,7 @@ TEST(RunConfig, AnObservationHistoryOutOfRangeOrOnDiscreteActionsIsAConfigError)
   EXPECT_EQ(makeEnv(pendulum, 0)->observationSpace().dim(), 3 * 3 + 2);
 }
 
-TEST(RunConfig, APrivilegedFluidIsForPposCriticOnAnInProcessSwimmerInTheFluid)
+TEST(RunConfig, APrivilegedFluidIsForPposCriticOnASwimmerInTheFluid)
 {
   const auto messageOf = [](const std::string& yaml)
   {
@@ -210,19 +210,20 @@ TEST(RunConfig, APrivilegedFluidIsForPposCriticOnAnInProcessSwimmerInTheFluid)
       const env::EnvPtr e = makeEnv(run, 0);
       makeAgent(run, e->observationSpace(), e->actionSpace(), 0);
     }
-    catch (const ConfigError& e)
+    catch (const std::exception& e)
     {
       return std::string(e.what());
     }
     return std::string("no error");
   };
   EXPECT_NE(messageOf("{algorithm: ppo, env: pendulum, env_options: {privileged_fluid: true}}")
-                .find("env_options.privileged_fluid: "),
+                .find("env_options.privileged_fluid: pendulum has no fluid"),
             std::string::npos);
-  EXPECT_NE(messageOf("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, medium: ground, "
-                      "timestep: 0.001, frame_skip: 40}}")
-                .find("ground"),
-            std::string::npos);
+  const std::string ground = messageOf(
+      "{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, medium: ground, timestep: 0.001, "
+      "frame_skip: 40}}");
+  EXPECT_NE(ground.find("privileged_fluid"), std::string::npos) << ground;
+  EXPECT_NE(ground.find("ground"), std::string::npos) << ground;
   EXPECT_NE(
       messageOf("{algorithm: ddpg, env: swimmer, env_options: {privileged_fluid: true}}").find("only ppo's critic"),
       std::string::npos);

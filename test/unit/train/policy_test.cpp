@@ -78,7 +78,7 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
     // policy sees.
     RunConfig bare = run;
     bare.env_options.history = 0;
-    bare.env_options.privileged_fluid = false;
+    bare.env_options.swimmer.privileged_fluid = false;
     const env::EnvPtr robot_env = makeEnv(bare, 11);
     auto* robot = dynamic_cast<env::Swimmer*>(robot_env.get());
     ASSERT_NE(robot, nullptr);
