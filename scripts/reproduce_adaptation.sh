@@ -51,6 +51,10 @@ nominal_density=4000
 mkdir -p "$out"
 
 robot_name() { basename "${1%.urdf}"; }
+# A URDF path relative to the package (urdf/snake5.urdf) works from any directory.
+robot_path() {
+  if [[ "$1" == *.urdf && ! -f "$1" && -f "$SNAKE_RL_ROOT/$1" ]]; then echo "$SNAKE_RL_ROOT/$1"; else echo "$1"; fi
+}
 # A fluid factor times its nominal value.
 times() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.10g", a * b }'; }
 # Randomization off, the fluid of setting $1 (name:viscosity_factor:density_factor).
@@ -93,6 +97,7 @@ evaluate_run() {
 
 for robot in $robots; do
   r="$(robot_name "$robot")"
+  robot="$(robot_path "$robot")"
   for seed in $seeds; do
     train_run "$out/$r/randomized/seed_$seed" "$robot" "$seed" "$SNAKE_RL_ROOT/config/ppo_swimmer_changing_water.yaml"
     train_run "$out/$r/nominal/seed_$seed" "$robot" "$seed" "$SNAKE_RL_ROOT/config/ppo_swimmer.yaml"
