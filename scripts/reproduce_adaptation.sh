@@ -21,6 +21,7 @@
 #   SNAKE_RL_ROBOTS="swimmer urdf/snake5.urdf"  robots (an env name or a URDF path; default both)
 #   SNAKE_RL_SEEDS="1 2 3 4 5"                  seeds
 #   SNAKE_RL_STEPS=N                            every run's budget (default: the configs' own, 2M randomized, 1M)
+#   SNAKE_RL_RANDOMIZED_STEPS=N                 the randomized policy's budget alone (default: SNAKE_RL_STEPS)
 #   SNAKE_RL_EPISODES=100                       evaluation episodes per checkpoint and fluid
 #   SNAKE_RL_SPECIALISTS=1                      0: skip the per-setting specialists (randomized and nominal only)
 #   SNAKE_RL_OUT=runs/adaptation                where runs go; a run with checkpoints/final.ckpt is kept
@@ -78,6 +79,7 @@ train_run() {
   # train needs a budget: the config's trainer.total_steps unless SNAKE_RL_STEPS says otherwise.
   local steps
   steps="${SNAKE_RL_STEPS:-$(sed -n 's/^  total_steps: *\([0-9]*\).*/\1/p' "$config" | head -1)}"
+  if [[ "$dir" == */randomized/* && -n "${SNAKE_RL_RANDOMIZED_STEPS:-}" ]]; then steps="$SNAKE_RL_RANDOMIZED_STEPS"; fi
   [ -n "$steps" ] || { snake_rl_log "FAILED: no trainer.total_steps in $config (set SNAKE_RL_STEPS)"; exit 1; }
   snake_rl_log "training $dir"
   mkdir -p "$(dirname "$dir")"

@@ -94,7 +94,7 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
   observation_space_ = task_->observationSpace();
   if (params_.privileged_fluid)
   {
-    // The fluid's features after the task's entries, for a critic only; unbounded like the task's own.
+    // The fluid's features after the task's entries, for a critic only, bounded by their clip.
     const Eigen::Index n = observation_space_.low.size();
     Eigen::VectorXd low(n + kPrivilegedFluidSize);
     Eigen::VectorXd high(n + kPrivilegedFluidSize);

@@ -94,8 +94,8 @@ struct SwimmerParams
   int dr_action_delay_max = 0;        // the actions reach the motors d periods late, d uniform in {0..max}
 
   // ---- privileged observations (an asymmetric actor-critic) ----
-  // true: every observation ends in log(viscosity / viscosity) and log(density / density) of the fluid the robot
-  // moves in now against this params' nominal fluid (each clipped to +-10), marked as the observation space's
+  // true: every observation ends in log(v / viscosity) and log(rho / density), v and rho the fluid the robot moves
+  // in now (a randomized episode's, a setFluid's), each clipped to +-10, marked as the observation space's
   // privileged tail (Space::privileged = 2): PPO's critic reads it, its actor never. Fluid only.
   bool privileged_fluid = false;
 

@@ -202,7 +202,7 @@ TEST(RunConfig, AnObservationHistoryOutOfRangeOrOnDiscreteActionsIsAConfigError)
 
 TEST(RunConfig, APrivilegedFluidIsForPposCriticOnASwimmerInTheFluid)
 {
-  const auto messageOf = [](const std::string& yaml)
+  const auto message_of = [](const std::string& yaml)
   {
     try
     {
@@ -216,18 +216,19 @@ TEST(RunConfig, APrivilegedFluidIsForPposCriticOnASwimmerInTheFluid)
     }
     return std::string("no error");
   };
-  EXPECT_NE(messageOf("{algorithm: ppo, env: pendulum, env_options: {privileged_fluid: true}}")
+  EXPECT_NE(message_of("{algorithm: ppo, env: pendulum, env_options: {privileged_fluid: true}}")
                 .find("env_options.privileged_fluid: pendulum has no fluid"),
             std::string::npos);
-  const std::string ground = messageOf(
+  const std::string ground = message_of(
       "{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, medium: ground, timestep: 0.001, "
       "frame_skip: 40}}");
   EXPECT_NE(ground.find("privileged_fluid"), std::string::npos) << ground;
   EXPECT_NE(ground.find("ground"), std::string::npos) << ground;
   EXPECT_NE(
-      messageOf("{algorithm: ddpg, env: swimmer, env_options: {privileged_fluid: true}}").find("only ppo's critic"),
+      message_of("{algorithm: ddpg, env: swimmer, env_options: {privileged_fluid: true}}").find("only ppo's critic"),
       std::string::npos);
-  EXPECT_EQ(messageOf("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, history: 1}}"), "no error");
+  EXPECT_EQ(message_of("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, history: 1}}"),
+            "no error");
   const RunConfig run = parseRunConfig(
       YAML::Load("{algorithm: ppo, env: swimmer, env_options: {privileged_fluid: true, history: 1}}"), "t");
   const env::EnvPtr e = makeEnv(run, 0);
