@@ -94,14 +94,8 @@ Swimmer::Swimmer(const RobotModel& robot, const SwimmerParams& params)
   observation_space_ = task_->observationSpace();
   if (params_.privileged_fluid)
   {
-    // The fluid's features after the task's entries, for a critic only, bounded by their clip.
-    const Eigen::Index n = observation_space_.low.size();
-    Eigen::VectorXd low(n + kPrivilegedFluidSize);
-    Eigen::VectorXd high(n + kPrivilegedFluidSize);
-    low << observation_space_.low, Eigen::VectorXd::Constant(kPrivilegedFluidSize, -kPrivilegedFluidClip);
-    high << observation_space_.high, Eigen::VectorXd::Constant(kPrivilegedFluidSize, kPrivilegedFluidClip);
-    observation_space_ = Space::box(std::move(low), std::move(high));
-    observation_space_.privileged = kPrivilegedFluidSize;
+    // The fluid's features after the task's entries, for a critic only.
+    observation_space_ = withPrivilegedFluid(observation_space_);
     nominal_viscosity_ = params_.viscosity;
     nominal_density_ = params_.density;
   }

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "snake_rl/env/goal_task.h"
 #include "snake_rl/env/swimmer_task.h"
@@ -144,6 +145,18 @@ TaskPtr makeTask(int n_joints, const SwimmerParams& params)
     throw InvalidArgument("SwimmerParams.task must be forward, velocity or goal, got '" + params.task + "'");
   task->clearMetrics();
   return task;
+}
+
+Space withPrivilegedFluid(const Space& task_space)
+{
+  const Eigen::Index n = task_space.low.size();
+  Eigen::VectorXd low(n + kPrivilegedFluidSize);
+  Eigen::VectorXd high(n + kPrivilegedFluidSize);
+  low << task_space.low, Eigen::VectorXd::Constant(kPrivilegedFluidSize, -kPrivilegedFluidClip);
+  high << task_space.high, Eigen::VectorXd::Constant(kPrivilegedFluidSize, kPrivilegedFluidClip);
+  Space s = Space::box(std::move(low), std::move(high));
+  s.privileged = kPrivilegedFluidSize;
+  return s;
 }
 
 int taskObservationSize(const std::string& task, int n_joints, const std::string& heading_observation, bool goal_phase)

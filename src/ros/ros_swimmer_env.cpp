@@ -327,16 +327,7 @@ void RosSwimmerEnv::Impl::describe(const snake_rl::GetInfo::Response& info)
   }
   observation_space = task->observationSpace();
   if (tail > 0)
-  {
-    // As env::Swimmer lays it out: the task's entries, then the fluid's features, marked as the critic's.
-    const Eigen::Index k = observation_space.low.size();
-    Eigen::VectorXd low(k + tail);
-    Eigen::VectorXd high(k + tail);
-    low << observation_space.low, Eigen::VectorXd::Constant(tail, -env::kPrivilegedFluidClip);
-    high << observation_space.high, Eigen::VectorXd::Constant(tail, env::kPrivilegedFluidClip);
-    observation_space = env::Space::box(std::move(low), std::move(high));
-    observation_space.privileged = tail;
-  }
+    observation_space = env::withPrivilegedFluid(observation_space);  // as env::Swimmer lays it out
   action_space = task->actionSpace();
   obs_dim = observation_space.dim();
   command.effort.assign(n, 0.0);

@@ -139,6 +139,11 @@ using TaskPtr = std::unique_ptr<Task>;
 /// The task `params.task` names, for a robot with n_joints actuated joints. InvalidArgument for an unknown name.
 TaskPtr makeTask(int n_joints, const SwimmerParams& params);
 
+/// A task's observation space with the privileged fluid's entries appended (SwimmerParams::privileged_fluid):
+/// bounded by their clip and marked as the space's privileged tail. The in-process swimmer and the ROS env build
+/// their spaces with it.
+Space withPrivilegedFluid(const Space& task_space);
+
 /// The observation size of task `task` on a robot with n_joints joints, without building the task
 /// (InvalidArgument for an unknown name). `heading_observation` is the forward task's, `goal_phase` whether the
 /// goal task observes its clock (goal_phase_hz > 0; SwimmerParams).
