@@ -65,7 +65,8 @@ int boxDim(const env::Space& space, const char* which)
 
 DdpgAgent::DdpgAgent(const DdpgConfig& config, const env::Space& observation_space, const env::Space& action_space,
                      uint64_t seed)
-  : config_(validated(config)),
+  : PerEnvAgent(boxDim(action_space, "action")),
+    config_(validated(config)),
     obs_dim_(boxDim(observation_space, "observation")),
     act_dim_(boxDim(action_space, "action")),
     activation_(nn::parseActivation(config_.activation)),
@@ -180,19 +181,19 @@ void DdpgAgent::normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eige
 
 // ---- acting ----
 
-Eigen::VectorXd DdpgAgent::act(const Eigen::VectorXd& obs, bool explore)
+void DdpgAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool /*training*/,
+                       Eigen::Ref<Eigen::VectorXd> action)
 {
   if (obs.size() != obs_dim_)
     throw ShapeError("DdpgAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
                      std::to_string(obs_dim_));
   if (!obs.allFinite())
     throw InvalidArgument("DdpgAgent::act: observation is not finite");
-  Eigen::VectorXd action(act_dim_);
   if (explore && s_.steps_observed < config_.random_steps)
   {
     for (int i = 0; i < act_dim_; ++i)
       action(i) = action_low_(i) + 2.0 * action_scale_(i) * uniform01(s_.rng);
-    return action;
+    return;
   }
   obs1_.col(0) = obs.cast<float>();
   normalizeInto(obs1_, obs1_n_);
@@ -207,10 +208,9 @@ Eigen::VectorXd DdpgAgent::act(const Eigen::VectorXd& obs, bool explore)
     u = std::clamp(u, -1.0, 1.0);
     action(i) = action_center_(i) + action_scale_(i) * u;
   }
-  return action;
 }
 
-void DdpgAgent::episodeStart()
+void DdpgAgent::episodeStart(int /*env*/)
 {
   if (action_noise_)
     action_noise_->reset();
@@ -225,8 +225,9 @@ void DdpgAgent::perturbActor()
 
 // ---- learning ----
 
-void DdpgAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-                        const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
+void DdpgAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs,
+                           const Eigen::Ref<const Eigen::VectorXd>& action, double reward,
+                           const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated, bool truncated)
 {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_)
     throw ShapeError("DdpgAgent::observe: obs " + std::to_string(obs.size()) + ", action " +

@@ -51,7 +51,8 @@ int checkedActions(const env::Space& action_space)
 
 DqnAgent::DqnAgent(const DqnConfig& config, const env::Space& observation_space, const env::Space& action_space,
                    uint64_t seed)
-  : config_(validated(config)),
+  : PerEnvAgent(1),
+    config_(validated(config)),
     obs_dim_(checkedObsDim(observation_space)),
     num_actions_(checkedActions(action_space)),
     s_(initialState(config_, obs_dim_, num_actions_, seed))
@@ -101,7 +102,7 @@ Eigen::VectorXd DqnAgent::qValues(const Eigen::VectorXd& obs)
   return s_.online.forward(obs_f_).col(0).cast<double>();
 }
 
-int DqnAgent::greedyAction(const Eigen::VectorXd& obs)
+int DqnAgent::greedyAction(const Eigen::Ref<const Eigen::VectorXd>& obs)
 {
   if (obs.size() != obs_dim_)
     throw ShapeError("DqnAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
@@ -113,7 +114,8 @@ int DqnAgent::greedyAction(const Eigen::VectorXd& obs)
   return static_cast<int>(best);
 }
 
-Eigen::VectorXd DqnAgent::act(const Eigen::VectorXd& obs, bool explore)
+void DqnAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool /*training*/,
+                      Eigen::Ref<Eigen::VectorXd> action_out)
 {
   int action = 0;
   if (explore)
@@ -129,13 +131,14 @@ Eigen::VectorXd DqnAgent::act(const Eigen::VectorXd& obs, bool explore)
   {
     action = greedyAction(obs);
   }
-  return Eigen::VectorXd::Constant(1, static_cast<double>(action));
+  action_out(0) = static_cast<double>(action);
 }
 
 // ---- learning ----
 
-void DqnAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-                       const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
+void DqnAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                          double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                          bool truncated)
 {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_)
     throw ShapeError("DqnAgent::observe: observations have " + std::to_string(obs.size()) + " and " +

@@ -229,60 +229,55 @@ double PpoAgent::criticValue(const Eigen::MatrixXf& obs_col)
   return static_cast<double>(s_.critic.forward(obs_col)(0, 0));
 }
 
-Eigen::VectorXd PpoAgent::act(const Eigen::VectorXd& obs, bool explore)
+Eigen::MatrixXd PpoAgent::predict(const Eigen::MatrixXd& obs, bool explore)
 {
-  if (obs.size() != obs_dim_)
-    throw ShapeError("PpoAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
+  if (obs.rows() != obs_dim_)
+    throw ShapeError("PpoAgent::predict: observation has " + std::to_string(obs.rows()) + " entries, expected " +
                      std::to_string(obs_dim_));
   if (!obs.allFinite())
-    throw InvalidArgument("PpoAgent::act: observation is not finite");
-  Eigen::VectorXd action(act_dim_);
-  if (!explore)
+    throw InvalidArgument("PpoAgent::predict: observation is not finite");
+  Eigen::MatrixXd actions(act_dim_, obs.cols());
+  eval_col_.resize(obs_dim_, 1);
+  // Column by column, through the one-column forward pass: an action never depends on which other
+  // observations share the call.
+  for (Eigen::Index c = 0; c < obs.cols(); ++c)
   {
-    normalizeInto(obs, eval_col_);
+    normalizeColumn(obs.col(c), eval_col_.col(0));
     const auto mean = s_.actor.forward(actorRows(eval_col_));
-    for (int i = 0; i < act_dim_; ++i)
-      action[i] = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
-    return action;
-  }
-  if (parallel_envs_ != 1)
-  {
-    // Not one of the training envs (they act through actParallel): an exploring evaluation. A sample of the
-    // current policy (the per-trajectory std modes: training env 0's std), clipped; the training envs' pending
-    // state is left alone.
-    normalizeInto(obs, eval_col_);
-    const auto mean = s_.actor.forward(actorRows(eval_col_));
+    if (!explore)
+    {
+      for (int i = 0; i < act_dim_; ++i)
+        actions(i, c) = std::clamp(static_cast<double>(mean(i, 0)), act_low_[i], act_high_[i]);
+      continue;
+    }
+    // An exploring evaluation: a sample of the current policy (the per-trajectory std modes: training env 0's
+    // std), clipped; the training envs' pending step is left alone.
     if (std_mode_ == StdMode::Morph)
     {
-      Eigen::MatrixXf sample;
       Mixture::sample(mean, s_.actor.gaussianHead().logStd(), static_cast<float>(s_.morph_weight), box_low_, box_high_,
-                      s_.rng, sample);
+                      s_.rng, eval_sample_);
       for (int i = 0; i < act_dim_; ++i)
-        action[i] = std::clamp(static_cast<double>(sample(i, 0)), act_low_[i], act_high_[i]);
-      return action;
+        actions(i, c) = std::clamp(static_cast<double>(eval_sample_(i, 0)), act_low_[i], act_high_[i]);
+      continue;
     }
     for (int i = 0; i < act_dim_; ++i)
     {
       const float log_std = sampledMode(std_mode_) ? s_.traj_log_std[0] : s_.actor.gaussianHead().logStd()(i);
       const double sample = static_cast<double>(mean(i, 0) + std::exp(log_std) * static_cast<float>(normal(s_.rng)));
-      action[i] = std::clamp(sample, act_low_[i], act_high_[i]);
+      actions(i, c) = std::clamp(sample, act_low_[i], act_high_[i]);
     }
-    return action;
   }
-  s_.pending_obs.col(0) = obs;
-  actPending();
-  action = action_out_.col(0);
-  return action;
+  return actions;
 }
 
-Eigen::MatrixXd PpoAgent::actParallel(const Eigen::MatrixXd& obs)
+Eigen::MatrixXd PpoAgent::act(const Eigen::MatrixXd& obs)
 {
   if (obs.rows() != obs_dim_ || obs.cols() != parallel_envs_)
-    throw ShapeError("PpoAgent::actParallel: observations are " + std::to_string(obs.rows()) + "x" +
+    throw ShapeError("PpoAgent::act: observations are " + std::to_string(obs.rows()) + "x" +
                      std::to_string(obs.cols()) + ", expected " + std::to_string(obs_dim_) + "x" +
                      std::to_string(parallel_envs_));
   if (!obs.allFinite())
-    throw InvalidArgument("PpoAgent::actParallel: an observation is not finite");
+    throw InvalidArgument("PpoAgent::act: an observation is not finite");
   s_.pending_obs = obs;
   actPending();
   return action_out_;
@@ -322,15 +317,10 @@ void PpoAgent::actPending()
       action_out_(i, e) = std::clamp(static_cast<double>(s_.pending_sample(i, e)), act_low_[i], act_high_[i]);
 }
 
-void PpoAgent::episodeStart()
-{
-  sampleTrajectoryStd(0);
-}
-
-void PpoAgent::envEpisodeStart(int env)
+void PpoAgent::episodeStart(int env)
 {
   if (env < 0 || env >= parallel_envs_)
-    throw InvalidArgument("PpoAgent::envEpisodeStart: env " + std::to_string(env) + " of " +
+    throw InvalidArgument("PpoAgent::episodeStart: env " + std::to_string(env) + " of " +
                           std::to_string(parallel_envs_));
   sampleTrajectoryStd(env);
 }
@@ -349,48 +339,23 @@ void PpoAgent::sampleTrajectoryStd(int env)
   }
 }
 
-void PpoAgent::observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-                       const Eigen::VectorXd& next_obs, bool terminated, bool truncated)
-{
-  if (parallel_envs_ != 1)
-    throw InvalidArgument("PpoAgent::observe: the agent runs " + std::to_string(parallel_envs_) +
-                          " envs; use observeParallel");
-  if (!s_.pending)
-    throw InvalidArgument("PpoAgent::observe: no act(obs, explore=true) preceded this transition");
-  if (obs.size() != obs_dim_ || obs != s_.pending_obs.col(0))
-    throw InvalidArgument("PpoAgent::observe: obs is not the observation of the last act(obs, explore=true)");
-  if (action.size() != act_dim_)
-    throw ShapeError("PpoAgent::observe: action has " + std::to_string(action.size()) + " entries, expected " +
-                     std::to_string(act_dim_));
-  if (next_obs.size() != obs_dim_)
-    throw ShapeError("PpoAgent::observe: next_obs has " + std::to_string(next_obs.size()) + " entries, expected " +
-                     std::to_string(obs_dim_));
-  if (!next_obs.allFinite())
-    throw InvalidArgument("PpoAgent::observe: next_obs is not finite");
-  if (!std::isfinite(reward))
-    throw InvalidArgument("PpoAgent::observe: reward is not finite");
-  recordEnv(0, reward, next_obs, terminated, truncated, false);
-  commitStep();
-}
-
-void PpoAgent::observeParallel(const ParallelStep& step)
+void PpoAgent::observe(const ParallelStep& step)
 {
   const int n = parallel_envs_;
   if (!s_.pending)
-    throw InvalidArgument("PpoAgent::observeParallel: no actParallel preceded this step");
+    throw InvalidArgument("PpoAgent::observe: no act preceded this step");
   if (step.obs.rows() != obs_dim_ || step.obs.cols() != n || step.obs != s_.pending_obs)
-    throw InvalidArgument("PpoAgent::observeParallel: obs are not the observations of the last actParallel");
+    throw InvalidArgument("PpoAgent::observe: obs are not the observations of the last act");
   if (step.actions.rows() != act_dim_ || step.actions.cols() != n || step.rewards.size() != n ||
       step.next_obs.rows() != obs_dim_ || step.next_obs.cols() != n || static_cast<int>(step.terminated.size()) != n ||
       static_cast<int>(step.truncated.size()) != n || static_cast<int>(step.interrupted.size()) != n)
-    throw ShapeError("PpoAgent::observeParallel: the step's shapes do not match " + std::to_string(n) + " envs");
+    throw ShapeError("PpoAgent::observe: the step's shapes do not match " + std::to_string(n) + " envs");
   for (int e = 0; e < n; ++e)
   {
     if (step.interrupted[static_cast<size_t>(e)])
       continue;
     if (!step.next_obs.col(e).allFinite() || !std::isfinite(step.rewards[e]))
-      throw InvalidArgument("PpoAgent::observeParallel: env " + std::to_string(e) +
-                            "'s next_obs or reward is not finite");
+      throw InvalidArgument("PpoAgent::observe: env " + std::to_string(e) + "'s next_obs or reward is not finite");
   }
   for (int e = 0; e < n; ++e)
     recordEnv(e, step.rewards[e], step.next_obs.col(e), step.terminated[static_cast<size_t>(e)] != 0,

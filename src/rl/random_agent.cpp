@@ -13,7 +13,8 @@ constexpr uint32_t kRandomDomain = 0x726e64U;  // "rnd": the streams of common/r
 }  // namespace
 
 RandomAgent::RandomAgent(env::Space action_space, uint64_t seed)
-  : action_space_(std::move(action_space)),
+  : PerEnvAgent(action_space.dim()),
+    action_space_(std::move(action_space)),
     rng_(streamSeed(seed, 0, kRandomDomain)),
     eval_rng_(streamSeed(seed, 1, kRandomDomain))
 {
@@ -21,22 +22,27 @@ RandomAgent::RandomAgent(env::Space action_space, uint64_t seed)
     throw InvalidArgument("RandomAgent: a box action space needs finite bounds");
 }
 
-Eigen::VectorXd RandomAgent::draw(Rng& rng) const
+void RandomAgent::draw(Rng& rng, Eigen::Ref<Eigen::VectorXd> action) const
 {
   if (action_space_.isDiscrete())
-    return Eigen::VectorXd::Constant(1, static_cast<double>(uniformIndex(rng, action_space_.n)));
-  Eigen::VectorXd a(action_space_.dim());
-  for (Eigen::Index i = 0; i < a.size(); ++i)
-    a[i] = uniform(rng, action_space_.low[i], action_space_.high[i]);
-  return a;
+  {
+    action(0) = static_cast<double>(uniformIndex(rng, action_space_.n));
+    return;
+  }
+  for (Eigen::Index i = 0; i < action.size(); ++i)
+    action[i] = uniform(rng, action_space_.low[i], action_space_.high[i]);
 }
 
-Eigen::VectorXd RandomAgent::act(const Eigen::VectorXd& /*obs*/, bool explore)
+void RandomAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool explore, bool /*training*/,
+                         Eigen::Ref<Eigen::VectorXd> action)
 {
-  return draw(explore ? rng_ : eval_rng_);
+  draw(explore ? rng_ : eval_rng_, action);
 }
 
-void RandomAgent::observe(const Eigen::VectorXd&, const Eigen::VectorXd&, double, const Eigen::VectorXd&, bool, bool)
+void RandomAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
+                             const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double /*reward*/,
+                             const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool /*terminated*/,
+                             bool /*truncated*/)
 {
   ++steps_;
 }

@@ -29,7 +29,7 @@ void SteerWaveConfig::validate() const
 
 SteerWaveAgent::SteerWaveAgent(const SteerWaveConfig& config, const std::string& task,
                                const env::Space& observation_space, const env::Space& action_space, uint64_t seed)
-  : config_(config), rng_(seed), best_return_(-std::numeric_limits<double>::infinity())
+  : PerEnvAgent(action_space.dim()), config_(config), rng_(seed), best_return_(-std::numeric_limits<double>::infinity())
 {
   config_.validate();
   if (action_space.isDiscrete())
@@ -61,7 +61,7 @@ SteerWaveAgent::SteerWaveAgent(const SteerWaveConfig& config, const std::string&
   candidate_ = mean_;
 }
 
-Eigen::VectorXd SteerWaveAgent::gait(const Params& p, const Eigen::VectorXd& obs, uint64_t step) const
+Eigen::VectorXd SteerWaveAgent::gait(const Params& p, const Eigen::Ref<const Eigen::VectorXd>& obs, uint64_t step) const
 {
   double speed = 0.0;
   double steer = 0.0;
@@ -88,7 +88,7 @@ void SteerWaveAgent::sampleCandidate()
                                       : std::clamp(normal(rng_, mean_[k], spread_[k]), box_low_[k], box_high_[k]);
 }
 
-void SteerWaveAgent::episodeStart()
+void SteerWaveAgent::episodeStart(int /*env*/)
 {
   sampleCandidate();
   episode_step_ = 0;
@@ -96,18 +96,21 @@ void SteerWaveAgent::episodeStart()
   in_episode_ = true;
 }
 
-Eigen::VectorXd SteerWaveAgent::act(const Eigen::VectorXd& obs, bool explore)
+void SteerWaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+                            Eigen::Ref<Eigen::VectorXd> action)
 {
   if (obs.size() != obs_dim_)
     throw ShapeError("steer_wave: observation of " + std::to_string(obs.size()) + " values, expected " +
                      std::to_string(obs_dim_));
-  if (explore)
-    return gait(candidate_, obs, episode_step_);
-  return gait(best_, obs, eval_step_++);
+  if (training)
+    action = gait(candidate_, obs, episode_step_);
+  else
+    action = gait(explore ? candidate_ : best_, obs, eval_step_++);
 }
 
-void SteerWaveAgent::observe(const Eigen::VectorXd&, const Eigen::VectorXd&, double reward, const Eigen::VectorXd&,
-                             bool terminated, bool truncated)
+void SteerWaveAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
+                                const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double reward,
+                                const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool terminated, bool truncated)
 {
   ++steps_;
   ++episode_step_;

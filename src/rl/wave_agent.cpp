@@ -25,7 +25,7 @@ void WaveConfig::validate() const
 }
 
 WaveAgent::WaveAgent(const WaveConfig& config, const env::Space& action_space, uint64_t seed)
-  : config_(config), rng_(seed), best_return_(-std::numeric_limits<double>::infinity())
+  : PerEnvAgent(action_space.dim()), config_(config), rng_(seed), best_return_(-std::numeric_limits<double>::infinity())
 {
   config_.validate();
   if (action_space.isDiscrete())
@@ -59,7 +59,7 @@ void WaveAgent::sampleCandidate()
                                       : std::clamp(normal(rng_, mean_[k], spread_[k]), box_low_[k], box_high_[k]);
 }
 
-void WaveAgent::episodeStart()
+void WaveAgent::episodeStart(int /*env*/)
 {
   sampleCandidate();
   episode_step_ = 0;
@@ -67,15 +67,18 @@ void WaveAgent::episodeStart()
   in_episode_ = true;
 }
 
-Eigen::VectorXd WaveAgent::act(const Eigen::VectorXd& /*obs*/, bool explore)
+void WaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool explore, bool training,
+                       Eigen::Ref<Eigen::VectorXd> action)
 {
-  if (explore)
-    return gait(candidate_, episode_step_);
-  return gait(best_, eval_step_++);
+  if (training)
+    action = gait(candidate_, episode_step_);
+  else
+    action = gait(explore ? candidate_ : best_, eval_step_++);
 }
 
-void WaveAgent::observe(const Eigen::VectorXd&, const Eigen::VectorXd&, double reward, const Eigen::VectorXd&,
-                        bool terminated, bool truncated)
+void WaveAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
+                           const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double reward,
+                           const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool terminated, bool truncated)
 {
   ++steps_;
   ++episode_step_;

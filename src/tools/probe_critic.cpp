@@ -101,7 +101,7 @@ int main(int argc, char** argv)
     for (;;)
     {
       states.push_back(obs);
-      const env::StepResult r = e->step(source->agent().act(obs, false));
+      const env::StepResult r = e->step(source->agent().predict(obs, false));
       if (r.terminated || r.truncated)
         break;
       obs = r.observation;

@@ -172,7 +172,7 @@ int main(int argc, char** argv)
         std::cerr << "rollout: t " << swimmer->simTime() << " s: fluid viscosity " << c.viscosity << ", density "
                   << c.density << "\n";
       }
-      const Eigen::VectorXd action = agent.act(obs, false);
+      const Eigen::VectorXd action = agent.predict(obs, false);
       const env::StepResult r = e->step(action);
       total += r.reward;
       obs = r.observation;

@@ -95,7 +95,7 @@ const Eigen::VectorXd& Policy::step(const Eigen::VectorXd& qpos, const Eigen::Ve
   }
   started_ = true;
   if (drive)
-    last_action_ = agent_->act(observation_, false);
+    last_action_ = agent_->predict(observation_, false);
   else
     last_action_.setZero();
   return last_action_;

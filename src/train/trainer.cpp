@@ -217,11 +217,11 @@ bool Trainer::step()
     slot.need_reset = false;
     slot.episode_return = 0.0;
     slot.episode_length = 0;
-    agent_->envEpisodeStart(static_cast<int>(i));
+    agent_->episodeStart(static_cast<int>(i));
   }
   for (size_t i = 0; i < n; ++i)
     batch_.obs.col(static_cast<Eigen::Index>(i)) = state_.envs[i].obs;
-  batch_.actions = agent_->actParallel(batch_.obs);
+  batch_.actions = agent_->act(batch_.obs);
   stepEnvs();
 
   for (size_t i = 0; i < n; ++i)
@@ -237,7 +237,7 @@ bool Trainer::step()
     else
       batch_.next_obs.col(c) = r.observation;
   }
-  agent_->observeParallel(batch_);
+  agent_->observe(batch_);
 
   const uint64_t before = state_.step;
   for (size_t i = 0; i < n; ++i)
@@ -335,6 +335,7 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
   std::vector<int> current(m, -1);  // the episode each evaluation env runs, -1: none
   std::vector<Eigen::VectorXd> obs(m);
   std::vector<Eigen::VectorXd> actions(m);
+  Eigen::MatrixXd eval_obs;
   std::vector<env::StepResult> results(m);
   int next = 0;
   const auto start = [&](size_t j)
@@ -365,8 +366,13 @@ EvalResult Trainer::evaluate(int episodes, bool deterministic)
       result.interrupted = true;
       break;
     }
-    for (size_t j : active)
-      actions[j] = agent_->act(obs[j], !deterministic);
+    // One predict() for every env in an episode (one column each).
+    eval_obs.resize(obs[active[0]].size(), static_cast<Eigen::Index>(active.size()));
+    for (size_t k = 0; k < active.size(); ++k)
+      eval_obs.col(static_cast<Eigen::Index>(k)) = obs[active[k]];
+    const Eigen::MatrixXd predicted = agent_->predict(eval_obs, !deterministic);
+    for (size_t k = 0; k < active.size(); ++k)
+      actions[active[k]] = predicted.col(static_cast<Eigen::Index>(k));
     const auto step_one = [&](size_t k)
     {
       const size_t j = active[k];

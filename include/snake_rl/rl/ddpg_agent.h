@@ -32,7 +32,7 @@ namespace rl
 {
 /// One DDPG learner. Actions are produced in [-1, 1] by the actor (plus noise, clipped) and mapped affinely
 /// to the action box; the replay stores them in [-1, 1], so the critic sees the same scale for every env.
-class DdpgAgent : public Agent
+class DdpgAgent : public PerEnvAgent
 {
 public:
   static constexpr const char* kAlgorithm = "ddpg";
@@ -44,18 +44,10 @@ public:
   ~DdpgAgent() override;
 
   std::string algorithm() const override { return kAlgorithm; }
-  /// explore: uniform random for the first random_steps observed steps, then the actor (the perturbed one
-  /// with parameter noise) plus action noise, clipped. Otherwise the actor's action: no draws, no statistics.
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  /// Stores the transition, updates the normalizer and parameter noise when due, and trains when due.
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
-  /// Resets OU noise; re-perturbs the parameter-noise actor.
-  void episodeStart() override;
+  /// Resets OU noise and re-perturbs the parameter-noise actor (one noise process for all training envs).
+  void episodeStart(int env) override;
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return s_.steps_observed; }
-  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
-  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   /// With twin_critics and a pool of two or more threads, the two critics (their target values and their
   /// gradient steps) are computed on two threads; the numbers are the same either way.
   void setWorkerPool(WorkerPool* pool) override { pool_ = pool; }
@@ -102,6 +94,17 @@ public:
   /// to the actor and adapts. Returns the distance. Throws InvalidArgument unless noise is param and the
   /// replay holds at least one transition.
   double adaptParamNoise();
+
+protected:
+  /// explore: uniform random for the first random_steps observed steps, then the actor (the perturbed one
+  /// with parameter noise) plus action noise, clipped; an exploring evaluation draws the same way. Otherwise
+  /// the actor's action: no draws, no statistics.
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+              Eigen::Ref<Eigen::VectorXd> action) override;
+  /// Stores the transition, updates the normalizer and parameter noise when due, and trains when due.
+  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                  bool truncated) override;
 
 private:
   void buildNetworks(Rng& init_rng);

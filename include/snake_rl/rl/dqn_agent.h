@@ -24,7 +24,7 @@
 
 namespace snake_rl::rl
 {
-class DqnAgent : public Agent
+class DqnAgent : public PerEnvAgent
 {
 public:
   /// Throws ConfigError for a bad config, InvalidArgument for a non-Discrete action space (wrap continuous envs
@@ -33,17 +33,9 @@ public:
 
   std::string algorithm() const override { return "dqn"; }
 
-  /// Greedy (lowest index on ties, no random draw) without `explore`; epsilon-greedy from the agent's Rng with it.
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  /// Stores the transition, then runs `gradient_steps` updates every `train_frequency` steps from
-  /// `learning_starts` on and updates the target network every `target_update_interval` steps.
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
   /// "losses/q_loss", "losses/q_values", "charts/epsilon", "charts/beta" (prioritized), "charts/updates".
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return s_.steps; }
-  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
-  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
 
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;
@@ -77,8 +69,19 @@ public:
   const Batch& lastBatch() const { return batch_; }
   const Eigen::VectorXf& lastTdErrors() const { return td_errors_; }
 
+protected:
+  /// Greedy (lowest index on ties, no random draw) without `explore`; epsilon-greedy from the agent's Rng with
+  /// it, in training and in an exploring evaluation alike.
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+              Eigen::Ref<Eigen::VectorXd> action) override;
+  /// Stores the transition, then runs `gradient_steps` updates every `train_frequency` steps from
+  /// `learning_starts` on and updates the target network every `target_update_interval` steps.
+  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                  bool truncated) override;
+
 private:
-  int greedyAction(const Eigen::VectorXd& obs);
+  int greedyAction(const Eigen::Ref<const Eigen::VectorXd>& obs);
 
   DqnConfig config_;
   int obs_dim_;
@@ -109,7 +112,7 @@ private:
   PrioritizedReplayBuffer* prioritized_ = nullptr;  // replay_ viewed as prioritized, when it is
 
   // Reused buffers: nothing on the per-step path allocates after the first update.
-  Eigen::MatrixXf obs_f_;       // (obs_dim x 1) act() input
+  Eigen::MatrixXf obs_f_;       // (obs_dim x 1) acting input
   Eigen::VectorXf next_obs_f_;  // (obs_dim) observe() conversion
   Eigen::VectorXf action_f_;    // (1)
   Batch batch_;                 // sampled minibatch

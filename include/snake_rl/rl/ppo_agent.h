@@ -45,31 +45,24 @@ public:
 
   std::string algorithm() const override { return "ppo"; }
 
-  /// explore: a sample mean + std eps (eps from the agent's Rng; morph: a draw of the mixture), clipped to the
-  /// action bounds for the env, while the unclipped sample, its log-prob and V(obs) are kept for observe(). With
-  /// several training envs
-  /// (setParallelEnvs) they act through actParallel, and an exploring act() is an evaluation's: the same kind of
-  /// sample, nothing kept. Without explore: the mean, clipped; no random draw, no statistics touched.
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  /// Stores the transition of the last act(obs, true) (InvalidArgument if there is none or `obs` differs),
-  /// updates the normalizers, bootstraps a truncation with V(next_obs), and runs the update when the rollout
-  /// is complete.
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
-  /// Sampled std modes draw the std of the new trajectory here.
-  void episodeStart() override;
-
-  // Parallel envs: one trajectory per env in a time-major rollout (n_steps / n steps of n envs), one obs and
-  // reward normalizer over all of them, per-env reward-scaler returns and per-env sampled stds. With n = 1 the
-  // numbers are those of act/observe.
+  // Training: one trajectory per env in a time-major rollout (n_steps / n steps of n envs), one obs and reward
+  // normalizer over all of them, per-env reward-scaler returns and per-env sampled stds.
   int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   /// Before the first transition only; n must divide agent.n_steps (ConfigError otherwise).
   void setParallelEnvs(int n) override;
-  Eigen::MatrixXd actParallel(const Eigen::MatrixXd& obs) override;
-  /// An interrupted column is stored as a truncation at its observation (reward 0, bootstrapped with V(obs)),
-  /// so the env's trajectory ends at its last real state; it touches no normalizer.
-  void observeParallel(const ParallelStep& step) override;
-  void envEpisodeStart(int env) override;
+  /// Per env a sample mean + std eps (eps from the agent's Rng; morph: a draw of the mixture), clipped to the
+  /// action bounds for the env, while the unclipped sample, its log-prob and V(obs) are kept for observe().
+  Eigen::MatrixXd act(const Eigen::MatrixXd& obs) override;
+  /// Stores the transitions of the last act() (InvalidArgument if there is none or `step.obs` differs),
+  /// updates the normalizers, bootstraps a truncation with V(next_obs), and runs the update when the rollout
+  /// is complete. An interrupted column is stored as a truncation at its observation (reward 0, bootstrapped
+  /// with V(obs)), so the env's trajectory ends at its last real state; it touches no normalizer.
+  void observe(const ParallelStep& step) override;
+  /// Sampled std modes draw the std of env `env`'s new trajectory here.
+  void episodeStart(int env) override;
+  /// Without explore: the mean, clipped; no random draw, no statistics touched. With it: the same kind of
+  /// sample as act() (the per-trajectory std modes: training env 0's std), nothing kept.
+  Eigen::MatrixXd predict(const Eigen::MatrixXd& obs, bool explore) override;
   /// The required losses and charts of the last update (see agent.h), plus "charts/updates".
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return s_.steps; }
@@ -179,7 +172,7 @@ private:
     double morph_weight = 0.0;       // morph mode: the uniform weight, constant between updates
     Eigen::VectorXd ret{};           // (n_envs) running discounted return of the reward scaler, per env
 
-    // The step in flight between act(explore) / actParallel and observe / observeParallel, one column per env.
+    // The step in flight between act and observe, one column per env.
     bool pending = false;
     Eigen::MatrixXd pending_obs{};       // (obs_dim x n_envs) raw
     Eigen::MatrixXf pending_norm{};      // (obs_dim x n_envs) what the networks saw
@@ -210,8 +203,9 @@ private:
 
   // Reused workspaces.
   Eigen::MatrixXf obs_col_;       // (obs_dim x 1)
-  Eigen::MatrixXd action_out_;    // (act_dim x n_envs) clipped actions of actParallel
-  Eigen::MatrixXf eval_col_;      // (obs_dim x 1) deterministic act(), kept apart from the pending transition
+  Eigen::MatrixXd action_out_;    // (act_dim x n_envs) clipped actions of act
+  Eigen::MatrixXf eval_col_;      // (obs_dim x 1) predict(), kept apart from the pending transition
+  Eigen::MatrixXf eval_sample_;   // (act_dim x 1) predict(): an exploring morph draw
   Eigen::RowVectorXf log_prob1_;  // (1)
   // (n_envs) each: reward, value, log-prob, terminated, truncated, truncation value for RolloutBuffer::add
   std::array<Eigen::VectorXf, 6> step_vectors_;

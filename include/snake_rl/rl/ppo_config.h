@@ -57,14 +57,14 @@ struct PpoConfig
   bool normalize_advantage = true;  // advantages to zero mean, unit std per minibatch
 
   // normalization (SB3's VecNormalize inside the agent; statistics from training transitions only)
-  bool normalize_observations = true;  // running mean/std of observations, frozen in deterministic act()
+  bool normalize_observations = true;  // running mean/std of observations, frozen in predict()
   double obs_clip = 10.0;              // normalized observations are clipped to +-obs_clip
   bool normalize_reward = true;        // rewards divided by a running std of the discounted return
   double reward_clip = 10.0;           // scaled rewards are clipped to +-reward_clip
 
   // policy std
   std::string std_mode = "learned";  // learned | fixed | uniform | normal | adaptive | morph (uniform, normal: one
-                                     // std for every action dimension, drawn per trajectory at episodeStart();
+                                     // std for every action dimension, drawn per trajectory at episodeStart(env);
                                      // adaptive and morph: below; only the mean trains in every mode but learned)
   double fixed_std = 1.0;            // fixed: the std of every action dimension
   double uniform_std_low = 0.5;      // uniform: std ~ U[low, high) at every episode start

@@ -7,27 +7,29 @@
 
 namespace snake_rl::rl
 {
-class RandomAgent : public Agent
+class RandomAgent : public PerEnvAgent
 {
 public:
   /// Box spaces need finite bounds; discrete spaces draw an index uniformly.
   RandomAgent(env::Space action_space, uint64_t seed);
 
   std::string algorithm() const override { return "random"; }
-  /// Uniform over the action space with or without `explore` (it has no deterministic policy), but only the
-  /// exploring calls advance the training stream; evaluation draws from a separate stream.
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
   Metrics metrics() const override { return {}; }
   uint64_t stepsObserved() const override { return steps_; }
-  /// Transitions of parallel envs are independent samples: act/observe per env (the default path).
-  int maxParallelEnvs() const override { return kMaxParallelEnvs; }
   void save(BinaryWriter& out, const SaveOptions& options) const override;
   void load(BinaryReader& in) override;
 
+protected:
+  /// Uniform over the action space with or without `explore` (it has no deterministic policy), but only the
+  /// exploring calls advance the training stream; a deterministic evaluation draws from a separate stream.
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+              Eigen::Ref<Eigen::VectorXd> action) override;
+  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                  bool truncated) override;
+
 private:
-  Eigen::VectorXd draw(Rng& rng) const;
+  void draw(Rng& rng, Eigen::Ref<Eigen::VectorXd> action) const;
 
   env::Space action_space_;
   Rng rng_;

@@ -55,7 +55,7 @@ struct SteerWaveConfig
   void validate() const;
 };
 
-class SteerWaveAgent : public Agent
+class SteerWaveAgent : public PerEnvAgent
 {
 public:
   static constexpr int kParams = 5;  // A0, A1, f, phi, k
@@ -67,10 +67,9 @@ public:
                  const env::Space& action_space, uint64_t seed);
 
   std::string algorithm() const override { return "steer_wave"; }
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
-  void episodeStart() override;
+  /// One gait candidate is evaluated per training episode: a single training env.
+  int maxParallelEnvs() const override { return 1; }
+  void episodeStart(int env) override;
   void evaluationEpisodeStart() override { eval_step_ = 0; }
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_; }
@@ -80,7 +79,16 @@ public:
 
   const Params& best() const { return best_; }
   /// The gait's action for observation `obs` at episode step `step`.
-  Eigen::VectorXd gait(const Params& params, const Eigen::VectorXd& obs, uint64_t step) const;
+  Eigen::VectorXd gait(const Params& params, const Eigen::Ref<const Eigen::VectorXd>& obs, uint64_t step) const;
+
+protected:
+  /// A training env's step: the candidate under evaluation at its episode step. An evaluation's: the best gait
+  /// found so far (no random draws), or with `explore` the candidate, at the evaluation episode's step.
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+              Eigen::Ref<Eigen::VectorXd> action) override;
+  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                  bool truncated) override;
 
 private:
   void sampleCandidate();

@@ -42,17 +42,15 @@ struct WaveConfig
   void validate() const;
 };
 
-class WaveAgent : public Agent
+class WaveAgent : public PerEnvAgent
 {
 public:
   WaveAgent(const WaveConfig& config, const env::Space& action_space, uint64_t seed);
 
   std::string algorithm() const override { return "wave"; }
-  /// explore: the candidate under evaluation; otherwise the best gait found so far (no random draws).
-  Eigen::VectorXd act(const Eigen::VectorXd& obs, bool explore) override;
-  void observe(const Eigen::VectorXd& obs, const Eigen::VectorXd& action, double reward,
-               const Eigen::VectorXd& next_obs, bool terminated, bool truncated) override;
-  void episodeStart() override;
+  /// One gait candidate is evaluated per training episode: a single training env.
+  int maxParallelEnvs() const override { return 1; }
+  void episodeStart(int env) override;
   void evaluationEpisodeStart() override { eval_step_ = 0; }
   Metrics metrics() const override;
   uint64_t stepsObserved() const override { return steps_; }
@@ -66,6 +64,15 @@ public:
   double bestReturn() const { return best_return_; }
   /// The gait's action at episode step `step`.
   Eigen::VectorXd gait(const Eigen::Vector3d& params, uint64_t step) const;
+
+protected:
+  /// A training env's step: the candidate under evaluation at its episode step. An evaluation's: the best gait
+  /// found so far (no random draws), or with `explore` the candidate, at the evaluation episode's step.
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
+              Eigen::Ref<Eigen::VectorXd> action) override;
+  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
+                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+                  bool truncated) override;
 
 private:
   void sampleCandidate();

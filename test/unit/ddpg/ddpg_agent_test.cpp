@@ -433,8 +433,8 @@ TEST(DdpgAgent, ActionsStayInTheBoundsAndDeterministicActIsPure)
   DdpgAgent agent(c, box(3, -1, 1), act_space, 5);
   const Eigen::VectorXd obs = Eigen::Vector3d(0.1, -0.2, 0.3);
   const std::string before = bytesOf(agent);
-  const Eigen::VectorXd a1 = agent.act(obs, false);
-  const Eigen::VectorXd a2 = agent.act(obs, false);
+  const Eigen::VectorXd a1 = agent.predict(obs, false);
+  const Eigen::VectorXd a2 = agent.predict(obs, false);
   EXPECT_EQ(a1, a2);
   EXPECT_TRUE(bytesOf(agent) == before) << "deterministic act changed the agent's state";
   // the actor starts near zero output: the middle of the box
@@ -442,7 +442,7 @@ TEST(DdpgAgent, ActionsStayInTheBoundsAndDeterministicActIsPure)
   EXPECT_NEAR(a1(1), 0.25, 0.05);
   for (int k = 0; k < 200; ++k)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     EXPECT_TRUE(act_space.contains(a));
     EXPECT_TRUE((a.array() >= act_space.low.array()).all() && (a.array() <= act_space.high.array()).all()) << a;
   }
@@ -458,7 +458,7 @@ TEST(DdpgAgent, RandomStepsActUniformlyOverTheBox)
   double lo = 1e9, hi = -1e9, sum = 0.0;
   for (int k = 0; k < 500; ++k)
   {
-    const double a = agent.act(obs, true)(0);
+    const double a = agent.act(obs)(0);
     lo = std::min(lo, a);
     hi = std::max(hi, a);
     sum += a;
@@ -467,7 +467,7 @@ TEST(DdpgAgent, RandomStepsActUniformlyOverTheBox)
   EXPECT_GT(hi, 1.9);
   EXPECT_NEAR(sum / 500, 0.0, 0.2);
   // the actor's own action is near 0 at init: random actions are not the actor's
-  EXPECT_NEAR(agent.act(obs, false)(0), 0.0, 0.05);
+  EXPECT_NEAR(agent.predict(obs, false)(0), 0.0, 0.05);
 }
 
 TEST(DdpgAgent, OuNoiseIsResetAtEpisodeStart)
@@ -478,18 +478,18 @@ TEST(DdpgAgent, OuNoiseIsResetAtEpisodeStart)
   ASSERT_NE(agent.actionNoise(), nullptr);
   EXPECT_EQ(agent.actionNoise()->name(), "ornstein_uhlenbeck");
   const Eigen::VectorXd obs = Eigen::Vector3d(1.0, 0.0, 0.0);
-  const double mean_action = agent.act(obs, false)(0);
+  const double mean_action = agent.predict(obs, false)(0);
   for (int k = 0; k < 50; ++k)
-    agent.act(obs, true);
+    agent.act(obs);
   const Eigen::VectorXd state = agent.actionNoise()->value();
   EXPECT_GT(state.cwiseAbs().maxCoeff(), 1e-3);
-  agent.act(obs, false);
+  agent.predict(obs, false);
   EXPECT_EQ(agent.actionNoise()->value(), state) << "deterministic act advanced the noise";
   // the exploring action is the actor's plus the noise, scaled to the torque range (2)
-  const double explored = agent.act(obs, true)(0);
+  const double explored = agent.act(obs)(0);
   EXPECT_NEAR(explored, std::clamp(mean_action + 2.0 * agent.actionNoise()->value()(0), -2.0, 2.0), 1e-5);
 
-  agent.episodeStart();
+  agent.episodeStart(0);
   EXPECT_TRUE(agent.actionNoise()->value().isZero(0.0));
 }
 
@@ -531,15 +531,15 @@ TEST(DdpgAgent, ParamNoiseActorIsRePerturbedEachEpisodeAndActsOnlyWhileExploring
   // the perturbation has the configured stddev
   const double rms = std::sqrt((first - agent.actor().params()).squaredNorm() / first.size());
   EXPECT_NEAR(rms, c.param_noise_initial_stddev, 0.1 * c.param_noise_initial_stddev);
-  agent.episodeStart();
+  agent.episodeStart(0);
   EXPECT_GT((agent.perturbedActor().params() - first).norm(), 0.0f);
 
   const Eigen::VectorXd obs = Eigen::Vector3d(0.3, 0.9, -1.0);
   nn::Mlp<float> perturbed = agent.perturbedActor();
   nn::Mlp<float> actor = agent.actor();
   const Eigen::MatrixXf obs_f = obs.cast<float>();
-  EXPECT_NEAR(agent.act(obs, true)(0), 2.0 * std::clamp<double>(perturbed.forward(obs_f)(0, 0), -1, 1), 1e-5);
-  EXPECT_NEAR(agent.act(obs, false)(0), 2.0 * actor.forward(obs_f)(0, 0), 1e-5);
+  EXPECT_NEAR(agent.act(obs)(0), 2.0 * std::clamp<double>(perturbed.forward(obs_f)(0, 0), -1, 1), 1e-5);
+  EXPECT_NEAR(agent.predict(obs, false)(0), 2.0 * actor.forward(obs_f)(0, 0), 1e-5);
 }
 
 TEST(DdpgAgent, ParamNoiseRePerturbsEveryKStepsWhenAsked)
@@ -594,8 +594,9 @@ TEST(DdpgAgent, StoresActionsInTheActorsUnitsAndNormalizesObservationsFromTraini
   DdpgAgent agent(c, box(2, -100, 100), act_space, 15);
   const Eigen::VectorXd obs1 = Eigen::Vector2d(10.0, -20.0);
   const Eigen::VectorXd obs2 = Eigen::Vector2d(10.5, -19.0);
-  agent.observe(obs1, Eigen::VectorXd::Constant(1, 4.0), 1.0, obs2, false, false);
-  agent.observe(obs2, Eigen::VectorXd::Constant(1, 9.0), 1.0, obs1, false, false);  // outside the box: clipped
+  agent.observe(rl::singleEnvStep(obs1, Eigen::VectorXd::Constant(1, 4.0), 1.0, obs2, false, false));
+  agent.observe(
+      rl::singleEnvStep(obs2, Eigen::VectorXd::Constant(1, 9.0), 1.0, obs1, false, false));  // outside the box: clipped
   EXPECT_FLOAT_EQ(agent.replay().actionAt(0)(0), 0.5f);
   EXPECT_FLOAT_EQ(agent.replay().actionAt(1)(0), 1.0f);
   EXPECT_FLOAT_EQ(agent.replay().obsAt(0)(0), 10.0f);  // raw in the buffer
@@ -609,20 +610,21 @@ TEST(DdpgAgent, StoresActionsInTheActorsUnitsAndNormalizesObservationsFromTraini
   {
     const Eigen::MatrixXf normalized = rms.normalize(query, 1e-8, 3.0).cast<float>();
     const double expected = 3.0 + 2.0 * actor.forward(normalized)(0, 0);
-    EXPECT_NEAR(agent.act(query, false)(0), expected, 1e-5) << query.transpose();
+    EXPECT_NEAR(agent.predict(query, false)(0), expected, 1e-5) << query.transpose();
   }
   const Eigen::MatrixXf raw = Eigen::Vector2d(12.0, -30.0).cast<float>();
-  EXPECT_GT(std::abs(agent.act(Eigen::Vector2d(12.0, -30.0), false)(0) - (3.0 + 2.0 * actor.forward(raw)(0, 0))), 1e-3)
+  EXPECT_GT(std::abs(agent.predict(Eigen::Vector2d(12.0, -30.0), false)(0) - (3.0 + 2.0 * actor.forward(raw)(0, 0))),
+            1e-3)
       << "the test cannot tell normalized from raw inputs";
 
   // acting, deterministic or exploring, does not touch the statistics (only observe() does)
   const std::string before = bytesOf(agent);
-  agent.act(Eigen::Vector2d(50.0, 50.0), false);
+  agent.predict(Eigen::Vector2d(50.0, 50.0), false);
   EXPECT_TRUE(bytesOf(agent) == before);
-  const double query_before = agent.act(Eigen::Vector2d(10.2, -19.6), false)(0);
+  const double query_before = agent.predict(Eigen::Vector2d(10.2, -19.6), false)(0);
   for (int k = 0; k < 10; ++k)
-    agent.act(Eigen::Vector2d(50.0, 50.0), true);
-  EXPECT_EQ(agent.act(Eigen::Vector2d(10.2, -19.6), false)(0), query_before);
+    agent.act(Eigen::Vector2d(50.0, 50.0));
+  EXPECT_EQ(agent.predict(Eigen::Vector2d(10.2, -19.6), false)(0), query_before);
 }
 
 TEST(DdpgAgent, SameSeedGivesABitIdenticalRun)
@@ -659,12 +661,13 @@ TEST(DdpgAgent, RejectsDiscreteAndUnboundedSpaces)
   EXPECT_NO_THROW(build(box(3, -inf, inf), pendulumAct()));
 
   DdpgAgent agent(c, pendulumObs(), pendulumAct(), 1);
-  EXPECT_THROW(agent.act(Eigen::Vector2d::Zero(), false), ShapeError);
-  EXPECT_THROW(agent.act(Eigen::Vector3d(std::nan(""), 0, 0), false), InvalidArgument);
-  EXPECT_THROW(agent.observe(Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero(), 0, Eigen::Vector3d::Zero(), 0, 0),
+  EXPECT_THROW(agent.predict(Eigen::Vector2d::Zero(), false), ShapeError);
+  EXPECT_THROW(agent.predict(Eigen::Vector3d(std::nan(""), 0, 0), false), InvalidArgument);
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero(), 0,
+                                               Eigen::Vector3d::Zero(), 0, 0)),
                ShapeError);
-  EXPECT_THROW(agent.observe(Eigen::Vector3d::Zero(), Eigen::VectorXd::Zero(1), std::nan(""), Eigen::Vector3d::Zero(),
-                             false, false),
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(Eigen::Vector3d::Zero(), Eigen::VectorXd::Zero(1), std::nan(""),
+                                               Eigen::Vector3d::Zero(), false, false)),
                InvalidArgument);
   EXPECT_EQ(agent.stepsObserved(), 0u);
   EXPECT_THROW(agent.adaptParamNoise(), InvalidArgument);  // noise is ou

@@ -37,17 +37,17 @@ void trainSideBySide(DdpgAgent& a, DdpgAgent& b, env::Env& env, int steps, Eigen
     if (need_reset)
     {
       obs = env.reset();
-      a.episodeStart();
-      b.episodeStart();
+      a.episodeStart(0);
+      b.episodeStart(0);
       need_reset = false;
     }
-    const Eigen::VectorXd action_a = a.act(obs, true);
-    const Eigen::VectorXd action_b = b.act(obs, true);
+    const Eigen::VectorXd action_a = a.act(obs);
+    const Eigen::VectorXd action_b = b.act(obs);
     ASSERT_EQ(action_a, action_b) << "step " << t;
-    ASSERT_EQ(a.act(obs, false), b.act(obs, false)) << "step " << t;
+    ASSERT_EQ(a.predict(obs, false), b.predict(obs, false)) << "step " << t;
     env::StepResult r = env.step(action_a);
-    a.observe(obs, action_a, r.reward, r.observation, r.terminated, r.truncated);
-    b.observe(obs, action_b, r.reward, r.observation, r.terminated, r.truncated);
+    a.observe(rl::singleEnvStep(obs, action_a, r.reward, r.observation, r.terminated, r.truncated));
+    b.observe(rl::singleEnvStep(obs, action_b, r.reward, r.observation, r.terminated, r.truncated));
     obs = r.observation;
     need_reset = r.terminated || r.truncated;
   }
@@ -114,7 +114,7 @@ TEST(DdpgCheckpointOptions, WithoutReplayTheBufferStartsEmptyAndTheRestIsKept)
   EXPECT_EQ(b.critic().params(), a.critic().params());
   EXPECT_EQ(b.stepsObserved(), a.stepsObserved());
   const Eigen::VectorXd obs = Eigen::Vector3d(0.5, 0.5, 1.0);
-  EXPECT_EQ(b.act(obs, false), a.act(obs, false));
+  EXPECT_EQ(b.predict(obs, false), a.predict(obs, false));
 }
 
 TEST(DdpgCheckpointOptions, TheLoadingAgentsLearningRatesApply)

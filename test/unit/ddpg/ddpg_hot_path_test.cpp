@@ -1,6 +1,6 @@
 // The DDPG hot path: after warm-up, observe() (store, adapt parameter noise, train) makes no heap allocation
-// and act() only the returned vector. (What an update costs is measured by bench/, not by a timed test.)
-// Allocations are counted by interposing malloc/calloc/realloc in this executable (glibc only), as in the nn
+// and act() and predict() only the matrix they return. (What an update costs is measured by bench/, not by a timed
+// test.) Allocations are counted by interposing malloc/calloc/realloc in this executable (glibc only), as in the nn
 // tests.
 #include <gtest/gtest.h>
 
@@ -43,15 +43,17 @@ TEST(DdpgHotPath, ObserveAndActDoNotAllocateAfterWarmUp)
     ASSERT_GT(agent.updates(), 0u);
 
     // Pre-recorded transitions, so the env's own allocations stay out of the count.
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env->step(a);
+    const ParallelStep step = singleEnvStep(obs, a, r.reward, r.observation, false, false);
+    const Eigen::MatrixXd obs_column = obs;  // the one env's observation as the batch interface takes it
     const uint64_t updates_before = agent.updates();
     g_allocations = 0;
     g_counting = true;
     for (int t = 0; t < 50; ++t)
     {
-      agent.observe(obs, a, r.reward, r.observation, false, false);
-      agent.episodeStart();
+      agent.observe(step);
+      agent.episodeStart(0);
     }
     g_counting = false;
     EXPECT_EQ(g_allocations, 0) << "observe()/episodeStart() allocated";
@@ -61,11 +63,11 @@ TEST(DdpgHotPath, ObserveAndActDoNotAllocateAfterWarmUp)
     g_counting = true;
     for (int t = 0; t < 10; ++t)
     {
-      const Eigen::VectorXd explore = agent.act(obs, true);
-      const Eigen::VectorXd greedy = agent.act(obs, false);
+      const Eigen::MatrixXd explore = agent.act(obs_column);
+      const Eigen::MatrixXd greedy = agent.predict(obs_column, false);
     }
     g_counting = false;
-    EXPECT_EQ(g_allocations, 20) << "act() should allocate only the vector it returns";
+    EXPECT_EQ(g_allocations, 20) << "act() and predict() should allocate only the matrix they return";
   }
 }
 

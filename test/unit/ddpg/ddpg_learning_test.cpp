@@ -64,7 +64,7 @@ Outcome trainSeed(const train::RunConfig& run, const rl::DdpgConfig& agent_confi
     int saturated = 0;
     for (Eigen::Index j = 0; j < probes.cols(); ++j)
     {
-      const Eigen::VectorXd a = ddpg.act(probes.col(j), false);
+      const Eigen::VectorXd a = ddpg.predict(probes.col(j), false);
       const Eigen::VectorXd u = (a - eval_space.low).cwiseQuotient(eval_space.high - eval_space.low);
       saturated += (u.array() < 0.005 || u.array() > 0.995).any() ? 1 : 0;
     }

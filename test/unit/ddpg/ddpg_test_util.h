@@ -58,12 +58,12 @@ inline void drive(DdpgAgent& agent, env::Env& env, int steps, Eigen::VectorXd& o
     if (need_reset)
     {
       obs = env.reset();
-      agent.episodeStart();
+      agent.episodeStart(0);
       need_reset = false;
     }
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     obs = r.observation;
     need_reset = r.terminated || r.truncated;
   }

@@ -149,7 +149,7 @@ TEST(DqnTargets, UpdateMovesQOfTheTakenActionTowardsTheTarget)
   c.gamma = 0.0;  // target = reward
   DqnAgent agent(c, boxSpace(2), env::Space::discrete(3), 1);
   const Eigen::Vector2d s(0.5, -1.0);
-  agent.observe(s, Eigen::VectorXd::Constant(1, 2.0), 10.0, s, true, false);
+  agent.observe(rl::singleEnvStep(s, Eigen::VectorXd::Constant(1, 2.0), 10.0, s, true, false));
   const Eigen::VectorXd before = agent.qValues(s);
   for (int i = 0; i < 20; ++i)
     agent.update();
@@ -218,7 +218,7 @@ TEST(DqnExploration, EpsilonDecaysLinearlyThenStays)
   EXPECT_DOUBLE_EQ(agent.epsilon(), 1.0);
   const Eigen::VectorXd s = Eigen::VectorXd::Zero(1);
   for (int i = 0; i < 50; ++i)
-    agent.observe(s, Eigen::VectorXd::Zero(1), 0.0, s, false, false);
+    agent.observe(rl::singleEnvStep(s, Eigen::VectorXd::Zero(1), 0.0, s, false, false));
   EXPECT_DOUBLE_EQ(agent.epsilon(), 0.55);
 }
 
@@ -250,18 +250,18 @@ TEST(DqnExploration, GreedyActIsDeterministicAndDrawsNothing)
   {
     states.emplace_back(
         Eigen::Vector4d(uniform(rng, -1, 1), uniform(rng, -1, 1), uniform(rng, -0.2, 0.2), uniform(rng, -1, 1)));
-    first.push_back(agent.act(states.back(), false)(0));
+    first.push_back(agent.predict(states.back(), false)(0));
   }
   for (int i = 0; i < 50; ++i)
   {
     const Eigen::VectorXd q = agent.qValues(states[i]);
     Eigen::Index best;
     q.maxCoeff(&best);
-    EXPECT_EQ(agent.act(states[i], false)(0), first[i]);
+    EXPECT_EQ(agent.predict(states[i], false)(0), first[i]);
     EXPECT_EQ(first[i], static_cast<double>(best));
   }
   EXPECT_EQ(agentBytes(agent), before) << "greedy act changed the agent's state (an RNG draw?)";
-  agent.act(states[0], true);
+  agent.act(states[0]);
   EXPECT_NE(agentBytes(agent), before) << "exploring act drew nothing from the agent's RNG";
 }
 
@@ -274,7 +274,7 @@ TEST(DqnExploration, EpsilonOneIsUniformAndEpsilonZeroIsGreedy)
   const Eigen::VectorXd s = Eigen::VectorXd::Constant(1, 0.3);
   const int n = 4000;
   for (int i = 0; i < n; ++i)
-    ++counts[static_cast<int>(random_agent.act(s, true)(0))];
+    ++counts[static_cast<int>(random_agent.act(s)(0))];
   ASSERT_EQ(counts.size(), 4u);
   for (const auto& kv : counts)
     EXPECT_NEAR(kv.second, n / 4.0, 5 * std::sqrt(n * 0.25 * 0.75)) << "action " << kv.first;
@@ -284,7 +284,7 @@ TEST(DqnExploration, EpsilonOneIsUniformAndEpsilonZeroIsGreedy)
   for (int i = 0; i < 100; ++i)
   {
     const Eigen::VectorXd x = Eigen::VectorXd::Constant(1, 0.05 * i - 2.5);
-    EXPECT_EQ(greedy.act(x, true)(0), greedy.act(x, false)(0));
+    EXPECT_EQ(greedy.act(x)(0), greedy.predict(x, false)(0));
   }
 }
 
@@ -492,10 +492,14 @@ TEST(DqnSpaces, WrongSizesAreRejected)
 {
   DqnAgent agent(tinyConfig(), boxSpace(4), env::Space::discrete(2), 1);
   const Eigen::VectorXd s4 = Eigen::VectorXd::Zero(4);
-  EXPECT_THROW(agent.act(Eigen::VectorXd::Zero(3), false), ShapeError);
-  EXPECT_THROW(agent.observe(s4, Eigen::VectorXd::Constant(1, 2.0), 0.0, s4, false, false), InvalidArgument);
-  EXPECT_THROW(agent.observe(s4, Eigen::VectorXd::Constant(1, 0.5), 0.0, s4, false, false), InvalidArgument);
-  EXPECT_THROW(agent.observe(s4, Eigen::VectorXd::Zero(1), 0.0, Eigen::VectorXd::Zero(5), false, false), ShapeError);
+  EXPECT_THROW(agent.predict(Eigen::VectorXd::Zero(3), false), ShapeError);
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(s4, Eigen::VectorXd::Constant(1, 2.0), 0.0, s4, false, false)),
+               InvalidArgument);
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(s4, Eigen::VectorXd::Constant(1, 0.5), 0.0, s4, false, false)),
+               InvalidArgument);
+  EXPECT_THROW(
+      agent.observe(rl::singleEnvStep(s4, Eigen::VectorXd::Zero(1), 0.0, Eigen::VectorXd::Zero(5), false, false)),
+      ShapeError);
   EXPECT_EQ(agent.stepsObserved(), 0u);
 }
 
@@ -537,13 +541,13 @@ TEST(DqnCheckpoint, LoadedAgentContinuesExactly)
   Eigen::VectorXd obs = cart->reset(77);
   for (int i = 0; i < 300; ++i)
   {
-    const Eigen::VectorXd act_a = a.act(obs, true);
-    const Eigen::VectorXd act_b = b.act(obs, true);
+    const Eigen::VectorXd act_a = a.act(obs);
+    const Eigen::VectorXd act_b = b.act(obs);
     ASSERT_EQ(act_a(0), act_b(0)) << "step " << i;
-    ASSERT_EQ(a.act(obs, false)(0), b.act(obs, false)(0));
+    ASSERT_EQ(a.predict(obs, false)(0), b.predict(obs, false)(0));
     env::StepResult r = cart->step(act_a);
-    a.observe(obs, act_a, r.reward, r.observation, r.terminated, r.truncated);
-    b.observe(obs, act_b, r.reward, r.observation, r.terminated, r.truncated);
+    a.observe(rl::singleEnvStep(obs, act_a, r.reward, r.observation, r.terminated, r.truncated));
+    b.observe(rl::singleEnvStep(obs, act_b, r.reward, r.observation, r.terminated, r.truncated));
     obs = (r.terminated || r.truncated) ? cart->reset() : r.observation;
   }
   EXPECT_EQ(networkBytes(a.onlineNetwork()), networkBytes(b.onlineNetwork()));
@@ -583,7 +587,7 @@ TEST(DqnCheckpoint, WithoutReplayLoadsWithAnEmptyBuffer)
   EXPECT_EQ(b.stepsObserved(), 200u);
   EXPECT_EQ(networkBytes(a.onlineNetwork()), networkBytes(b.onlineNetwork()));
   const Eigen::Vector4d s(0.01, 0.0, -0.02, 0.1);
-  EXPECT_EQ(a.act(s, false)(0), b.act(s, false)(0));
+  EXPECT_EQ(a.predict(s, false)(0), b.predict(s, false)(0));
 }
 
 TEST(DqnCheckpoint, MismatchesAreRejectedAndLeaveTheAgentUntouched)

@@ -59,7 +59,7 @@ TEST(DqnConfigFiles, AllParseValidateAndBuildAnAgent)
     env::EnvPtr env = train::makeEnv(l.run, 1);
     ASSERT_TRUE(env->actionSpace().isDiscrete());
     rl::DqnAgent agent(l.agent, env->observationSpace(), env->actionSpace(), 1);
-    EXPECT_EQ(agent.act(env->reset(1), false).size(), 1);
+    EXPECT_EQ(agent.predict(env->reset(1), false).size(), 1);
   }
 }
 

@@ -1,5 +1,5 @@
 // The per-step hot path does not allocate: once warmed up, observe() (store, sample, targets, loss, backward,
-// clip, Adam, priorities, target copies) makes no heap allocation, and greedy act() only the returned vector.
+// clip, Adam, priorities, target copies) makes no heap allocation, and predict() and act() only the matrix they return.
 // Counted by interposing malloc/calloc/realloc in this executable (glibc only), as the nn layer's test does.
 #include <gtest/gtest.h>
 
@@ -19,17 +19,11 @@ using namespace snake_rl::rl;
 
 namespace
 {
-// Pre-recorded CartPole transitions, so the measured loop itself allocates nothing.
-struct Transitions
+// Pre-recorded CartPole transitions, one-env steps built beforehand, so the measured loop itself allocates
+// nothing.
+std::vector<rl::ParallelStep> record(int n, uint64_t seed)
 {
-  std::vector<Eigen::VectorXd> obs, actions, next_obs;
-  std::vector<double> rewards;
-  std::vector<bool> terminated, truncated;
-};
-
-Transitions record(int n, uint64_t seed)
-{
-  Transitions t;
+  std::vector<rl::ParallelStep> t;
   auto env = env::makeCartPoleV0(seed);
   Rng rng(seed);
   Eigen::VectorXd obs = env->reset(seed);
@@ -37,12 +31,7 @@ Transitions record(int n, uint64_t seed)
   {
     const Eigen::VectorXd a = Eigen::VectorXd::Constant(1, static_cast<double>(uniformIndex(rng, 2)));
     env::StepResult r = env->step(a);
-    t.obs.push_back(obs);
-    t.actions.push_back(a);
-    t.next_obs.push_back(r.observation);
-    t.rewards.push_back(r.reward);
-    t.terminated.push_back(r.terminated);
-    t.truncated.push_back(r.truncated);
+    t.push_back(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     obs = (r.terminated || r.truncated) ? env->reset() : r.observation;
   }
   return t;
@@ -58,14 +47,14 @@ long allocationsOfObserve(bool prioritized, bool double_dqn, bool dueling, const
   c.target_update_interval = 7;  // several copies inside the measured window
   c.gradient_steps = 2;
   DqnAgent agent(c, test::boxSpace(4), env::Space::discrete(2), 1);
-  const Transitions t = record(400, 1);
+  const std::vector<rl::ParallelStep> t = record(400, 1);
   for (int i = 0; i < 200; ++i)  // warm-up: first updates size every buffer
-    agent.observe(t.obs[i], t.actions[i], t.rewards[i], t.next_obs[i], t.terminated[i], t.truncated[i]);
+    agent.observe(t[static_cast<size_t>(i)]);
   const uint64_t updates_before = agent.updates();
   g_allocations = 0;
   g_counting = true;
   for (int i = 200; i < 400; ++i)
-    agent.observe(t.obs[i], t.actions[i], t.rewards[i], t.next_obs[i], t.terminated[i], t.truncated[i]);
+    agent.observe(t[static_cast<size_t>(i)]);
   g_counting = false;
   EXPECT_EQ(agent.updates() - updates_before, 400u);  // the measured window did train
   return g_allocations;
@@ -87,16 +76,16 @@ TEST(DqnNoAllocation, ObserveWithUpdatesAllocatesNothing)
   EXPECT_EQ(allocationsOfObserve(true, false, true, "huber"), 0);
 }
 
-TEST(DqnNoAllocation, GreedyActAllocatesOnlyTheReturnedAction)
+TEST(DqnNoAllocation, ActingAllocatesOnlyTheReturnedActions)
 {
   DqnAgent agent(test::smallTrainingConfig(), test::boxSpace(4), env::Space::discrete(2), 1);
-  const Eigen::VectorXd s = Eigen::Vector4d(0.01, -0.02, 0.03, 0.0);
-  agent.act(s, false);
+  const Eigen::MatrixXd s = Eigen::Vector4d(0.01, -0.02, 0.03, 0.0);  // one observation column
+  agent.predict(s, false);
   g_allocations = 0;
   g_counting = true;
   double sum = 0.0;
   for (int i = 0; i < 100; ++i)
-    sum += agent.act(s, false)(0) + agent.act(s, true)(0);
+    sum += agent.predict(s, false)(0, 0) + agent.act(s)(0, 0);
   g_counting = false;
   EXPECT_LE(g_allocations, 200);
   EXPECT_GE(sum, 0.0);

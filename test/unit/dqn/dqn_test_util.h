@@ -79,9 +79,9 @@ public:
 
   Eigen::VectorXd step(Agent& agent)
   {
-    Eigen::VectorXd action = agent.act(obs_, true);
+    Eigen::VectorXd action = agent.act(obs_);
     env::StepResult r = env_->step(action);
-    agent.observe(obs_, action, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs_, action, r.reward, r.observation, r.terminated, r.truncated));
     obs_ = (r.terminated || r.truncated) ? env_->reset() : r.observation;
     return action;
   }

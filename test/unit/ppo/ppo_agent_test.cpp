@@ -241,29 +241,29 @@ TEST(PpoAgent, APrivilegedTailFeedsTheCriticOnly)
   Eigen::VectorXd obs_a = env_a.reset(2), obs_b = env_b.reset(2);
   Eigen::VectorXd other = obs_a;
   other[2] = -7.0;
-  EXPECT_EQ(a.act(obs_a, false), a.act(other, false));
+  EXPECT_EQ(a.predict(obs_a, false), a.predict(other, false));
   EXPECT_EQ(a.policyMean(obs_a), a.policyMean(other));
   EXPECT_NE(a.value(obs_a), a.value(other));
   for (int t = 0; t + 1 < c.n_steps; ++t)
   {
     Eigen::VectorXd shifted = obs_b;
     shifted[2] = 10.0 * obs_b[2] - 3.0;
-    const Eigen::VectorXd act_a = a.act(obs_a, true);
-    const Eigen::VectorXd act_b = b.act(shifted, true);
+    const Eigen::VectorXd act_a = a.act(obs_a);
+    const Eigen::VectorXd act_b = b.act(shifted);
     ASSERT_EQ(act_a, act_b) << "step " << t;
     env::StepResult ra = env_a.step(act_a), rb = env_b.step(act_b);
     Eigen::VectorXd next_shifted = rb.observation;
     next_shifted[2] = 10.0 * rb.observation[2] - 3.0;
-    a.observe(obs_a, act_a, ra.reward, ra.observation, ra.terminated, ra.truncated);
-    b.observe(shifted, act_b, rb.reward, next_shifted, rb.terminated, rb.truncated);
+    a.observe(rl::singleEnvStep(obs_a, act_a, ra.reward, ra.observation, ra.terminated, ra.truncated));
+    b.observe(rl::singleEnvStep(shifted, act_b, rb.reward, next_shifted, rb.terminated, rb.truncated));
     obs_a = ra.observation;
     obs_b = rb.observation;
     if (ra.truncated)
     {
       obs_a = env_a.reset();
       obs_b = env_b.reset();
-      a.episodeStart();
-      b.episodeStart();
+      a.episodeStart(0);
+      b.episodeStart(0);
     }
   }
   EXPECT_EQ(a.updates(), 0u);
@@ -286,7 +286,7 @@ TEST(PpoAgent, DeterministicActIsTheClippedMeanAndDrawsNothing)
   a.actor().layer(a.actor().numLayers() - 1).bias() << 5.0f, -5.0f;
   b.actor().layer(b.actor().numLayers() - 1).bias() << 5.0f, -5.0f;
   Eigen::VectorXd obs_a = env_a.reset(1), obs_b = env_b.reset(1);
-  const Eigen::VectorXd det = a.act(obs_a, false);
+  const Eigen::VectorXd det = a.predict(obs_a, false);
   EXPECT_EQ(det, (Eigen::VectorXd(2) << 1.0, -1.0).finished());
   const Eigen::VectorXd mean = a.policyMean(obs_a);
   EXPECT_GT(mean[0], 4.0);
@@ -296,7 +296,7 @@ TEST(PpoAgent, DeterministicActIsTheClippedMeanAndDrawsNothing)
   for (int t = 0; t < 50; ++t)
   {
     for (int k = 0; k < 3; ++k)
-      a.act(Eigen::VectorXd::Random(3), false);
+      a.predict(Eigen::VectorXd::Random(3), false);
     acts_a.push_back(drive(a, env_a, obs_a, 1)[0]);
     acts_b.push_back(drive(b, env_b, obs_b, 1)[0]);
   }
@@ -315,10 +315,10 @@ TEST(PpoAgent, ExploreSendsTheClippedSampleAndStoresTheUnclippedOne)
   int outside = 0;
   for (int t = 0; t < 20; ++t)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     EXPECT_TRUE((a.array() >= -1.0).all() && (a.array() <= 1.0).all());
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     const Eigen::VectorXf stored = agent.rolloutBuffer().actions().col(t);
     outside += (stored.array().abs() > 1.0f).any() ? 1 : 0;
     EXPECT_TRUE(((stored.cast<double>().array().max(-1.0).min(1.0)) == a.array()).all()) << t;
@@ -341,11 +341,12 @@ TEST(PpoAgent, ObserveWithoutActOrWithAnotherObservationThrows)
   PpoAgent agent(smallConfig(), env.observationSpace(), env.actionSpace(), 0);
   const Eigen::VectorXd obs = env.reset(0);
   const Eigen::VectorXd a = Eigen::VectorXd::Zero(2);
-  EXPECT_THROW(agent.observe(obs, a, 0.0, obs, false, false), InvalidArgument);
-  agent.act(obs, true);
-  EXPECT_THROW(agent.observe(obs + Eigen::VectorXd::Constant(3, 0.1), a, 0.0, obs, false, false), InvalidArgument);
-  EXPECT_THROW(agent.act(Eigen::VectorXd::Zero(4), true), ShapeError);
-  EXPECT_THROW(agent.act(Eigen::VectorXd::Constant(3, NAN), false), InvalidArgument);
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(obs, a, 0.0, obs, false, false)), InvalidArgument);
+  agent.act(obs);
+  EXPECT_THROW(agent.observe(rl::singleEnvStep(obs + Eigen::VectorXd::Constant(3, 0.1), a, 0.0, obs, false, false)),
+               InvalidArgument);
+  EXPECT_THROW(agent.act(Eigen::VectorXd::Zero(4)), ShapeError);
+  EXPECT_THROW(agent.predict(Eigen::VectorXd::Constant(3, NAN), false), InvalidArgument);
 }
 
 // ---- std modes ----
@@ -358,7 +359,7 @@ TEST(PpoStdModes, UniformStdIsConstantWithinAnEpisodeAndChangesBetweenEpisodes)
   ToyEnv env(10);
   PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 5);
   Eigen::VectorXd obs = env.reset(0);
-  agent.episodeStart();
+  agent.episodeStart(0);
   drive(agent, env, obs, 150);  // 15 episodes, no update yet
   const Eigen::MatrixXf log_std = agent.sampleLogStd();
   ASSERT_EQ(log_std.cols(), 150);
@@ -396,7 +397,7 @@ TEST(PpoStdModes, NormalStdIsClippedAtItsMinimumAndSpreadsAroundItsMean)
   const int n = 2000;
   for (int k = 0; k < n; ++k)
   {
-    agent.episodeStart();
+    agent.episodeStart(0);
     const double s = agent.currentStd()[0];
     EXPECT_GE(s, 0.1 - 1e-6);
     at_min += std::abs(s - 0.1) < 1e-6 ? 1 : 0;
@@ -420,7 +421,7 @@ std::pair<Eigen::VectorXf, Eigen::VectorXf> logStdAcrossUpdates(const std::strin
   const Eigen::VectorXf before = agent.actor().gaussianHead().logStd();
   const Eigen::VectorXf mean_params_before = agent.actor().params().head(agent.actor().numParams() - 2);
   Eigen::VectorXd obs = env.reset(0);
-  agent.episodeStart();
+  agent.episodeStart(0);
   drive(agent, env, obs, 4 * c.n_steps);
   EXPECT_EQ(agent.updates(), 4u);
   // Every mode trains the mean.
@@ -456,7 +457,7 @@ TEST(PpoStdModes, AdaptiveStdGrowsWhenThePolicyBarelyMovesAndShrinksWhenItMovesF
     PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
     EXPECT_NEAR(agent.currentStd()[0], 0.5, 1e-6);
     Eigen::VectorXd obs = env.reset(0);
-    agent.episodeStart();
+    agent.episodeStart(0);
     drive(agent, env, obs, 4 * c.n_steps);
     EXPECT_EQ(agent.updates(), 4u);
     EXPECT_EQ(agent.metrics().count("charts/policy_move"), 1u);
@@ -498,11 +499,11 @@ TEST(PpoStdModes, MorphActsWithTheMixtureStoresItsLogProbAndEvaluatesWithTheMean
   for (int t = 0; t < 30; ++t)
   {
     const Eigen::MatrixXf mean = agent.policyMean(obs).cast<float>();
-    const Eigen::VectorXd greedy = agent.act(obs, false);
+    const Eigen::VectorXd greedy = agent.predict(obs, false);
     EXPECT_TRUE(greedy.isApprox(mean.cast<double>().array().max(-1.0).min(1.0).matrix(), 1e-12));
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     const Eigen::VectorXf stored = agent.rolloutBuffer().actions().col(t);
     // With a std of 0.05, a draw more than 0.5 from the mean came from the uniform part (1 in 1e23 otherwise).
     far += ((stored - mean).array().abs() > 0.5f).cast<int>().sum();
@@ -536,7 +537,7 @@ TEST(PpoStdModes, MorphWeightFollowsTheMoveOrTheScheduleAndTheNormalStdStays)
     PpoAgent agent(c, env.observationSpace(), env.actionSpace(), 1);
     const Eigen::VectorXf log_std_before = agent.actor().gaussianHead().logStd();
     Eigen::VectorXd obs = env.reset(0);
-    agent.episodeStart();
+    agent.episodeStart(0);
     drive(agent, env, obs, 4 * c.n_steps);
     EXPECT_EQ(agent.updates(), 4u);
     EXPECT_TRUE(bitIdentical(log_std_before, agent.actor().gaussianHead().logStd()));
@@ -597,9 +598,9 @@ TEST(PpoBootstrap, TruncationStoresTheValueOfTheFinalObservation)
   Eigen::VectorXd obs = env.reset(0);
   for (int t = 0; t < 5; ++t)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     if (t == 4)
     {
       ASSERT_TRUE(r.truncated);
@@ -641,18 +642,18 @@ TEST(PpoBootstrap, UpdateBootstrapsAMidEpisodeRolloutWithTheNextObservation)
   Eigen::VectorXd obs = env.reset(0);
   for (int t = 0; t < 7; ++t)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
     if (t == 6)
     {
       // V(next obs) before the update changes the critic.
       const double v_next = agent.value(r.observation);
-      agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+      agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
       EXPECT_EQ(agent.updates(), 1u);
       EXPECT_FLOAT_EQ(agent.lastBootstrapValue(), static_cast<float>(v_next));
       break;
     }
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     obs = r.observation;
     if (r.truncated)
       obs = env.reset();
@@ -707,11 +708,11 @@ TEST(PpoNormalization, ObservationStatisticsMatchRunningMeanStdOverTrainingObser
   for (int t = 0; t < 50; ++t)
   {
     reference.update(obs);
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     obs = r.truncated ? env.reset() : r.observation;
-    agent.act(Eigen::VectorXd::Constant(3, 50.0), false);  // evaluation inputs do not count
+    agent.predict(Eigen::VectorXd::Constant(3, 50.0), false);  // evaluation inputs do not count
   }
   EXPECT_NEAR(agent.obsCount(), reference.count(), 1e-12);
   for (int i = 0; i < 3; ++i)
@@ -739,9 +740,9 @@ TEST(PpoNormalization, RewardScalingDividesByTheStdOfTheDiscountedReturn)
   Eigen::VectorXd obs = env.reset(0);
   for (int t = 0; t < 30; ++t)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     ret = ret * c.gamma + r.reward;
     ret_rms.update(Eigen::VectorXd::Constant(1, ret));
     const double expected = std::clamp(r.reward / std::sqrt(ret_rms.var()[0] + 1e-8), -10.0, 10.0);
@@ -809,8 +810,8 @@ TEST(PpoDeterminism, SameSeedGivesABitIdenticalRun)
     PpoAgent a(c, env_a.observationSpace(), env_a.actionSpace(), 42);
     PpoAgent b(c, env_b.observationSpace(), env_b.actionSpace(), 42);
     Eigen::VectorXd obs_a = env_a.reset(1), obs_b = env_b.reset(1);
-    a.episodeStart();
-    b.episodeStart();
+    a.episodeStart(0);
+    b.episodeStart(0);
     EXPECT_TRUE(bitIdentical(drive(a, env_a, obs_a, 150), drive(b, env_b, obs_b, 150))) << mode;
     EXPECT_EQ(agentBytes(a), agentBytes(b)) << mode;
     EXPECT_GE(a.updates(), 4u);
@@ -830,12 +831,12 @@ TEST(PpoCheckpoint, RoundTripMidRolloutContinuesBitExactly)
     ToyEnv env_a(9);
     PpoAgent a(c, env_a.observationSpace(), env_a.actionSpace(), 1);
     Eigen::VectorXd obs_a = env_a.reset(1);
-    a.episodeStart();
+    a.episodeStart(0);
     drive(a, env_a, obs_a, 2 * c.n_steps + 13);  // two updates, then 13 steps into a rollout
     ASSERT_EQ(a.updates(), 2u);
     ASSERT_EQ(a.rolloutBuffer().steps(), 13u);
     // A transition in flight is part of the state too.
-    const Eigen::VectorXd pending_action = a.act(obs_a, true);
+    const Eigen::VectorXd pending_action = a.act(obs_a);
 
     const std::string bytes = agentBytes(a);
     BinaryWriter env_state;
@@ -857,12 +858,12 @@ TEST(PpoCheckpoint, RoundTripMidRolloutContinuesBitExactly)
       ToyEnv& env = agent == &a ? env_a : env_b;
       Eigen::VectorXd& obs = agent == &a ? obs_a : obs_b;
       env::StepResult r = env.step(pending_action);
-      agent->observe(obs, pending_action, r.reward, r.observation, r.terminated, r.truncated);
+      agent->observe(rl::singleEnvStep(obs, pending_action, r.reward, r.observation, r.terminated, r.truncated));
       obs = r.observation;
       if (r.truncated)
       {
         obs = env.reset();
-        agent->episodeStart();
+        agent->episodeStart(0);
       }
     }
     const auto acts_a = drive(a, env_a, obs_a, 3 * c.n_steps);

@@ -1,5 +1,5 @@
 // PPO's per-step path does not allocate after warm-up: observe() makes no heap allocation between updates,
-// act() only the Eigen::VectorXd it returns (the Agent interface returns by value), and the update's
+// act() and predict() only the matrix they return (the Agent interface returns by value), and the update's
 // minibatch loop none (its allocation count does not grow with the number of epochs). Counted by interposing
 // malloc/calloc/realloc in this executable (glibc; operator new and Eigen's allocator both end in malloc).
 #include <gtest/gtest.h>
@@ -36,12 +36,13 @@ long updateAllocations(const PpoConfig& c)
   Eigen::VectorXd obs = env.reset(0);
   drive(agent, env, obs, c.n_steps);  // warm-up: the first update sizes every workspace
   drive(agent, env, obs, c.n_steps - 1);
-  const Eigen::VectorXd a = agent.act(obs, true);
+  const Eigen::VectorXd a = agent.act(obs);
   const env::StepResult r = env.step(a);
+  const ParallelStep step = singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated);
   long n = 0;
   {
     Counter counter;
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(step);
     n = counter.count();
   }
   EXPECT_EQ(agent.updates(), 2u);
@@ -49,7 +50,7 @@ long updateAllocations(const PpoConfig& c)
 }
 }  // namespace
 
-TEST(PpoAllocation, StepsBetweenUpdatesAllocateOnlyTheReturnedAction)
+TEST(PpoAllocation, StepsBetweenUpdatesAllocateOnlyTheReturnedActions)
 {
   for (const char* mode : {"learned", "normal", "morph"})
   {
@@ -61,26 +62,30 @@ TEST(PpoAllocation, StepsBetweenUpdatesAllocateOnlyTheReturnedAction)
     Eigen::VectorXd obs = env.reset(0);
     drive(agent, env, obs, c.n_steps + 3);  // warm-up through one update
     ASSERT_EQ(agent.updates(), 1u);
+    Eigen::MatrixXd obs_column;  // the one env's observation as the batch interface takes it
+    ParallelStep step;
     for (int t = 0; t < 20; ++t)
     {
       long act_allocations = 0;
       long observe_allocations = 0;
-      Eigen::VectorXd a;
+      Eigen::MatrixXd a;
+      obs_column = obs;
       {
         Counter counter;
-        a = agent.act(obs, true);
-        agent.act(obs, false);
+        a = agent.act(obs_column);
+        agent.predict(obs_column, false);
         act_allocations = counter.count();
       }
       const env::StepResult r = env.step(a);
+      step.setSingle(obs, a, r.reward, r.observation, r.terminated, r.truncated);
       {
         Counter counter;
-        agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+        agent.observe(step);
         if (r.truncated)
-          agent.episodeStart();
+          agent.episodeStart(0);
         observe_allocations = counter.count();
       }
-      EXPECT_LE(act_allocations, 2) << mode << " step " << t;  // the two returned vectors
+      EXPECT_LE(act_allocations, 2) << mode << " step " << t;  // the two returned matrices
       EXPECT_EQ(observe_allocations, 0) << mode << " step " << t;
       obs = r.truncated ? env.reset() : r.observation;
     }

@@ -110,15 +110,15 @@ inline std::vector<Eigen::VectorXd> drive(PpoAgent& agent, env::Env& env, Eigen:
   std::vector<Eigen::VectorXd> actions;
   for (int t = 0; t < steps; ++t)
   {
-    const Eigen::VectorXd a = agent.act(obs, true);
+    const Eigen::VectorXd a = agent.act(obs);
     env::StepResult r = env.step(a);
-    agent.observe(obs, a, r.reward, r.observation, r.terminated, r.truncated);
+    agent.observe(rl::singleEnvStep(obs, a, r.reward, r.observation, r.terminated, r.truncated));
     actions.push_back(a);
     obs = r.observation;
     if (r.terminated || r.truncated)
     {
       obs = env.reset();
-      agent.episodeStart();
+      agent.episodeStart(0);
     }
   }
   return actions;

@@ -94,7 +94,8 @@ TEST(Policy, FedTheRobotsStateItActsAsTheEvaluationActsOnTheEnvsObservations)
     {
       // Steps 20-29 stopped: both robots get zero effort, and the history remembers it.
       const bool drive = t < 20 || t >= 30;
-      const Eigen::VectorXd expected = drive ? trainer->agent().act(obs, false) : Eigen::VectorXd::Zero(2).eval();
+      const Eigen::VectorXd expected =
+          drive ? Eigen::VectorXd(trainer->agent().predict(obs, false)) : Eigen::VectorXd::Zero(2);
       const Eigen::VectorXd& got =
           policy.step(stateOf(robot->data()->qpos, nq), stateOf(robot->data()->qvel, nq), episode_start, drive);
       // The privileged tail is the critic's: the env's holds the fluid, the deployed policy's zeros.

@@ -64,8 +64,8 @@ TEST(SteerWaveAgent, GaitScalesWithTheCommandedSpeedAndSteersWithTheYawRateOrBea
   cobs[11] = 0.9;
   EXPECT_EQ(gc.gait(p, cobs, 0), g.gait(p, gobs, 0));
   // And it acts on that observation (act() once refused every size but the clock-free one).
-  EXPECT_EQ(gc.act(cobs, false), g.act(gobs, false));
-  EXPECT_THROW(gc.act(gobs, false), ShapeError);
+  EXPECT_EQ(gc.predict(cobs, false), g.predict(gobs, false));
+  EXPECT_THROW(gc.predict(gobs, false), ShapeError);
 }
 
 TEST(SteerWaveAgent, SearchLearnsToFollowTheCommandedSpeed)
@@ -110,11 +110,11 @@ TEST(SteerWaveAgent, SaveLoadContinuesTheSearchExactly)
   {
     for (int e = 0; e < n; ++e)
     {
-      agent.episodeStart();
+      agent.episodeStart(0);
       for (int k = 0; k < 5; ++k)
       {
-        const auto act = agent.act(obs, true);
-        agent.observe(obs, act, act.sum(), obs, false, k == 4);
+        const auto act = agent.act(obs);
+        agent.observe(rl::singleEnvStep(obs, act, act.sum(), obs, false, k == 4));
       }
     }
   };
@@ -126,7 +126,7 @@ TEST(SteerWaveAgent, SaveLoadContinuesTheSearchExactly)
   episode(a, 7);
   episode(b, 7);
   EXPECT_EQ(a.best(), b.best());
-  EXPECT_EQ(a.act(obs, true), b.act(obs, true));
+  EXPECT_EQ(a.act(obs), b.act(obs));
   // A goal agent does not take a velocity agent's state.
   env::Swimmer goal(swimmerUrdf(), taskParams("goal"));
   rl::SteerWaveAgent g(cfg, "goal", goal.observationSpace(), goal.actionSpace(), 1);

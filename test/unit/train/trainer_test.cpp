@@ -48,7 +48,13 @@ class PushRight : public rl::RandomAgent
 {
 public:
   PushRight() : rl::RandomAgent(env::Space::discrete(2), 0) {}
-  Eigen::VectorXd act(const Eigen::VectorXd&, bool) override { return Eigen::VectorXd::Ones(1); }
+
+protected:
+  void actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool /*explore*/, bool /*training*/,
+              Eigen::Ref<Eigen::VectorXd> action) override
+  {
+    action.setOnes();
+  }
 };
 
 SessionOptions randomCartPole(const std::string& out, uint64_t steps)

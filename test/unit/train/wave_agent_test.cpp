@@ -60,11 +60,11 @@ TEST(WaveAgent, SaveLoadContinuesTheSearchExactly)
   {
     for (int e = 0; e < n; ++e)
     {
-      agent.episodeStart();
+      agent.episodeStart(0);
       for (int k = 0; k < 5; ++k)
       {
-        const auto act = agent.act(obs, true);
-        agent.observe(obs, act, act.sum(), obs, false, k == 4);
+        const auto act = agent.act(obs);
+        agent.observe(rl::singleEnvStep(obs, act, act.sum(), obs, false, k == 4));
       }
     }
   };
@@ -77,7 +77,7 @@ TEST(WaveAgent, SaveLoadContinuesTheSearchExactly)
   episode(b, 7);
   EXPECT_EQ(a.best(), b.best());
   EXPECT_EQ(a.bestReturn(), b.bestReturn());
-  EXPECT_EQ(a.act(obs, true), b.act(obs, true));
+  EXPECT_EQ(a.act(obs), b.act(obs));
 }
 
 TEST(WaveAgent, BadConfigAndDiscreteActionsAreRejected)
