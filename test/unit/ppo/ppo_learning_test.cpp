@@ -1,5 +1,6 @@
-// PPO learns: the shipped swimmer and pendulum configs, driven by the real Trainer for a small budget, clearly
-// beat the random policy in deterministic evaluation. Thresholds were set from runs on several seeds (the
+// PPO learns: the shipped swimmer and pendulum configs (and the swimmer's with the adaptive and morph std
+// modes), driven by the real Trainer for a small budget, clearly beat the random policy in deterministic
+// evaluation. Thresholds were set from runs on several seeds (the
 // numbers are in the comments), with margin; the test uses one fixed seed.
 #include <gtest/gtest.h>
 
@@ -86,6 +87,23 @@ TEST(PpoLearning, SwimmerBeatsTheRandomPolicyClearly)
   RecordProperty("random_return", std::to_string(random_return));
   RecordProperty("learned_return", std::to_string(learned));
   EXPECT_GT(learned, 120.0) << "random policy: " << random_return;
+}
+
+// The thesis's two proposals learn too (docs/RESULTS.md "Exploration: the thesis's two proposals"). Seeds 1-5,
+// config/ppo_swimmer.yaml, the CLI's 5-episode evaluation: `adaptive` at 100k steps 117, 140, 262, 62, 226;
+// `morph` (its adaptive drive) at 200k steps 220, 165, 153, 56, 214 (at 100k one seed of three was still at
+// -5: the uniform part's draws carry little gradient, so it learns about half as fast).
+TEST(PpoLearning, TheAdaptiveStdAndTheMorphingDistributionLearnTheSwimmer)
+{
+  train::RunConfig run = shippedConfig("ppo_swimmer.yaml");
+  run.agent["std_mode"] = "adaptive";
+  const double adaptive = trainAndEvaluate(run, 100000, 5, 1);
+  RecordProperty("adaptive_return", std::to_string(adaptive));
+  EXPECT_GT(adaptive, 60.0);
+  run.agent["std_mode"] = "morph";
+  const double morph = trainAndEvaluate(run, 200000, 5, 1);
+  RecordProperty("morph_return", std::to_string(morph));
+  EXPECT_GT(morph, 60.0);
 }
 
 TEST(PpoLearning, PendulumImprovesMarkedly)
