@@ -91,7 +91,21 @@ snake_rl_build() {
   fi
 }
 
+# ROS's nodes reach each other by host name: `localhost` and this machine's name must resolve (a bare chroot or
+# container image may come without /etc/hosts, and roslaunch then fails with "cannot resolve host address").
+snake_rl_check_hosts() {
+  local name
+  for name in localhost "$(hostname)"; do
+    if ! getent hosts "$name" >/dev/null; then
+      snake_rl_log "FAILED: the host name '$name' does not resolve, and ROS needs it: add '127.0.0.1 localhost'" \
+        "and '127.0.1.1 $(hostname)' to /etc/hosts"
+      return 1
+    fi
+  done
+}
+
 snake_rl_setup() {
+  snake_rl_check_hosts || return 1
   snake_rl_install_deps || return 1
   snake_rl_build "$@" || return 1
   # catkin's setup files read unset variables: source them without `set -u`.
