@@ -181,8 +181,7 @@ void DdpgAgent::normalizeInto(const Eigen::Ref<const Eigen::MatrixXf>& raw, Eige
 
 // ---- acting ----
 
-void DdpgAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool /*training*/,
-                       Eigen::Ref<Eigen::VectorXd> action)
+void DdpgAgent::actOne(const Column& obs, bool explore, bool /*training*/, ColumnOut action)
 {
   if (obs.size() != obs_dim_)
     throw ShapeError("DdpgAgent::act: observation has " + std::to_string(obs.size()) + " entries, expected " +
@@ -225,9 +224,8 @@ void DdpgAgent::perturbActor()
 
 // ---- learning ----
 
-void DdpgAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs,
-                           const Eigen::Ref<const Eigen::VectorXd>& action, double reward,
-                           const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated, bool truncated)
+void DdpgAgent::observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs,
+                           bool terminated, bool truncated)
 {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_)
     throw ShapeError("DdpgAgent::observe: obs " + std::to_string(obs.size()) + ", action " +

@@ -114,8 +114,7 @@ int DqnAgent::greedyAction(const Eigen::Ref<const Eigen::VectorXd>& obs)
   return static_cast<int>(best);
 }
 
-void DqnAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool /*training*/,
-                      Eigen::Ref<Eigen::VectorXd> action_out)
+void DqnAgent::actOne(const Column& obs, bool explore, bool /*training*/, ColumnOut action_out)
 {
   int action = 0;
   if (explore)
@@ -136,9 +135,8 @@ void DqnAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore
 
 // ---- learning ----
 
-void DqnAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                          double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
-                          bool truncated)
+void DqnAgent::observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs,
+                          bool terminated, bool truncated)
 {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_)
     throw ShapeError("DqnAgent::observe: observations have " + std::to_string(obs.size()) + " and " +

@@ -33,16 +33,13 @@ void RandomAgent::draw(Rng& rng, Eigen::Ref<Eigen::VectorXd> action) const
     action[i] = uniform(rng, action_space_.low[i], action_space_.high[i]);
 }
 
-void RandomAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool explore, bool /*training*/,
-                         Eigen::Ref<Eigen::VectorXd> action)
+void RandomAgent::actOne(const Column& /*obs*/, bool explore, bool /*training*/, ColumnOut action)
 {
   draw(explore ? rng_ : eval_rng_, action);
 }
 
-void RandomAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
-                             const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double /*reward*/,
-                             const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool /*terminated*/,
-                             bool /*truncated*/)
+void RandomAgent::observeOne(const Column& /*obs*/, const Column& /*action*/, double /*reward*/,
+                             const Column& /*next_obs*/, bool /*terminated*/, bool /*truncated*/)
 {
   ++steps_;
 }

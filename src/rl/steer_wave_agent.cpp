@@ -96,8 +96,7 @@ void SteerWaveAgent::episodeStart(int /*env*/)
   in_episode_ = true;
 }
 
-void SteerWaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-                            Eigen::Ref<Eigen::VectorXd> action)
+void SteerWaveAgent::actOne(const Column& obs, bool explore, bool training, ColumnOut action)
 {
   if (obs.size() != obs_dim_)
     throw ShapeError("steer_wave: observation of " + std::to_string(obs.size()) + " values, expected " +
@@ -108,9 +107,8 @@ void SteerWaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool e
     action = gait(explore ? candidate_ : best_, obs, eval_step_++);
 }
 
-void SteerWaveAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
-                                const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double reward,
-                                const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool terminated, bool truncated)
+void SteerWaveAgent::observeOne(const Column& /*obs*/, const Column& /*action*/, double reward,
+                                const Column& /*next_obs*/, bool terminated, bool truncated)
 {
   ++steps_;
   ++episode_step_;

@@ -67,8 +67,7 @@ void WaveAgent::episodeStart(int /*env*/)
   in_episode_ = true;
 }
 
-void WaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool explore, bool training,
-                       Eigen::Ref<Eigen::VectorXd> action)
+void WaveAgent::actOne(const Column& /*obs*/, bool explore, bool training, ColumnOut action)
 {
   if (training)
     action = gait(candidate_, episode_step_);
@@ -76,9 +75,8 @@ void WaveAgent::actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool ex
     action = gait(explore ? candidate_ : best_, eval_step_++);
 }
 
-void WaveAgent::observeOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/,
-                           const Eigen::Ref<const Eigen::VectorXd>& /*action*/, double reward,
-                           const Eigen::Ref<const Eigen::VectorXd>& /*next_obs*/, bool terminated, bool truncated)
+void WaveAgent::observeOne(const Column& /*obs*/, const Column& /*action*/, double reward, const Column& /*next_obs*/,
+                           bool terminated, bool truncated)
 {
   ++steps_;
   ++episode_step_;

@@ -144,17 +144,18 @@ public:
   Eigen::MatrixXd predict(const Eigen::MatrixXd& obs, bool explore) final;
 
 protected:
+  using Column = Eigen::Ref<const Eigen::VectorXd>;  // one env's observation or action
+  using ColumnOut = Eigen::Ref<Eigen::VectorXd>;
+
   /// `action_rows`: the action's length (1 for a discrete index).
   explicit PerEnvAgent(int action_rows) : action_rows_(action_rows) {}
 
   /// The action for one observation, written to `action` (action_rows entries). `training`: a training env's
   /// step (act); otherwise an evaluation's (predict), exploring or not.
-  virtual void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-                      Eigen::Ref<Eigen::VectorXd> action) = 0;
+  virtual void actOne(const Column& obs, bool explore, bool training, ColumnOut action) = 0;
   /// One env's transition.
-  virtual void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                          double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
-                          bool truncated) = 0;
+  virtual void observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs,
+                          bool terminated, bool truncated) = 0;
 
 private:
   Eigen::MatrixXd actColumns(const Eigen::MatrixXd& obs, bool explore, bool training);

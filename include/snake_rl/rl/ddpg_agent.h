@@ -99,11 +99,9 @@ protected:
   /// explore: uniform random for the first random_steps observed steps, then the actor (the perturbed one
   /// with parameter noise) plus action noise, clipped; an exploring evaluation draws the same way. Otherwise
   /// the actor's action: no draws, no statistics.
-  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-              Eigen::Ref<Eigen::VectorXd> action) override;
+  void actOne(const Column& obs, bool explore, bool training, ColumnOut action) override;
   /// Stores the transition, updates the normalizer and parameter noise when due, and trains when due.
-  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+  void observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs, bool terminated,
                   bool truncated) override;
 
 private:

@@ -72,12 +72,10 @@ public:
 protected:
   /// Greedy (lowest index on ties, no random draw) without `explore`; epsilon-greedy from the agent's Rng with
   /// it, in training and in an exploring evaluation alike.
-  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-              Eigen::Ref<Eigen::VectorXd> action) override;
+  void actOne(const Column& obs, bool explore, bool training, ColumnOut action) override;
   /// Stores the transition, then runs `gradient_steps` updates every `train_frequency` steps from
   /// `learning_starts` on and updates the target network every `target_update_interval` steps.
-  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+  void observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs, bool terminated,
                   bool truncated) override;
 
 private:

@@ -22,10 +22,8 @@ public:
 protected:
   /// Uniform over the action space with or without `explore` (it has no deterministic policy), but only the
   /// exploring calls advance the training stream; a deterministic evaluation draws from a separate stream.
-  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-              Eigen::Ref<Eigen::VectorXd> action) override;
-  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+  void actOne(const Column& obs, bool explore, bool training, ColumnOut action) override;
+  void observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs, bool terminated,
                   bool truncated) override;
 
 private:

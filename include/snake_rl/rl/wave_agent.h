@@ -68,10 +68,8 @@ public:
 protected:
   /// A training env's step: the candidate under evaluation at its episode step. An evaluation's: the best gait
   /// found so far (no random draws), or with `explore` the candidate, at the evaluation episode's step.
-  void actOne(const Eigen::Ref<const Eigen::VectorXd>& obs, bool explore, bool training,
-              Eigen::Ref<Eigen::VectorXd> action) override;
-  void observeOne(const Eigen::Ref<const Eigen::VectorXd>& obs, const Eigen::Ref<const Eigen::VectorXd>& action,
-                  double reward, const Eigen::Ref<const Eigen::VectorXd>& next_obs, bool terminated,
+  void actOne(const Column& obs, bool explore, bool training, ColumnOut action) override;
+  void observeOne(const Column& obs, const Column& action, double reward, const Column& next_obs, bool terminated,
                   bool truncated) override;
 
 private:

@@ -50,8 +50,7 @@ public:
   PushRight() : rl::RandomAgent(env::Space::discrete(2), 0) {}
 
 protected:
-  void actOne(const Eigen::Ref<const Eigen::VectorXd>& /*obs*/, bool /*explore*/, bool /*training*/,
-              Eigen::Ref<Eigen::VectorXd> action) override
+  void actOne(const Column& /*obs*/, bool /*explore*/, bool /*training*/, ColumnOut action) override
   {
     action.setOnes();
   }
