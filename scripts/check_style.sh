@@ -20,7 +20,13 @@ cd "$SNAKE_RL_ROOT"
 status=0
 
 # ---- 1. clang-format ----
-mapfile -t sources < <(git ls-files '*.cpp' '*.h')
+# The tracked sources; without git (a tarball, a machine without it) every .cpp/.h outside the build trees.
+if command -v git >/dev/null && git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+  mapfile -t sources < <(git ls-files '*.cpp' '*.h')
+else
+  mapfile -t sources < <(find bench fuzz include src test \( -name '*.cpp' -o -name '*.h' \) 2>/dev/null | sort)
+fi
+[ ${#sources[@]} -gt 0 ] || { snake_rl_log "clang-format: no sources found in $SNAKE_RL_ROOT"; exit 1; }
 drift=()
 for f in "${sources[@]}"; do
   clang-format-14 --dry-run -Werror "$f" >/dev/null 2>&1 || drift+=("$f")
@@ -46,7 +52,7 @@ selected=()
 if [ "${SNAKE_RL_TIDY_ALL:-0}" = 1 ]; then
   selected=("${units[@]}")
   snake_rl_log "clang-tidy: every unit (SNAKE_RL_TIDY_ALL=1)"
-elif ! git rev-parse -q --verify "$base^{commit}" >/dev/null; then
+elif ! command -v git >/dev/null || ! git rev-parse -q --verify "$base^{commit}" >/dev/null 2>&1; then
   selected=("${units[@]}")
   snake_rl_log "clang-tidy: '$base' does not resolve here: every unit"
 else
