@@ -28,10 +28,10 @@ bool build(const train::RunConfig& config, std::string* agent_yaml)
   const env::EnvPtr e = train::makeEnv(config, 1);
   const rl::AgentPtr agent = train::makeAgent(config, e->observationSpace(), e->actionSpace(), 1, agent_yaml);
   const Eigen::VectorXd obs = e->reset(1);
-  agent->episodeStart();
-  const Eigen::VectorXd action = agent->act(obs, true);
+  agent->episodeStart(0);
+  const Eigen::VectorXd action = agent->act(obs);
   const env::StepResult r = e->step(action);
-  agent->observe(obs, action, r.reward, r.observation, r.terminated, r.truncated);
+  agent->observe(rl::singleEnvStep(obs, action, r.reward, r.observation, r.terminated, r.truncated));
   return true;
 }
 }  // namespace

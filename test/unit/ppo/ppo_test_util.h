@@ -104,7 +104,7 @@ inline PpoConfig smallConfig()
 }
 
 /// Drives `agent` on `env` for `steps` training steps from the env's current episode (`obs`, updated),
-/// calling episodeStart() at each reset; returns the actions sent to the env.
+/// calling episodeStart(0) at each reset; returns the actions sent to the env.
 inline std::vector<Eigen::VectorXd> drive(PpoAgent& agent, env::Env& env, Eigen::VectorXd& obs, int steps)
 {
   std::vector<Eigen::VectorXd> actions;

@@ -427,8 +427,8 @@ TEST(Checkpoint, ARunTrainedOnAnotherEnvKindEvaluatesOnTheInProcessEnv)
 
 TEST(Trainer, AnExploringEvaluationWorksForEveryAgentWithSeveralTrainingEnvs)
 {
-  // The ~evaluate service's deterministic: false. PPO with 2 training envs acts on them through actParallel only,
-  // and once refused an exploring act() for the evaluation env.
+  // The ~evaluate service's deterministic: false. PPO with 2 training envs acts on them through act(); an
+  // exploring evaluation is predict(obs, true), which leaves their pending step alone.
   for (const std::string algorithm : {"ppo", "ddpg", "dqn", "random"})
   {
     const std::string out = tempDir("explore_eval_" + algorithm);
