@@ -90,9 +90,9 @@ TEST(PpoLearning, SwimmerBeatsTheRandomPolicyClearly)
 }
 
 // The thesis's two proposals learn too (docs/RESULTS.md "Exploration: the thesis's two proposals"). Seeds 1-5,
-// config/ppo_swimmer.yaml, the CLI's 5-episode evaluation: `adaptive` at 100k steps 117, 140, 262, 62, 226;
-// `morph` (its adaptive drive) at 200k steps 220, 165, 153, 56, 214 (at 100k one seed of three was still at
-// -5: the uniform part's draws carry little gradient, so it learns about half as fast).
+// config/ppo_swimmer.yaml, the CLI's 5-episode evaluation (avx512 path): `adaptive` at 100k steps 117, 140, 262, 62,
+// 226; `morph` (its adaptive drive) at 200k steps 220, 165, 153, 56, 214 (at 100k one seed of three was still at -5:
+// the uniform part's draws carry little gradient, so it learns about half as fast).
 TEST(PpoLearning, TheAdaptiveStdAndTheMorphingDistributionLearnTheSwimmer)
 {
   train::RunConfig run = shippedConfig("ppo_swimmer.yaml");
